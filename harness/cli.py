@@ -1,0 +1,72 @@
+"""`harness`: the command line. Each subcommand's handler imports its module lazily so that
+`harness --help` is instant; a `HarnessError` anywhere is printed as one line, exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from harness.errors import HarnessError
+
+
+def _cmd_demos_make(args: argparse.Namespace) -> int:
+    from harness.demos import make_dataset_cli
+
+    return make_dataset_cli(args)
+
+
+def _cmd_demos_info(args: argparse.Namespace) -> int:
+    from harness.datasets import dataset_info_cli
+
+    return dataset_info_cli(args)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from harness.training import train_cli
+
+    return train_cli(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="harness",
+        description="Offline-to-online RL benchmark harness (TD3 / BTD3 / UBTD3 on robosuite).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    demos = sub.add_parser("demos", help="make or inspect robomimic-format demonstration datasets")
+    demos_sub = demos.add_subparsers(dest="demos_command", required=True, metavar="ACTION")
+    make = demos_sub.add_parser("make", help="generate a dataset with scripted demonstrators")
+    make.add_argument("name", help="lift-ph, lift-mh, lift-mg, can-ph, can-mh or can-mg")
+    make.add_argument("--demos", type=int, default=None, help="number of episodes (default: the public dataset's size)")
+    make.add_argument("--seed", type=int, default=0, help="generator seed (same seed, same data)")
+    make.add_argument("--out", default=None, help="output file (default: the dataset cache)")
+    make.set_defaults(handler=_cmd_demos_make)
+    info = demos_sub.add_parser("info", help="summarise a robomimic HDF5 file")
+    info.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
+    info.add_argument("--filter-key", default=None, help="only the demos in mask/<filter-key>")
+    info.set_defaults(handler=_cmd_demos_info)
+
+    train = sub.add_parser("train", help="train one cell (pretrain on demos, then online)")
+    train.add_argument("config", nargs="?", default=None, help="config YAML (omit to resume --out)")
+    train.add_argument("--out", required=True, help="run folder; an existing one is resumed")
+    train.add_argument("--device", default=None, help="cpu or cuda (default: the config's)")
+    train.set_defaults(handler=_cmd_train)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except HarnessError as err:
+        print(f"harness: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("harness: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,162 @@
+"""Strict loading of frozen dataclass configs from plain mappings (parsed YAML).
+
+Unknown keys, wrong types and bad values are a `HarnessError` naming the key path and, for a
+typo, the nearest valid key. Every config in the project goes through `from_mapping`, so the
+rules are the same everywhere (robomimic's lesson: a config that silently ignores a misspelt key
+runs the wrong experiment).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
+
+import yaml
+
+from harness.errors import HarnessError
+
+T = TypeVar("T")
+
+
+def nearest(name: str, options: typing.Iterable[str]) -> str:
+    """' (did you mean X?)' for a likely typo, else ''."""
+    match = difflib.get_close_matches(str(name), list(options), n=1, cutoff=0.6)
+    return f" (did you mean '{match[0]}'?)" if match else ""
+
+
+def _type_name(tp: Any) -> str:
+    if get_origin(tp) is Literal:
+        return " | ".join(repr(a) for a in get_args(tp))
+    return getattr(tp, "__name__", str(tp).replace("typing.", ""))
+
+
+def _coerce(value: Any, tp: Any, where: str) -> Any:
+    """Check `value` against the annotation `tp`; return it in the dataclass' own types."""
+    origin = get_origin(tp)
+    if tp is Any:
+        return value
+    if origin in (Union, types.UnionType):
+        args = get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _coerce(value, arg, where)
+            except HarnessError as err:
+                errors.append(str(err))
+        raise HarnessError(errors[0] if len(errors) == 1 else f"{where}: {value!r} is not {_type_name(tp)}")
+    if origin is Literal:
+        if value in get_args(tp):
+            return value
+        options = [str(a) for a in get_args(tp)]
+        raise HarnessError(f"{where}: {value!r} is not one of {', '.join(options)}{nearest(value, options)}")
+    if origin in (tuple, list):
+        if not isinstance(value, (list, tuple)):
+            raise HarnessError(f"{where}: expected a list, got {value!r}")
+        args = get_args(tp)
+        item_tp = args[0] if args else Any
+        items = [_coerce(v, item_tp, f"{where}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin in (dict, Mapping) or tp is dict:
+        if not isinstance(value, Mapping):
+            raise HarnessError(f"{where}: expected a mapping, got {value!r}")
+        args = get_args(tp)
+        vt = args[1] if args else Any
+        return {str(k): _coerce(v, vt, f"{where}.{k}") for k, v in value.items()}
+    if dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):
+            return value
+        return from_mapping(tp, value, where=where)
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        raise HarnessError(f"{where}: expected true or false, got {value!r}")
+    if tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        raise HarnessError(f"{where}: expected a whole number, got {value!r}")
+    if tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+        raise HarnessError(f"{where}: expected a number, got {value!r}")
+    if tp is str:
+        if isinstance(value, str):
+            return value
+        raise HarnessError(f"{where}: expected text, got {value!r}")
+    raise TypeError(f"config.py cannot check annotation {tp!r} at {where}")  # programming error
+
+
+def from_mapping(cls: type[T], data: Any, *, where: str = "config") -> T:
+    """Build dataclass `cls` from `data`, rejecting unknown keys and wrong types."""
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise HarnessError(f"{where}: expected a mapping of keys to values, got {data!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    hints = get_type_hints(cls)
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        key = unknown[0]
+        raise HarnessError(
+            f"{where}: unknown key '{key}'{nearest(key, fields)}; valid keys: {', '.join(fields)}"
+        )
+    kwargs = {}
+    for name, value in data.items():
+        kwargs[name] = _coerce(value, hints[name], f"{where}.{name}")
+    missing = [
+        n for n, f in fields.items()
+        if n not in kwargs and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    if missing:
+        raise HarnessError(f"{where}: missing required key '{missing[0]}'")
+    try:
+        return cls(**kwargs)
+    except (ValueError, TypeError) as err:  # __post_init__ checks raise ValueError with the reason
+        raise HarnessError(f"{where}: {err}") from None
+
+
+def to_mapping(obj: Any) -> Any:
+    """Plain YAML-able data from a (nested) dataclass: tuples become lists."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [to_mapping(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_mapping(v) for k, v in obj.items()}
+    return obj
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Parse a YAML file safely (no tags, no code), with a one-line error for any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise HarnessError(f"{path}: no such file") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as err:
+        raise HarnessError(f"{path}: cannot read ({err.__class__.__name__})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        line = f" line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise HarnessError(f"{path}:{line}: not valid YAML ({problem})") from None
+
+
+def write_yaml(path: str | Path, data: Any) -> None:
+    """Write YAML atomically (a reader never sees half a config)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(yaml.safe_dump(to_mapping(data), sort_keys=False))
+    tmp.replace(path)

@@ -1,0 +1,353 @@
+"""Tasks: what a learner interacts with online, behind Gymnasium's reset/step contract.
+
+`lift` and `can` are robosuite's Lift and PickPlaceCan with the thesis' sparse reward:
+reward 1 on a step where the task's success check holds, else 0; `terminated` (the done used
+for bootstrapping) is success. As in the thesis, an episode goes on after the first success and
+ends once success has held for `hold_steps` consecutive steps (return max = hold_steps), or at
+`horizon` (a truncation, never a terminal). `info["episode_over"]` says when to reset; with
+`hold_steps=1` it is exactly `terminated or truncated`.
+
+Every task takes actions in [-1, 1] per dimension (robosuite's native range); a Gymnasium task
+rescales them to its own Box. Any registered Gymnasium id (`Pendulum-v1`) is a task too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import logging
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from harness.errors import HarnessError
+
+# Robomimic's low-dim observation set, used by the thesis and most papers on these tasks.
+DEFAULT_OBS_KEYS = ("object", "robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
+ROBOSUITE_TASKS = {"lift": "Lift", "can": "PickPlaceCan"}
+# The body whose position is the task's "object" (for trajectories in recordings).
+_OBJECT_POS_KEY = {"Lift": "cube_pos", "PickPlaceCan": "Can_pos"}
+
+# The composite controller recorded in the robomimic v1.5 datasets: OSC_POSE arm with delta input
+# in the world frame, GRIP gripper. Written out rather than loaded so the default is visible.
+OSC_POSE_WORLD = {
+    "type": "BASIC",
+    "body_parts": {
+        "right": {
+            "type": "OSC_POSE",
+            "input_max": 1,
+            "input_min": -1,
+            "output_max": [0.05, 0.05, 0.05, 0.5, 0.5, 0.5],
+            "output_min": [-0.05, -0.05, -0.05, -0.5, -0.5, -0.5],
+            "kp": 150,
+            "damping_ratio": 1,
+            "impedance_mode": "fixed",
+            "kp_limits": [0, 300],
+            "damping_ratio_limits": [0, 10],
+            "position_limits": None,
+            "orientation_limits": None,
+            "uncouple_pos_ori": True,
+            "input_type": "delta",
+            "input_ref_frame": "world",
+            "interpolation": None,
+            "ramp_ratio": 0.2,
+            "gripper": {"type": "GRIP"},
+        }
+    },
+}
+
+# What we always force, whatever a dataset's env_kwargs say: no rendering, we own the horizon.
+_FORCED_KWARGS = {
+    "has_renderer": False,
+    "has_offscreen_renderer": False,
+    "use_camera_obs": False,
+    "use_object_obs": True,
+    "reward_shaping": False,
+    "ignore_done": True,
+}
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Which task to build and how an episode runs."""
+
+    name: str = "lift"
+    """`lift`, `can`, or any registered Gymnasium id (e.g. `Pendulum-v1`). With a dataset, the
+    robosuite env comes from the dataset's env_args and this must match it."""
+    obs_keys: tuple[str, ...] = DEFAULT_OBS_KEYS
+    """Observation keys, concatenated in this order (robomimic names; `object` is robosuite's
+    `object-state`). Ignored for Gymnasium tasks."""
+    horizon: int = 200
+    """Steps before the episode is cut (a truncation, not a terminal)."""
+    hold_steps: int = 20
+    """Consecutive success steps that end an episode (the thesis: 20 steps = 1 s)."""
+    hard_reset: bool = False
+    """robosuite's hard reset rebuilds the model every episode (~130x slower, same states)."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Extra robosuite/Gymnasium kwargs; they win over the defaults and the dataset's."""
+
+    def __post_init__(self) -> None:
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        if self.hold_steps < 1:
+            raise ValueError(f"hold_steps must be >= 1, got {self.hold_steps}")
+        if not self.obs_keys:
+            raise ValueError("obs_keys must name at least one key")
+
+
+class Task(Protocol):
+    """The contract a training loop relies on."""
+
+    obs_dim: int
+    act_dim: int
+
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict]: ...
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]: ...
+
+    def rng_state(self) -> dict: ...
+
+    def set_rng_state(self, state: dict) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def default_env_args(env_name: str) -> dict:
+    """robomimic-style env_args equal to those of the public v1.5 datasets."""
+    import robosuite
+
+    return {
+        "env_name": env_name,
+        "env_version": robosuite.__version__,
+        "type": 1,
+        "env_kwargs": {
+            "robots": ["Panda"],
+            "controller_configs": copy.deepcopy(OSC_POSE_WORLD),
+            "control_freq": 20,
+            "lite_physics": False,
+            **_FORCED_KWARGS,
+        },
+    }
+
+
+def env_name_for(task_name: str) -> str:
+    """robosuite env name for a task name (`lift` -> `Lift`)."""
+    return ROBOSUITE_TASKS[task_name]
+
+
+def import_robosuite():
+    """Import robosuite without its start-up warnings about optional extras we do not use."""
+    logging.getLogger("robosuite_logs").addFilter(lambda record: record.levelno >= logging.ERROR)
+    import robosuite
+
+    return robosuite
+
+
+class RobosuiteTask:
+    """A robosuite manipulation env with the thesis' sparse reward and episode rules."""
+
+    def __init__(self, config: TaskConfig, env_args: dict | None = None):
+        robosuite = import_robosuite()
+        if env_args is None:
+            env_args = default_env_args(env_name_for(config.name))
+        self.config = config
+        self.env_name = env_args["env_name"]
+        kwargs = dict(env_args.get("env_kwargs", {}))
+        kwargs.update(_FORCED_KWARGS)
+        kwargs.update(config.env_kwargs)
+        kwargs["hard_reset"] = config.hard_reset
+        kwargs["horizon"] = config.horizon
+        # Placement and joint noise in robosuite 1.5.1 draw from the global numpy RNG; the task
+        # owns its own stream and swaps it in around each reset (see reset()).
+        # Lift's cube size is drawn when the model is built, so building uses that stream too.
+        self._rng = np.random.RandomState(0)
+        with self._own_global_rng():
+            self.env = robosuite.make(self.env_name, **kwargs)
+        self.env_kwargs = kwargs
+        self.obs_keys = tuple(config.obs_keys)
+        self._robosuite_keys = self._resolve_keys(self.obs_keys)
+        self._switch_off_unused_observables()
+        obs = self._observe(self.env._get_observations(force_update=True))
+        self.obs_dim = int(obs.shape[0])
+        self.act_dim = int(self.env.action_spec[0].shape[0])
+        self._object_key = _OBJECT_POS_KEY.get(self.env_name)
+        self._t = 0
+        self._success_steps = 0
+
+    # -- observation layout -------------------------------------------------------------------
+    def _resolve_keys(self, keys: tuple[str, ...]) -> tuple[str, ...]:
+        available = list(self.env._get_observations(force_update=True))
+        names = ["object" if k == "object-state" else k for k in available]
+        resolved = []
+        for key in keys:
+            rk = "object-state" if key == "object" else key
+            if rk not in available:
+                from harness.config import nearest
+
+                raise HarnessError(
+                    f"obs key '{key}' is not produced by {self.env_name}{nearest(key, names)}; "
+                    f"available: {', '.join(names)}"
+                )
+            resolved.append(rk)
+        return tuple(resolved)
+
+    def _switch_off_unused_observables(self) -> None:
+        """Unused observables cost time every step; switching them off leaves the rest identical."""
+        keep_modalities = {k[: -len("-state")] for k in self._robosuite_keys if k.endswith("-state")}
+        for name, observable in self.env._observables.items():
+            if name in self._robosuite_keys or observable.modality in keep_modalities:
+                continue
+            self.env.modify_observable(name, "enabled", False)
+            self.env.modify_observable(name, "active", False)
+
+    def _observe(self, obs_dict: dict) -> np.ndarray:
+        self._last_obs_dict = obs_dict
+        return np.concatenate([np.asarray(obs_dict[k]).ravel() for k in self._robosuite_keys]).astype(
+            np.float32
+        )
+
+    # -- gymnasium contract -------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict]:
+        if seed is not None:
+            self._rng = np.random.RandomState(seed)
+        # A seeded reset rebuilds the model once (as a hard reset does), so reset(seed=s) gives the
+        # same episode whatever came before and whether or not hard_reset is on; later soft resets
+        # only re-place objects and joints.
+        rebuild = seed is not None and not self.config.hard_reset
+        with self._own_global_rng():
+            self.env.hard_reset = self.config.hard_reset or rebuild
+            try:
+                self.env.reset()
+            finally:
+                self.env.hard_reset = self.config.hard_reset
+        # PickPlaceCan returns zeros for the object-to-eef obs right after reset: observe again.
+        obs = self._observe(self.env._get_observations(force_update=True))
+        self._t = 0
+        self._success_steps = 0
+        return obs, self._info(False)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        obs_dict, _, _, _ = self.env.step(action)
+        self._t += 1
+        success = bool(self.env._check_success())
+        self._success_steps = self._success_steps + 1 if success else 0
+        held = self._success_steps >= self.config.hold_steps
+        truncated = self._t >= self.config.horizon and not held
+        info = self._info(success)
+        info["episode_over"] = held or truncated
+        return self._observe(obs_dict), float(success), success, truncated, info
+
+    @contextlib.contextmanager
+    def _own_global_rng(self):
+        """Swap this task's RNG in as numpy's global one (which robosuite 1.5.1 draws from)."""
+        saved = np.random.get_state()
+        np.random.set_state(self._rng.get_state())
+        try:
+            yield
+        finally:
+            self._rng.set_state(np.random.get_state())
+            np.random.set_state(saved)
+
+    def _info(self, success: bool) -> dict:
+        info = {"success": success, "success_steps": self._success_steps, "episode_over": False}
+        d = self._last_obs_dict
+        if "robot0_eef_pos" in d:
+            info["eef_pos"] = d["robot0_eef_pos"]
+        if self._object_key in d:
+            info["object_pos"] = d[self._object_key]
+        return info
+
+    # -- state, for checkpoints and demonstrations --------------------------------------------
+    def rng_state(self) -> dict:
+        name, keys, pos, has_gauss, cached = self._rng.get_state()
+        return {"keys": np.asarray(keys), "pos": int(pos), "has_gauss": int(has_gauss), "cached": float(cached)}
+
+    def set_rng_state(self, state: dict) -> None:
+        self._rng.set_state(
+            ("MT19937", np.asarray(state["keys"], dtype=np.uint32), int(state["pos"]), int(state["has_gauss"]), float(state["cached"]))
+        )
+
+    def sim_state(self) -> np.ndarray:
+        """Flattened MuJoCo state, as robomimic stores it in `states`."""
+        return np.asarray(self.env.sim.get_state().flatten())
+
+    def set_sim_state(self, state: np.ndarray) -> np.ndarray:
+        """Restore a flattened MuJoCo state and return the observation there."""
+        self.env.sim.set_state_from_flattened(np.asarray(state))
+        self.env.sim.forward()
+        return self._observe(self.env._get_observations(force_update=True))
+
+    def model_xml(self) -> str:
+        return self.env.sim.model.get_xml()
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class GymTask:
+    """A Gymnasium env behind the same contract; actions in [-1, 1] rescaled to its Box."""
+
+    def __init__(self, config: TaskConfig):
+        import gymnasium as gym
+
+        try:
+            self.env = gym.make(config.name, max_episode_steps=config.horizon, **config.env_kwargs)
+        except gym.error.Error as err:
+            raise HarnessError(
+                f"task '{config.name}': not lift, can, or a registered Gymnasium id ({err})"
+            ) from None
+        space = self.env.action_space
+        if not isinstance(space, gym.spaces.Box):
+            raise HarnessError(f"task '{config.name}': only continuous (Box) action spaces are supported")
+        self.config = config
+        self._low, self._high = space.low.astype(np.float64), space.high.astype(np.float64)
+        self.obs_dim = int(np.prod(self.env.observation_space.shape))
+        self.act_dim = int(np.prod(space.shape))
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict]:
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        obs, _ = self.env.reset(seed=int(self._rng.integers(2**31)))
+        return np.asarray(obs, dtype=np.float32).ravel(), {"success": False, "success_steps": 0, "episode_over": False}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        a = self._low + (a + 1.0) * 0.5 * (self._high - self._low)
+        obs, reward, terminated, truncated, _ = self.env.step(a.reshape(self.env.action_space.shape))
+        info = {"success": False, "success_steps": 0, "episode_over": bool(terminated or truncated)}
+        return np.asarray(obs, dtype=np.float32).ravel(), float(reward), bool(terminated), bool(truncated), info
+
+    def rng_state(self) -> dict:
+        return {"bit_generator": self._rng.bit_generator.state}
+
+    def set_rng_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state["bit_generator"]
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def make_task(config: TaskConfig, env_args: dict | None = None) -> RobosuiteTask | GymTask:
+    """Build a task; with a dataset's `env_args`, the robosuite env is the one it was recorded in."""
+    if env_args is not None:
+        expected = ROBOSUITE_TASKS.get(config.name)
+        if expected is not None and env_args.get("env_name") != expected:
+            raise HarnessError(
+                f"task '{config.name}' is {expected}, but the dataset was recorded in "
+                f"{env_args.get('env_name')}: set task.name to match the dataset"
+            )
+        return RobosuiteTask(config, env_args)
+    if config.name in ROBOSUITE_TASKS:
+        return RobosuiteTask(config)
+    return GymTask(config)
+
+
+def task_name_for_env(env_name: str) -> str:
+    """Inverse of env_name_for, for datasets that name their robosuite env."""
+    for task, env in ROBOSUITE_TASKS.items():
+        if env == env_name:
+            return task
+    raise HarnessError(f"robosuite env '{env_name}' has no task here; supported: {', '.join(ROBOSUITE_TASKS.values())}")
