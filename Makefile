@@ -15,8 +15,8 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/harness demos make lift-mh --demos 12 --seed 0
-	$(VENV)/bin/harness demos info lift-mh --demos 12
+	$(VENV)/bin/harness demos make lift-mh --demos 12 --seed 0 --out runs/demo/lift-mh.hdf5
+	$(VENV)/bin/harness demos info runs/demo/lift-mh.hdf5
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -115,7 +115,7 @@ class Task(Protocol):
 
 def default_env_args(env_name: str) -> dict:
     """robomimic-style env_args equal to those of the public v1.5 datasets."""
-    import robosuite
+    robosuite = import_robosuite()
 
     return {
         "env_name": env_name,
@@ -276,6 +276,12 @@ class RobosuiteTask:
     def set_sim_state(self, state: np.ndarray) -> np.ndarray:
         """Restore a flattened MuJoCo state and return the observation there."""
         self.env.sim.set_state_from_flattened(np.asarray(state))
+        return self.observe_state()
+
+    def observe_state(self) -> np.ndarray:
+        """The observation computed from the current MuJoCo state. robosuite's step returns
+        kinematics from before the last physics substep (~2 ms stale); robomimic's files, like
+        ours, hold observations consistent with `states`, as this gives."""
         self.env.sim.forward()
         return self._observe(self.env._get_observations(force_update=True))
 

@@ -1,0 +1,330 @@
+"""Demonstration datasets in robomimic's low-dim HDF5 format: read, validate, write.
+
+The layout (robomimic v1.5, also what `harness demos make` writes):
+    data                 attrs: total (samples), env_args (JSON)
+    data/demo_N          attrs: num_samples, model_file (MJCF XML); optional operator
+        obs/<key>, next_obs/<key>  (T, dim)
+        actions (T, 7), rewards (T,), dones (T,), states (T, D)
+    mask/<filter>        byte strings naming demos (e.g. train / valid)
+
+Every problem with a file is one `HarnessError` line naming the file and what is wrong; the
+reader never writes. `done` is recomputed as `reward > 0` (terminal on success) because the
+public files disagree on what their `dones` mean.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from harness.errors import HarnessError
+
+COMPLETE_ATTR = "harness_complete"  # written last by our writer: a file without it is half-written
+_REQUIRED = ("actions", "rewards", "dones")
+
+
+@dataclass(frozen=True)
+class Transitions:
+    """Flat (s, a, r, s', done) arrays over all demos, float32, in demo order."""
+
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_obs: np.ndarray
+    dones: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.obs.shape[0])
+
+
+@dataclass(frozen=True)
+class Box:
+    """Per-dimension bounding box of the demonstrations' observations and actions (UBTD3)."""
+
+    obs_min: np.ndarray
+    obs_max: np.ndarray
+    act_min: np.ndarray
+    act_max: np.ndarray
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """What a learner needs from a dataset: transitions, statistics, where it was recorded."""
+
+    path: str
+    env_args: dict
+    obs_keys: tuple[str, ...]
+    transitions: Transitions
+    demo_names: tuple[str, ...]
+    demo_lengths: np.ndarray
+    demo_success: np.ndarray
+    operators: tuple[str, ...] | None = None
+    attrs: dict = field(default_factory=dict)
+
+    @property
+    def obs_mean(self) -> np.ndarray:
+        return self.transitions.obs.mean(axis=0, dtype=np.float64).astype(np.float32)
+
+    @property
+    def obs_std(self) -> np.ndarray:
+        """Std per dimension; constant dimensions get 1 so normalising never divides by ~0."""
+        std = self.transitions.obs.std(axis=0, dtype=np.float64)
+        return np.where(std < 1e-6, 1.0, std).astype(np.float32)
+
+    @property
+    def box(self) -> Box:
+        t = self.transitions
+        both = np.concatenate([t.obs, t.next_obs])
+        return Box(both.min(0), both.max(0), t.actions.min(0), t.actions.max(0))
+
+
+def demo_sort_key(name: str) -> tuple[int, str]:
+    """robomimic demos sort by the number after `demo_` (demo_10 after demo_9)."""
+    m = re.fullmatch(r"demo_(\d+)", name)
+    return (int(m.group(1)), name) if m else (1 << 62, name)
+
+
+def _open(path: Path) -> h5py.File:
+    if not path.exists():
+        raise HarnessError(f"{path}: no such file (give a robomimic HDF5 file or a dataset name such as lift-mh)")
+    if path.is_dir():
+        raise HarnessError(f"{path}: is a folder, not a robomimic HDF5 file")
+    try:
+        if not h5py.is_hdf5(path):
+            raise HarnessError(f"{path}: not an HDF5 file (robomimic datasets are HDF5)")
+        return h5py.File(path, "r")
+    except OSError as err:
+        raise HarnessError(f"{path}: cannot be opened as HDF5, truncated or corrupted ({err})") from None
+
+
+def _read(path: Path, ds: h5py.Dataset) -> np.ndarray:
+    """Read a whole dataset; checksum and decompression failures become one clear line."""
+    try:
+        return ds[()]
+    except (OSError, ValueError) as err:
+        raise HarnessError(f"{path}: {ds.name} is corrupted and cannot be read ({err})") from None
+
+
+def _check_finite(path: Path, name: str, arr: np.ndarray) -> None:
+    if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+        bad = int((~np.isfinite(arr)).sum())
+        raise HarnessError(f"{path}: {name} holds {bad} NaN/inf values; the dataset is unusable as is")
+
+
+def load_demonstrations(
+    path: str | Path,
+    obs_keys: tuple[str, ...],
+    filter_key: str | None = None,
+) -> Demonstrations:
+    """Read and validate a robomimic low-dim file; every dataset is read in full."""
+    path = Path(path)
+    with _open(path) as f:
+        if "data" not in f:
+            raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
+        data = f["data"]
+        if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
+            raise HarnessError(f"{path}: incomplete (its writer was stopped); delete it and generate it again")
+        if "env_args" not in data.attrs:
+            raise HarnessError(f"{path}: missing attribute data.env_args (robomimic env metadata)")
+        try:
+            env_args = json.loads(data.attrs["env_args"])
+        except (TypeError, ValueError):
+            raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
+        names = sorted((k for k in data if k.startswith("demo_")), key=demo_sort_key)
+        if filter_key is not None:
+            mask = f.get(f"mask/{filter_key}")
+            if mask is None:
+                have = list(f["mask"]) if "mask" in f else []
+                raise HarnessError(
+                    f"{path}: no filter key '{filter_key}' (mask/{filter_key}); available: {', '.join(have) or 'none'}"
+                )
+            wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
+            names = [n for n in names if n in wanted]
+        if not names:
+            raise HarnessError(f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})")
+
+        cols: dict[str, list[np.ndarray]] = {"obs": [], "next_obs": [], "actions": [], "rewards": []}
+        lengths, operators = [], []
+        for name in names:
+            demo = data[name]
+            for key in (*_REQUIRED, "obs", "next_obs"):
+                if key not in demo:
+                    raise HarnessError(f"{path}: data/{name} is missing '{key}'")
+            for group in ("obs", "next_obs"):
+                missing = [k for k in obs_keys if k not in demo[group]]
+                if missing:
+                    raise HarnessError(
+                        f"{path}: obs key '{missing[0]}' not in data/{name}/{group}; "
+                        f"available: {', '.join(demo[group])} (set task.obs_keys to match)"
+                    )
+            # Every dataset is read, so a flipped byte anywhere is caught (checksums where present).
+            for key in demo:
+                item = demo[key]
+                if isinstance(item, h5py.Group):
+                    for sub in item:
+                        arr = _read(path, item[sub])
+                        if sub in obs_keys:
+                            _check_finite(path, item[sub].name, arr)
+                else:
+                    arr = _read(path, item)
+                    if key in _REQUIRED:
+                        _check_finite(path, item.name, arr)
+            actions = demo["actions"][()]
+            rewards = demo["rewards"][()].astype(np.float32).reshape(-1)
+            n = actions.shape[0]
+            if n == 0:
+                continue
+            if rewards.shape[0] != n:
+                raise HarnessError(f"{path}: data/{name} has {n} actions but {rewards.shape[0]} rewards")
+            if np.abs(actions).max() > 1.0 + 1e-6:
+                raise HarnessError(
+                    f"{path}: data/{name}/actions has values outside [-1, 1] (max |a| = {np.abs(actions).max():.3g}); "
+                    "the harness expects normalised OSC actions"
+                )
+            obs = np.concatenate([demo["obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
+            nobs = np.concatenate([demo["next_obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
+            cols["obs"].append(obs.astype(np.float32))
+            cols["next_obs"].append(nobs.astype(np.float32))
+            cols["actions"].append(actions.astype(np.float32))
+            cols["rewards"].append(rewards)
+            lengths.append(n)
+            operators.append(str(demo.attrs.get("operator", "")))
+        if not lengths:
+            raise HarnessError(f"{path}: every demonstration is empty (0 samples)")
+        kept = [n for n, ln in zip(names, [data[n]["actions"].shape[0] for n in names]) if ln > 0]
+        rewards = np.concatenate(cols["rewards"])
+        transitions = Transitions(
+            obs=np.concatenate(cols["obs"]),
+            actions=np.concatenate(cols["actions"]),
+            rewards=rewards,
+            next_obs=np.concatenate(cols["next_obs"]),
+            dones=(rewards > 0).astype(np.float32),  # terminal on success, whatever the file says
+        )
+        lengths_arr = np.asarray(lengths)
+        ends = np.cumsum(lengths_arr)
+        success = np.array([rewards[e - ln : e].max() > 0 for e, ln in zip(ends, lengths_arr)])
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in data.attrs.items() if k != "env_args"}
+        return Demonstrations(
+            path=str(path),
+            env_args=env_args,
+            obs_keys=tuple(obs_keys),
+            transitions=transitions,
+            demo_names=tuple(kept),
+            demo_lengths=lengths_arr,
+            demo_success=success,
+            operators=tuple(operators) if any(operators) else None,
+            attrs=attrs,
+        )
+
+
+def read_obs_keys(path: str | Path) -> list[str]:
+    """The obs keys of a file's first demo (for `demos info` and error messages)."""
+    path = Path(path)
+    with _open(path) as f:
+        names = sorted((k for k in f.get("data", {}) if k.startswith("demo_")), key=demo_sort_key)
+        if not names or "obs" not in f["data"][names[0]]:
+            return []
+        return list(f["data"][names[0]]["obs"])
+
+
+@dataclass
+class Episode:
+    """One demonstration as the writer takes it."""
+
+    obs: dict[str, np.ndarray]
+    next_obs: dict[str, np.ndarray]
+    actions: np.ndarray
+    rewards: np.ndarray
+    dones: np.ndarray
+    states: np.ndarray
+    model_file: str
+    attrs: dict = field(default_factory=dict)
+
+
+def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, attrs: dict | None = None) -> Path:
+    """Write a robomimic-format file atomically: `<name>.tmp`, checksums, completion flag last,
+    fsync, rename. A killed writer leaves only a `.tmp` that no reader picks up."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    opts = {"fletcher32": True, "compression": "lzf", "shuffle": True}
+    with h5py.File(tmp, "w") as f:
+        data = f.create_group("data")
+        data.attrs["env_args"] = json.dumps(env_args)
+        for k, v in (attrs or {}).items():
+            data.attrs[k] = v
+        total = 0
+        for i, ep in enumerate(episodes):
+            g = data.create_group(f"demo_{i}")
+            n = int(ep.actions.shape[0])
+            g.attrs["num_samples"] = n
+            g.attrs["model_file"] = ep.model_file
+            for k, v in ep.attrs.items():
+                g.attrs[k] = v
+            for group, obs in (("obs", ep.obs), ("next_obs", ep.next_obs)):
+                og = g.create_group(group)
+                for k, v in obs.items():
+                    og.create_dataset(k, data=np.asarray(v), **opts)
+            g.create_dataset("actions", data=np.asarray(ep.actions, dtype=np.float64), **opts)
+            g.create_dataset("rewards", data=np.asarray(ep.rewards, dtype=np.float64), **opts)
+            g.create_dataset("dones", data=np.asarray(ep.dones, dtype=np.int64), **opts)
+            g.create_dataset("states", data=np.asarray(ep.states, dtype=np.float64), **opts)
+            total += n
+        data.attrs["total"] = total
+        data.attrs[COMPLETE_ATTR] = True
+        f.flush()
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def summarize(demos: Demonstrations) -> dict:
+    """The figures `harness demos info` prints."""
+    t = demos.transitions
+    box = demos.box
+    summary = {
+        "file": demos.path,
+        "env": demos.env_args.get("env_name"),
+        "env_version": demos.env_args.get("env_version"),
+        "demos": len(demos.demo_lengths),
+        "samples": len(t),
+        "success_rate": float(demos.demo_success.mean()),
+        "mean_length": float(demos.demo_lengths.mean()),
+        "obs_keys": list(demos.obs_keys),
+        "obs_dim": int(t.obs.shape[1]),
+        "act_dim": int(t.actions.shape[1]),
+        "obs_box_width": [float(x) for x in box.obs_max - box.obs_min],
+        "act_min": [float(x) for x in box.act_min],
+        "act_max": [float(x) for x in box.act_max],
+    }
+    if demos.operators:
+        ops, counts = np.unique(np.asarray(demos.operators), return_counts=True)
+        summary["operators"] = {str(o): int(c) for o, c in zip(ops, counts)}
+    return summary
+
+
+def dataset_info_cli(args) -> int:
+    from harness.demos import resolve_dataset
+    from harness.tasks import DEFAULT_OBS_KEYS
+
+    path = resolve_dataset(args.file, generate=False)
+    keys = [k for k in DEFAULT_OBS_KEYS if k in read_obs_keys(path)] or read_obs_keys(path)
+    s = summarize(load_demonstrations(path, tuple(keys), args.filter_key))
+    print(f"file          {s['file']}")
+    print(f"env           {s['env']} (robosuite {s['env_version']})")
+    print(f"demos         {s['demos']}   samples {s['samples']}   mean length {s['mean_length']:.1f}")
+    print(f"success rate  {s['success_rate']:.1%}")
+    print(f"obs keys      {', '.join(s['obs_keys'])} ({s['obs_dim']} dims; file has: {', '.join(read_obs_keys(path))})")
+    if "operators" in s:
+        print("operators     " + ", ".join(f"{k}: {v}" for k, v in s["operators"].items()))
+    w = np.asarray(s["obs_box_width"])
+    print(f"obs box       width per dim: min {w.min():.3g}, median {np.median(w):.3g}, max {w.max():.3g}")
+    print("action box    " + "  ".join(f"[{lo:+.2f},{hi:+.2f}]" for lo, hi in zip(s["act_min"], s["act_max"])))
+    return 0

@@ -1,0 +1,349 @@
+"""Scripted demonstrators that write robomimic-format datasets, and the dataset cache.
+
+The public robomimic files cannot be downloaded here, so `harness demos make` builds their
+local counterparts with scripted pick(-and-place) controllers acting through robosuite's
+OSC_POSE interface (delta position in the world frame, gripper -1 open / +1 close):
+
+- `ph`: one proficient operator; every kept demo succeeds.
+- `mh`: 6 operators, 2 each of `worse`, `okay`, `better`, with human traits (reaction delay,
+  action smoothing, pauses, overshoot and corrections, per-operator speed); every kept demo
+  succeeds; the operator id is stored per demo.
+- `mg`: "policy checkpoints" of increasing skill (action noise and aiming errors shrink with the
+  checkpoint index), fixed 150-step rollouts, failures kept, like the public SAC rollouts.
+
+Same name, size and seed give the same data. Failed ph/mh attempts are discarded and counted
+(`attempts` attribute).
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import fcntl
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.datasets import Episode, write_dataset
+from harness.errors import HarnessError
+from harness.tasks import TaskConfig, default_env_args, make_task
+
+GENERATOR_VERSION = 1
+# Public sizes: demos per dataset (mg: checkpoints x rollouts).
+DEFAULT_SIZES = {"ph": 200, "mh": 300, "mg_lift": 1500, "mg_can": 3900}
+MG_CHECKPOINTS = {"lift": 5, "can": 13}
+MG_LENGTH = 150
+DEMO_HORIZON = 400  # a ph/mh attempt still unfinished here is discarded
+
+
+@dataclass(frozen=True)
+class Style:
+    """How an operator (or checkpoint) moves: the knobs behind ph, mh and mg."""
+
+    name: str
+    speed: float = 1.0  # max |action| on position dims
+    gain: float = 8.0  # proportional gain (action units per 5 cm of error)
+    delay: int = 0  # reaction delay: acts on the observation this many steps old
+    smoothing: float = 0.0  # action EMA coefficient (0 = none)
+    pause_prob: float = 0.0  # chance per step of starting a pause
+    pause_len: tuple[int, int] = (0, 0)
+    aim_error: float = 0.0  # std (m) of the first aim at the object; corrected when close
+    noise: float = 0.0  # std of Gaussian action noise
+    grasp_error: float = 0.0  # std (m) of a lasting grasp offset (mg: a policy's misjudgement)
+    tail: tuple[int, int] = (2, 6)  # success steps recorded before a ph/mh demo ends
+
+
+PROFICIENT = Style("proficient", speed=1.0, gain=10.0)
+OPERATORS = [
+    Style("worse_1", speed=0.45, gain=5.0, delay=4, smoothing=0.7, pause_prob=0.03, pause_len=(5, 20), aim_error=0.03, noise=0.08),
+    Style("worse_2", speed=0.5, gain=6.0, delay=3, smoothing=0.6, pause_prob=0.025, pause_len=(5, 15), aim_error=0.035, noise=0.1),
+    Style("okay_1", speed=0.65, gain=7.0, delay=2, smoothing=0.5, pause_prob=0.015, pause_len=(3, 10), aim_error=0.02, noise=0.05),
+    Style("okay_2", speed=0.7, gain=7.0, delay=2, smoothing=0.4, pause_prob=0.012, pause_len=(3, 10), aim_error=0.02, noise=0.05),
+    Style("better_1", speed=0.85, gain=9.0, delay=1, smoothing=0.3, pause_prob=0.005, pause_len=(2, 6), aim_error=0.01, noise=0.03),
+    Style("better_2", speed=0.9, gain=9.0, delay=1, smoothing=0.25, pause_prob=0.005, pause_len=(2, 6), aim_error=0.01, noise=0.03),
+]
+
+
+def checkpoint_style(index: int, count: int) -> Style:
+    """Checkpoint `index` of `count`: skill grows from poor to good, as along a SAC run."""
+    skill = (index + 1) / count
+    return Style(
+        f"checkpoint_{index}",
+        speed=0.6 + 0.4 * skill,
+        gain=6.0 + 4.0 * skill,
+        noise=0.05 + 0.9 * (1.0 - skill) ** 2,
+        grasp_error=0.05 * (1.0 - skill),
+        aim_error=0.02 * (1.0 - skill),
+    )
+
+
+class ScriptedPicker:
+    """Waypoint controller: approach above, descend, grasp, lift (and for `can`: carry, lower,
+    release, retreat). A failed grasp is noticed and retried, as a person would."""
+
+    def __init__(self, task, style: Style, rng: np.random.Generator):
+        self.task = task
+        self.env = task.env
+        self.style = style
+        self.rng = rng
+        self.is_can = task.env_name == "PickPlaceCan"
+        self.history: collections.deque = collections.deque(maxlen=style.delay + 1)
+        self.phase = "approach"
+        self.phase_t = 0
+        self.prev = np.zeros(7)
+        self.pause_left = 0
+        self.aim = rng.normal(0.0, style.aim_error, 2) if style.aim_error else np.zeros(2)
+        self.grasp_offset = rng.normal(0.0, style.grasp_error, 2) if style.grasp_error else np.zeros(2)
+        if self.is_can:
+            bin_id = self.env.object_to_id["can"]
+            self.goal = np.array(self.env.target_bin_placements[bin_id], dtype=np.float64)
+
+    def _sense(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.task._last_obs_dict
+        obj_key = "Can_pos" if self.is_can else "cube_pos"
+        self.history.append((np.array(d["robot0_eef_pos"]), np.array(d[obj_key])))
+        return self.history[0]  # the oldest = delayed perception
+
+    def _goto(self, eef: np.ndarray, target: np.ndarray) -> np.ndarray:
+        s = self.style
+        return np.clip(s.gain * (target - eef) / 0.05, -s.speed, s.speed)
+
+    def _next_phase(self, name: str) -> None:
+        self.phase, self.phase_t = name, 0
+
+    def act(self) -> np.ndarray:
+        eef, obj = self._sense()
+        s = self.style
+        self.phase_t += 1
+        grip = -1.0
+        target = eef
+        above = 0.10 if self.is_can else 0.06
+        if self.phase == "approach":
+            target = obj + np.r_[self.aim + self.grasp_offset, above]
+            if np.linalg.norm(target - eef) < 0.015:
+                if np.linalg.norm(self.aim) > 0:  # the overshoot/misaim is seen and corrected
+                    self.aim = np.zeros(2)
+                else:
+                    self._next_phase("descend")
+        elif self.phase == "descend":
+            target = obj + np.r_[self.grasp_offset, 0.0 if not self.is_can else 0.01]
+            if abs(target[2] - eef[2]) < 0.008 or self.phase_t > 60:
+                self._next_phase("grasp")
+        elif self.phase == "grasp":
+            target, grip = eef, 1.0
+            if self.phase_t >= 10:
+                self._next_phase("lift")
+        elif self.phase == "lift":
+            grip = 1.0
+            lift_z = 1.02 if self.is_can else obj[2] + 0.2
+            target = np.r_[eef[:2], lift_z]
+            if np.linalg.norm(obj - eef) > 0.05:  # dropped or missed: open and try again
+                self._next_phase("retry")
+            elif self.is_can and eef[2] > 0.98:
+                self._next_phase("carry")
+        elif self.phase == "carry":
+            grip = 1.0
+            target = np.r_[self.goal[:2], 1.02]
+            if np.linalg.norm(obj - eef) > 0.05:
+                self._next_phase("retry")
+            elif np.linalg.norm(target[:2] - eef[:2]) < 0.02:
+                self._next_phase("lower")
+        elif self.phase == "lower":
+            grip = 1.0
+            target = np.r_[self.goal[:2], 0.92]
+            if abs(target[2] - eef[2]) < 0.015 or self.phase_t > 40:
+                self._next_phase("release")
+        elif self.phase == "release":
+            target, grip = eef, -1.0
+            if self.phase_t >= 8:
+                self._next_phase("retreat")
+        elif self.phase == "retreat":
+            target = np.r_[eef[:2], 1.1]
+        elif self.phase == "retry":
+            target = np.r_[eef[:2], eef[2] + 0.03]
+            if self.phase_t >= 8:
+                self.grasp_offset *= 0.5
+                self._next_phase("approach")
+
+        pos = self._goto(eef, target)
+        if self.pause_left > 0:
+            self.pause_left -= 1
+            pos = np.zeros(3)
+        elif s.pause_prob and self.rng.random() < s.pause_prob:
+            self.pause_left = int(self.rng.integers(s.pause_len[0], s.pause_len[1] + 1))
+        action = np.r_[pos, 0.0, 0.0, 0.0, grip]
+        if s.smoothing:
+            action[:6] = s.smoothing * self.prev[:6] + (1.0 - s.smoothing) * action[:6]
+        if s.noise:
+            action[:6] += self.rng.normal(0.0, s.noise, 6)
+        action = np.clip(action, -1.0, 1.0)
+        self.prev = action
+        return action
+
+
+def rollout(task, style: Style, rng: np.random.Generator, max_steps: int, fixed_length: bool) -> tuple[Episode, bool]:
+    """One episode from the current reset state: (episode, succeeded)."""
+    keys = task._robosuite_keys
+    names = task.obs_keys
+    picker = ScriptedPicker(task, style, rng)
+    obs_rows, next_rows, actions, rewards, states = [], [], [], [], []
+    tail = int(rng.integers(style.tail[0], style.tail[1] + 1))
+    success_steps = 0
+    ever = False
+    current = [np.array(task._last_obs_dict[k], dtype=np.float64) for k in keys]
+    for _ in range(max_steps):
+        states.append(task.sim_state())
+        a = picker.act()
+        _, reward, _, _, info = task.step(a)
+        task.observe_state()  # observations consistent with the recorded states
+        nxt = [np.array(task._last_obs_dict[k], dtype=np.float64) for k in keys]
+        obs_rows.append(current)
+        next_rows.append(nxt)
+        actions.append(a)
+        rewards.append(reward)
+        current = nxt
+        success_steps = info["success_steps"]
+        ever = ever or info["success"]
+        if not fixed_length and success_steps >= tail:
+            break
+    rewards_arr = np.asarray(rewards)
+    ep = Episode(
+        obs={n: np.stack([r[i] for r in obs_rows]) for i, n in enumerate(names)},
+        next_obs={n: np.stack([r[i] for r in next_rows]) for i, n in enumerate(names)},
+        actions=np.stack(actions),
+        rewards=rewards_arr,
+        dones=(rewards_arr > 0).astype(np.int64),
+        states=np.stack(states),
+        model_file=task.model_xml(),
+        attrs={"operator": style.name},
+    )
+    return ep, (success_steps >= tail) if not fixed_length else ever
+
+
+DATASET_NAMES = ("lift-ph", "lift-mh", "lift-mg", "can-ph", "can-mh", "can-mg")
+
+
+def _parse(name: str) -> tuple[str, str]:
+    if name not in DATASET_NAMES:
+        from harness.config import nearest
+
+        raise HarnessError(f"unknown dataset '{name}'{nearest(name, DATASET_NAMES)}; generated datasets: {', '.join(DATASET_NAMES)}")
+    task, kind = name.split("-")
+    return task, kind
+
+
+def default_size(name: str) -> int:
+    task, kind = _parse(name)
+    return DEFAULT_SIZES[f"mg_{task}"] if kind == "mg" else DEFAULT_SIZES[kind]
+
+
+def generate(name: str, demos: int | None, seed: int, progress=None) -> tuple[list[Episode], dict, dict]:
+    """Episodes, env_args and file attributes for a generated dataset."""
+    task_name, kind = _parse(name)
+    n = default_size(name) if demos is None else demos
+    if n < 1:
+        raise HarnessError(f"--demos must be at least 1, got {n}")
+    env_args = default_env_args("Lift" if task_name == "lift" else "PickPlaceCan")
+    task = make_task(TaskConfig(name=task_name, horizon=10_000, hold_steps=10_000), env_args)
+    rng = np.random.default_rng([GENERATOR_VERSION, seed])
+    task.reset(seed=int(rng.integers(2**31)))
+    episodes: list[Episode] = []
+    attempts = 0
+    t0 = time.perf_counter()
+    steps = 0
+    try:
+        for i in range(n):
+            if kind == "ph":
+                style = PROFICIENT
+            elif kind == "mh":
+                style = OPERATORS[i * len(OPERATORS) // n]
+            else:
+                count = MG_CHECKPOINTS[task_name]
+                style = checkpoint_style(i * count // n, count)
+            while True:
+                attempts += 1
+                if attempts > 20 * n + 20:
+                    raise HarnessError(f"{name}: the {style.name} demonstrator keeps failing ({len(episodes)} of {n} after {attempts} attempts)")
+                if episodes or attempts > 1:
+                    task.reset()
+                ep, ok = rollout(task, style, rng, MG_LENGTH if kind == "mg" else DEMO_HORIZON, fixed_length=kind == "mg")
+                steps += len(ep.actions)
+                if ok or kind == "mg":
+                    episodes.append(ep)
+                    break
+            if progress is not None:
+                progress(i + 1, n, steps, time.perf_counter() - t0)
+    finally:
+        task.close()
+    attrs = {
+        "harness_generator": name,
+        "harness_generator_version": GENERATOR_VERSION,
+        "harness_seed": seed,
+        "attempts": attempts,
+        "steps_per_second": steps / max(time.perf_counter() - t0, 1e-9),
+    }
+    return episodes, env_args, attrs
+
+
+def cache_dir() -> Path:
+    """Generated datasets live here: $HARNESS_CACHE, else ~/.cache/o2o-harness."""
+    root = os.environ.get("HARNESS_CACHE") or os.path.join(os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "o2o-harness")
+    return Path(root) / "datasets"
+
+
+def cache_path(name: str, demos: int | None, seed: int) -> Path:
+    n = default_size(name) if demos is None else demos
+    return cache_dir() / f"{name}-v{GENERATOR_VERSION}-n{n}-s{seed}.hdf5"
+
+
+@contextlib.contextmanager
+def _file_lock(path: Path):
+    """An flock beside `path`: released by the kernel if its holder dies."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def make_dataset(name: str, demos: int | None = None, seed: int = 0, out: str | Path | None = None, progress=None) -> Path:
+    """Generate `name` into `out` (default the cache) once; concurrent callers wait and reuse it."""
+    path = Path(out) if out is not None else cache_path(name, demos, seed)
+    _parse(name)
+    with _file_lock(path):
+        if path.exists() and out is None:
+            return path
+        episodes, env_args, attrs = generate(name, demos, seed, progress)
+        return write_dataset(path, episodes, env_args, attrs)
+
+
+def resolve_dataset(spec: str, demos: int | None = None, seed: int = 0, generate: bool = True) -> Path:
+    """A dataset named in a config: a generated name (made on first use) or a robomimic file."""
+    if spec in DATASET_NAMES:
+        path = cache_path(spec, demos, seed)
+        if generate:
+            return make_dataset(spec, demos, seed)
+        if not path.exists():
+            raise HarnessError(f"dataset '{spec}' has not been generated yet: run `harness demos make {spec}`")
+        return path
+    path = Path(spec).expanduser()
+    if path.suffix not in (".hdf5", ".h5") and not path.exists():
+        _parse(spec)  # a mistyped generated name gets the nearest-name hint
+    return path
+
+
+def make_dataset_cli(args) -> int:
+    import sys
+
+    def progress(done, total, steps, elapsed):
+        if done == total or done % max(1, total // 20) == 0:
+            print(f"  {done}/{total} demos, {steps} steps, {steps / max(elapsed, 1e-9):.0f} steps/s", file=sys.stderr, flush=True)
+
+    path = make_dataset(args.name, args.demos, args.seed, args.out, progress)
+    print(path)
+    return 0
