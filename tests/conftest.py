@@ -27,3 +27,39 @@ def can_task():
     task = make_task(TaskConfig(name="can"))
     yield task
     task.close()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def dataset_cache(tmp_path_factory):
+    """Generated datasets go to a per-session cache, never the user's."""
+    path = tmp_path_factory.mktemp("harness-cache")
+    os.environ["HARNESS_CACHE"] = str(path)
+    return path
+
+
+TINY = """
+algorithm: {algorithm}
+dataset: {dataset}
+dataset_demos: 3
+seed: {seed}
+task: {{horizon: 40, hold_steps: 5}}
+learner: {{hidden: [32, 32]}}
+budget: {{pretrain_steps: 200, env_steps: 200}}
+eval_every: 2
+eval_episodes: 2
+log_every: 50
+checkpoint_every: 1
+pretrain_checkpoint_every: 100
+"""
+
+
+@pytest.fixture
+def tiny_config(tmp_path):
+    """Write a tiny training config (a few seconds of lift) and return its path."""
+
+    def make(algorithm="ubtd3", dataset="lift-ph", seed=0, extra=""):
+        path = tmp_path / f"{algorithm}-{seed}.yaml"
+        path.write_text(TINY.format(algorithm=algorithm, dataset=dataset, seed=seed) + extra)
+        return path
+
+    return make

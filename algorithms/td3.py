@@ -1,0 +1,363 @@
+"""TD3, BTD3, UBTD3 and TD3+BC: one learner, four presets (read top to bottom).
+
+TD3 (Fujimoto et al. 2018, Spinning Up's version): clipped double Q, target policy smoothing,
+delayed policy updates, Polyak-averaged targets. The thesis' contribution is a few tagged lines:
+
+- `# BTD3:`  clip the TD target to [0, 1], the range true Q-values have under a sparse
+             0/1 reward that is terminal on success (thesis, Theorem 5-1.3).
+- `# UBTD3:` add a loss on random (s^, a^) drawn uniformly from the demonstrations' bounding
+             box (scaled by k_state, k_action about its centre), target clip(min_i Q'_i(s^, a^), 0, 1):
+             a deliberate underestimation outside the data (thesis, section 5-2).
+- `# TD3+BC:` the behaviour-cloning baseline (Fujimoto & Gu 2021) the thesis contrasts with.
+
+The maths live in pure functions (`td_target`, `random_pair_target`, `critic_loss`,
+`actor_loss`, `sample_box`) tested on hand-computed numbers; `TD3` wires them together.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, fields, replace
+from typing import Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+from algorithms.agent import Batch
+
+
+@dataclass(frozen=True)
+class TD3Config:
+    """Learner settings; defaults are Spinning Up's TD3, on which the thesis built."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden layer widths of actor and critics (ReLU)."""
+    pi_lr: float = 1e-3
+    """Actor learning rate (Adam)."""
+    q_lr: float = 1e-3
+    """Critic learning rate (Adam)."""
+    batch_size: int = 100
+    """Transitions per gradient step."""
+    gamma: float = 0.99
+    """Discount factor."""
+    polyak: float = 0.995
+    """Target networks: theta' <- polyak * theta' + (1 - polyak) * theta."""
+    act_noise: float = 0.1
+    """Std of Gaussian exploration noise on actions (online episodes)."""
+    target_noise: float = 0.2
+    """Std of target policy smoothing noise."""
+    noise_clip: float = 0.5
+    """Target policy smoothing noise is clipped to [-noise_clip, noise_clip]."""
+    policy_delay: int = 2
+    """Actor and target updates happen every `policy_delay` critic updates."""
+    target_bounds: tuple[float, float] | None = None
+    """BTD3: clip TD targets to [low, high]; the thesis uses (0, 1). None = no clipping."""
+    random_pairs: bool = False
+    """UBTD3: add the random-pair underestimation loss on every critic update."""
+    n_random: int = 0
+    """UBTD3: random pairs per update; 0 means batch_size (the thesis' N)."""
+    random_weight: float = 1.0
+    """UBTD3: weight of the random-pair loss term."""
+    k_state: float = 1.0
+    """UBTD3: bounding-box scale for states about the box centre (K_bbm,s)."""
+    k_action: float = 1.0
+    """UBTD3: bounding-box scale for actions about the box centre (K_bbm,a)."""
+    box_from: Literal["demos", "replay"] = "demos"
+    """Where the box comes from: the demonstrations (thesis) or the whole replay buffer."""
+    bc_alpha: float | None = None
+    """TD3+BC: actor loss -lambda * Q + (pi(s) - a)^2 with lambda = alpha / mean|Q|; None = off."""
+    diag_pairs: int = 1000
+    """Random box pairs used for the random-pair Q diagnostics (all algorithms)."""
+
+    def __post_init__(self) -> None:
+        if self.batch_size < 1 or self.policy_delay < 1:
+            raise ValueError("batch_size and policy_delay must be >= 1")
+        if not 0.0 <= self.polyak <= 1.0 or not 0.0 <= self.gamma < 1.0:
+            raise ValueError("need 0 <= polyak <= 1 and 0 <= gamma < 1")
+        if self.target_bounds is not None and (len(self.target_bounds) != 2 or self.target_bounds[0] > self.target_bounds[1]):
+            raise ValueError(f"target_bounds must be [low, high] with low <= high, got {self.target_bounds}")
+        if self.k_state <= 0 or self.k_action <= 0:
+            raise ValueError("k_state and k_action must be > 0")
+
+
+# A paper's change is a small config delta.
+PRESETS: dict[str, dict] = {
+    "td3": {},
+    "btd3": {"target_bounds": (0.0, 1.0)},
+    "ubtd3": {"target_bounds": (0.0, 1.0), "random_pairs": True},
+    "td3bc": {"bc_alpha": 2.5},
+}
+
+
+def preset(name: str, **overrides) -> TD3Config:
+    return replace(TD3Config(**PRESETS[name]), **overrides)
+
+
+# ---------------------------------------------------------------------------------------------
+# The maths, as pure functions.
+# ---------------------------------------------------------------------------------------------
+def td_target(rew, done, q1_targ, q2_targ, gamma: float, bounds=None):
+    """(y, y before clipping): y = r + gamma * (1 - d) * min_i Q'_i(s', a~)."""
+    backup = rew + gamma * (1.0 - done) * torch.min(q1_targ, q2_targ)
+    if bounds is None:
+        return backup, backup
+    return backup.clamp(bounds[0], bounds[1]), backup  # BTD3: y <- min(max(y, 0), 1)
+
+
+def random_pair_target(q1_targ, q2_targ, bounds=None):
+    """UBTD3: y^ = clip(min_i Q'_i(s^, a^), 0, 1); no reward, no bootstrap: pulls values down."""
+    y_hat = torch.min(q1_targ, q2_targ)
+    return y_hat if bounds is None else y_hat.clamp(bounds[0], bounds[1])
+
+
+def critic_loss(q, y, q_hat=None, y_hat=None, weight: float = 1.0):
+    """Sum over critics i of MSE(y, Q_i(s, a)) [+ weight * MSE(y^, Q_i(s^, a^))]; q is (2, N)."""
+    loss = ((q - y) ** 2).mean(dim=-1).sum()
+    if q_hat is not None:
+        loss = loss + weight * ((q_hat - y_hat) ** 2).mean(dim=-1).sum()  # UBTD3
+    return loss
+
+
+def actor_loss(q_pi, pi=None, act=None, bc_alpha: float | None = None):
+    """-mean Q_1(s, pi(s)); TD3+BC: -lambda * mean Q + mean (pi(s) - a)^2, lambda = alpha / mean|Q|."""
+    if bc_alpha is None:
+        return -q_pi.mean()
+    lmbda = bc_alpha / q_pi.abs().mean().detach()  # TD3+BC
+    return -lmbda * q_pi.mean() + ((pi - act) ** 2).mean()
+
+
+def sample_box(low, high, k: float, n: int, generator=None):
+    """x^ ~ U([-0.5, 0.5]) * k * (high - low) + (high + low) / 2, independently per dimension."""
+    u = torch.rand(n, low.shape[-1], generator=generator, device=low.device, dtype=low.dtype) - 0.5
+    return u * (k * (high - low)) + (high + low) / 2
+
+
+def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], polyak: float) -> None:
+    """theta' <- polyak * theta' + (1 - polyak) * theta, in place, all tensors at once."""
+    torch._foreach_lerp_(targets, sources, 1.0 - polyak)
+
+
+# ---------------------------------------------------------------------------------------------
+# Networks.
+# ---------------------------------------------------------------------------------------------
+def mlp(sizes: list[int], out_act: nn.Module | None = None) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for i in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2:
+            layers.append(nn.ReLU())
+    if out_act is not None:
+        layers.append(out_act)
+    return nn.Sequential(*layers)
+
+
+class TwinCritic(nn.Module):
+    """Both critics in one module: weights stacked as (2, in, out) so one batched matmul serves
+    both (about 1.2-1.4x faster than two modules on CPU, same numbers to fp32 round-off)."""
+
+    def __init__(self, in_dim: int, hidden: tuple[int, ...], n: int = 2):
+        super().__init__()
+        sizes = [in_dim, *hidden, 1]
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
+            bound = fan_in**-0.5  # nn.Linear's default init, per critic
+            self.weights.append(nn.Parameter(torch.empty(n, fan_in, fan_out).uniform_(-bound, bound)))
+            self.biases.append(nn.Parameter(torch.empty(n, 1, fan_out).uniform_(-bound, bound)))
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """Q_i(s, a) for both critics: shape (2, N)."""
+        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.weights[0].shape[0], -1, -1)
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = torch.baddbmm(b, x, w)
+            if i < last:
+                x = torch.relu(x)
+        return x.squeeze(-1)
+
+    def q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """Q_1(s, a) with the critic's weights detached: the actor's gradient reaches only `act`."""
+        x = torch.cat([obs, act], dim=-1)
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = torch.addmm(b[0].detach(), x, w[0].detach())
+            if i < last:
+                x = torch.relu(x)
+        return x.squeeze(-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# The learner.
+# ---------------------------------------------------------------------------------------------
+class TD3:
+    """TD3 and its presets behind the harness' Agent interface (act, update, state_dict)."""
+
+    def __init__(
+        self,
+        config: TD3Config,
+        obs_dim: int,
+        act_dim: int,
+        obs_mean: np.ndarray | None = None,
+        obs_std: np.ndarray | None = None,
+        box: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+        seed: int = 0,
+        device: str = "cpu",
+    ):
+        self.cfg = config
+        self.device = torch.device(device)
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        torch.manual_seed(seed)
+        self.actor = mlp([obs_dim, *config.hidden, act_dim], nn.Tanh()).to(self.device)
+        self.critic = TwinCritic(obs_dim + act_dim, config.hidden).to(self.device)
+        self.actor_targ = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic_targ = copy.deepcopy(self.critic).requires_grad_(False)
+        fused = {"fused": True}
+        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, **fused)
+        self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, **fused)
+        self._online = list(self.actor.parameters()) + list(self.critic.parameters())
+        self._targets = list(self.actor_targ.parameters()) + list(self.critic_targ.parameters())
+        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
+        self.obs_mean = t(np.zeros(obs_dim) if obs_mean is None else obs_mean)
+        self.obs_std = t(np.ones(obs_dim) if obs_std is None else obs_std)
+        self.set_box(*(box if box is not None else (-np.ones(obs_dim), np.ones(obs_dim), -np.ones(act_dim), np.ones(act_dim))))
+        self.updates = 0
+        self.np_rng = np.random.default_rng([seed, 1])  # exploration noise
+        self.gen = torch.Generator(device=self.device).manual_seed(seed + 2)  # target noise, UBTD3 pairs
+        self.diag_gen = torch.Generator(device=self.device).manual_seed(seed + 3)  # diagnostics only
+        self._last_pi_loss = torch.zeros((), device=self.device)
+        self._n_random = config.n_random or config.batch_size
+
+    # -- helpers ------------------------------------------------------------------------------
+    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
+        return (obs - self.obs_mean) / self.obs_std
+
+    def set_box(self, obs_min, obs_max, act_min, act_max) -> None:
+        """The demonstration box, given in raw observation space, kept in the normalised space the
+        critic sees (normalisation is affine and increasing per dimension, so min/max map over)."""
+        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
+        self.box_obs = (self.normalize(t(obs_min)), self.normalize(t(obs_max)))
+        self.box_act = (t(act_min), t(act_max))
+
+    def _random_pairs(self, n: int, generator) -> tuple[torch.Tensor, torch.Tensor]:
+        s_hat = sample_box(*self.box_obs, self.cfg.k_state, n, generator)
+        a_hat = sample_box(*self.box_act, self.cfg.k_action, n, generator)
+        return s_hat, a_hat
+
+    # -- interface ----------------------------------------------------------------------------
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        o = self.normalize(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0))
+        a = self.actor(o)[0].cpu().numpy().astype(np.float64)
+        if explore:
+            a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
+        return np.clip(a, -1.0, 1.0)
+
+    @torch.no_grad()
+    def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
+        o = self.normalize(torch.as_tensor(obs, dtype=torch.float32, device=self.device))
+        a = torch.as_tensor(act, dtype=torch.float32, device=self.device)
+        return self.critic.q1(o, a).cpu().numpy()
+
+    def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
+        cfg = self.cfg
+        obs, next_obs = self.normalize(batch.obs), self.normalize(batch.next_obs)
+        n = obs.shape[0]
+        with torch.no_grad():
+            eps = (torch.randn(batch.act.shape, generator=self.gen, device=self.device) * cfg.target_noise).clamp(
+                -cfg.noise_clip, cfg.noise_clip
+            )
+            a_tilde = (self.actor_targ(next_obs) + eps).clamp(-1.0, 1.0)
+            if cfg.random_pairs:  # UBTD3: random pairs share the target critics' forward pass
+                s_hat, a_hat = self._random_pairs(self._n_random, self.gen)
+                q_targ = self.critic_targ(torch.cat([next_obs, s_hat]), torch.cat([a_tilde, a_hat]))
+                q_targ, q_hat_targ = q_targ[:, :n], q_targ[:, n:]
+                y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)  # UBTD3
+            else:
+                q_targ = self.critic_targ(next_obs, a_tilde)
+            y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, cfg.target_bounds)
+
+        if cfg.random_pairs:
+            q_all = self.critic(torch.cat([obs, s_hat]), torch.cat([batch.act, a_hat]))
+            q, q_hat = q_all[:, :n], q_all[:, n:]
+            loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)  # UBTD3
+        else:
+            q = self.critic(obs, batch.act)
+            loss_q = critic_loss(q, y)
+        self.q_opt.zero_grad(set_to_none=True)
+        loss_q.backward()
+        self.q_opt.step()
+        self.updates += 1
+
+        if self.updates % cfg.policy_delay == 0:
+            pi = self.actor(obs)
+            loss_pi = actor_loss(self.critic.q1(obs, pi), pi, batch.act, cfg.bc_alpha)
+            self.pi_opt.zero_grad(set_to_none=True)
+            loss_pi.backward()
+            self.pi_opt.step()
+            polyak_update(self._targets, self._online, cfg.polyak)
+            self._last_pi_loss = loss_pi.detach()
+
+        if not want_metrics:
+            return None
+        q = q.detach()
+        metrics = {
+            "critic_loss": loss_q.detach(),
+            "actor_loss": self._last_pi_loss,
+            "target_min": y_raw.min(),
+            "target_max": y_raw.max(),
+            "target_clip_frac": (y != y_raw).float().mean(),
+        }
+        for i in range(q.shape[0]):
+            metrics[f"q{i + 1}_min"], metrics[f"q{i + 1}_max"], metrics[f"q{i + 1}_mean"] = q[i].min(), q[i].max(), q[i].mean()
+        if cfg.random_pairs:
+            metrics["random_loss"] = ((q_hat.detach() - y_hat) ** 2).mean(dim=-1).sum()
+        return metrics
+
+    @torch.no_grad()
+    def diagnostics(self) -> dict[str, torch.Tensor]:
+        """Q on fresh random box pairs, for every algorithm (thesis Fig. 7-3); its own RNG, so
+        measuring never changes training."""
+        s_hat, a_hat = self._random_pairs(self.cfg.diag_pairs, self.diag_gen)
+        q = self.critic(s_hat, a_hat)
+        out = {}
+        for i in range(q.shape[0]):
+            out[f"rand_q{i + 1}_min"], out[f"rand_q{i + 1}_max"], out[f"rand_q{i + 1}_mean"] = q[i].min(), q[i].max(), q[i].mean()
+        return out
+
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "actor_targ": self.actor_targ.state_dict(),
+            "critic_targ": self.critic_targ.state_dict(),
+            "pi_opt": self.pi_opt.state_dict(),
+            "q_opt": self.q_opt.state_dict(),
+            "obs_mean": self.obs_mean.cpu(),
+            "obs_std": self.obs_std.cpu(),
+            "box": [x.cpu() for x in (*self.box_obs, *self.box_act)],
+            "updates": self.updates,
+            "last_pi_loss": self._last_pi_loss.cpu(),
+            "np_rng": self.np_rng.bit_generator.state,
+            "gen": self.gen.get_state(),
+            "diag_gen": self.diag_gen.get_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in ("actor", "critic", "actor_targ", "critic_targ"):
+            getattr(self, name).load_state_dict(state[name])
+        for name in ("pi_opt", "q_opt"):  # an optimiser keeps the given tensors: copy, never share
+            getattr(self, name).load_state_dict(copy.deepcopy(state[name]))
+        d = self.device
+        self.obs_mean, self.obs_std = state["obs_mean"].to(d), state["obs_std"].to(d)
+        b = [x.to(d) for x in state["box"]]
+        self.box_obs, self.box_act = (b[0], b[1]), (b[2], b[3])
+        self.updates = int(state["updates"])
+        self._last_pi_loss = state["last_pi_loss"].to(d)
+        self.np_rng.bit_generator.state = state["np_rng"]
+        self.gen.set_state(state["gen"])
+        self.diag_gen.set_state(state["diag_gen"])
+
+
+def config_fields() -> list[str]:
+    return [f.name for f in fields(TD3Config)]

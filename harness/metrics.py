@@ -1,0 +1,94 @@
+"""Metric names and their meaning (the one place they are documented), and the crash-safe
+writer. The run folder's `metrics.csv` is tidy: one row per (step, metric), with the phase,
+gradient step, env step and episode at which it was measured. Rows are appended and flushed at
+every log interval, so a killed run keeps all it logged; on resume the file is cut back to the
+checkpoint's offset so a resumed run's metrics equal an uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+COLUMNS = ("phase", "grad_step", "env_step", "episode", "metric", "value")
+PHASES = ("pretrain", "online", "eval")
+
+# name -> meaning. Q values are the critics' outputs on normalised observations.
+METRICS: dict[str, str] = {
+    # On a replay batch (every log interval; pretraining batches are all demonstrations).
+    "q1_min": "min over the batch of critic 1's Q(s, a) (thesis Fig. 7-1)",
+    "q1_max": "max over the batch of critic 1's Q(s, a) (Fig. 7-1)",
+    "q1_mean": "mean over the batch of critic 1's Q(s, a) (Fig. 7-2)",
+    "q2_min": "as q1_min, critic 2",
+    "q2_max": "as q1_max, critic 2",
+    "q2_mean": "as q1_mean, critic 2",
+    "critic_loss": "the critic loss minimised at this step (sum over both critics; UBTD3 includes the random-pair term)",
+    "actor_loss": "the latest actor loss (-mean Q1(s, pi(s)); TD3+BC adds the BC term)",
+    "target_min": "min over the batch of the TD target r + gamma (1 - d) min_i Q'_i(s', a~), before clipping",
+    "target_max": "max of the TD target before clipping",
+    "target_clip_frac": "fraction of the batch's TD targets changed by BTD3's clipping (0 for td3)",
+    "random_loss": "UBTD3 only: sum over critics of MSE(y^, Q_i(s^, a^)) on the random pairs",
+    # On random pairs drawn uniformly from the demonstrations' box (every algorithm, Fig. 7-3).
+    "rand_q1_min": "min of critic 1's Q on diag_pairs fresh random box pairs",
+    "rand_q1_max": "max of critic 1's Q on random box pairs",
+    "rand_q1_mean": "mean of critic 1's Q on random box pairs",
+    "rand_q2_min": "as rand_q1_min, critic 2",
+    "rand_q2_max": "as rand_q1_max, critic 2",
+    "rand_q2_mean": "as rand_q1_mean, critic 2",
+    # Training episodes (phase online, logged at each episode's end).
+    "train_return": "return of the training episode (exploration noise on)",
+    "train_success": "1 if the training episode ended by holding success for hold_steps",
+    "train_length": "steps in the training episode",
+    # Evaluation (phase eval: after pretraining and every eval_every training episodes).
+    "eval_return": "mean return over eval_episodes deterministic episodes (max = hold_steps; Fig. 7-4)",
+    "eval_success": "fraction of evaluation episodes that held success for hold_steps",
+    "eval_length": "mean evaluation episode length",
+    "bias_mean": "mean over evaluation steps of Q1(s_t, pi(s_t)) - G_t, G_t the realised discounted return (terminal on success, 0 past a truncation)",
+    "bias_std": "std of that estimation bias over evaluation steps",
+    # Speed (phase online, logged at episode ends).
+    "env_steps_per_s": "env steps per wall-clock second since the last episode end (updates included)",
+}
+
+
+def format_value(x: float) -> str:
+    """repr keeps every bit of a float64, so resumed and straight runs compare exactly."""
+    return repr(float(x)) if math.isfinite(x) else ("nan" if math.isnan(x) else ("inf" if x > 0 else "-inf"))
+
+
+class MetricsWriter:
+    """Appends tidy rows to a CSV, flushed at every `flush()`."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self._fh = open(self.path, "a", buffering=1 << 16)  # noqa: SIM115 (kept open for the run)
+        if new:
+            self._fh.write(",".join(COLUMNS) + "\n")
+            self._fh.flush()
+        self._rows: list[str] = []
+        self.header_length = len(",".join(COLUMNS)) + 1
+
+    def log(self, phase: str, grad_step: int, env_step: int, episode: int, values: dict[str, float]) -> None:
+        for name, value in values.items():
+            self._rows.append(f"{phase},{grad_step},{env_step},{episode},{name},{format_value(value)}\n")
+
+    def flush(self) -> None:
+        if self._rows:
+            self._fh.write("".join(self._rows))
+            self._rows.clear()
+        self._fh.flush()
+
+    def offset(self) -> int:
+        """Byte length of what is on disk after a flush (stored in checkpoints)."""
+        self.flush()
+        return self._fh.tell()
+
+    def truncate(self, offset: int) -> None:
+        """Cut the file back to `offset` (rows logged after the checkpoint being resumed)."""
+        self.flush()
+        self._fh.truncate(offset)
+        self._fh.seek(offset)
+
+    def close(self) -> None:
+        self.flush()
+        self._fh.close()

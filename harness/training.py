@@ -1,0 +1,458 @@
+"""One cell: pretrain on demonstrations, then train online, under a budget (`harness train`).
+
+    load demos into the replay buffer -> pretrain_steps gradient steps (no env) -> evaluate
+    -> episodes with exploration noise, updates_per_step updates per env step,
+       evaluate every eval_every episodes -> stop at the first budget bound
+
+The run folder is the contract (harness/store.py): the resolved config is written first and is
+the run's only input; metrics are appended and flushed at every log interval; a checkpoint
+holds everything needed to continue exactly (networks, optimisers, replay buffer, normaliser,
+counters, every RNG). Online checkpoints are taken at episode boundaries, so a SIGTERM lets the
+current episode finish (at most `horizon` steps) before the cell checkpoints and exits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import signal
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from algorithms.td3 import PRESETS, TD3, TD3Config
+from harness import store
+from harness.budgets import Budget
+from harness.checkpoint import load_checkpoint, save_checkpoint
+from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
+from harness.datasets import Demonstrations, load_demonstrations
+from harness.errors import HarnessError
+from harness.metrics import MetricsWriter
+from harness.replay import ReplayBuffer
+from harness.tasks import TaskConfig, make_task, task_name_for_env
+
+EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything one cell needs; the resolved copy in the run folder is its only input."""
+
+    algorithm: str = "ubtd3"
+    """Learner preset: td3, btd3, ubtd3 or td3bc (algorithms/td3.py)."""
+    dataset: str | None = "lift-mh"
+    """Generated dataset name (lift-ph, lift-mh, lift-mg, can-ph, can-mh, can-mg) or a path to a
+    robomimic HDF5 file; the task's robosuite env comes from it. None = online only."""
+    dataset_demos: int | None = None
+    """Size of a generated dataset (None = the public dataset's size)."""
+    dataset_seed: int = 0
+    """Seed of a generated dataset."""
+    filter_key: str | None = None
+    """Only the demos in the file's mask/<filter_key> (e.g. train)."""
+    seed: int = 0
+    """Seed for networks, exploration, replay sampling and the env."""
+    task: TaskConfig = field(default_factory=TaskConfig)
+    """The online task (name, obs keys, horizon, hold_steps)."""
+    learner: dict[str, Any] = field(default_factory=dict)
+    """Overrides on the preset's TD3Config (e.g. {k_state: 2.0}); resolved in full in the run folder."""
+    budget: Budget = field(default_factory=Budget)
+    """Pretraining length and the bounds that stop the cell."""
+    eval_every: int = 5
+    """Evaluate after every this many training episodes (the thesis: 5)."""
+    eval_episodes: int = 5
+    """Deterministic test episodes per evaluation (the thesis: 5)."""
+    updates_per_step: int = 1
+    """Gradient steps per online env step."""
+    log_every: int = 100
+    """Log batch and random-pair metrics every this many gradient steps."""
+    pretrain_checkpoint_every: int = 5_000
+    """Checkpoint every this many pretraining gradient steps."""
+    checkpoint_every: int = 10
+    """Checkpoint every this many online episodes (and on SIGTERM/SIGINT)."""
+    replay_capacity: int = 1_000_000
+    """Online transitions kept (a ring after the demonstrations, which are never dropped)."""
+    q_bound: float = 1e4
+    """|Q| above this on a logged batch ends the cell as `diverged` (NaN/inf always do)."""
+    device: str = "cpu"
+    """cpu or cuda."""
+    threads: int = 1
+    """torch intra-op threads (a second seed on the second core is usually the better use)."""
+    record: bool = True
+    """Write a Rerun recording (recording.rrd) beside the metrics."""
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in PRESETS:
+            raise ValueError(f"algorithm '{self.algorithm}' is not one of {', '.join(PRESETS)}{nearest(self.algorithm, PRESETS)}")
+        for name in ("eval_every", "eval_episodes", "log_every", "checkpoint_every", "pretrain_checkpoint_every", "replay_capacity", "threads"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.updates_per_step < 0:
+            raise ValueError("updates_per_step must be >= 0")
+
+    def learner_config(self, where: str = "config") -> TD3Config:
+        base = to_mapping(TD3Config(**PRESETS[self.algorithm]))
+        return from_mapping(TD3Config, {**base, **self.learner}, where=f"{where}.learner")
+
+
+def load_config(path: str | Path) -> TrainConfig:
+    cfg = from_mapping(TrainConfig, read_yaml(path), where=str(path))
+    cfg.learner_config(where=str(path))  # unknown learner keys fail here, before anything runs
+    return cfg
+
+
+def resolve_dataset_path(cfg: TrainConfig) -> Path | None:
+    if cfg.dataset is None:
+        return None
+    from harness.demos import resolve_dataset
+
+    return resolve_dataset(cfg.dataset, cfg.dataset_demos, cfg.dataset_seed)
+
+
+def resolve(cfg: TrainConfig, demos: Demonstrations | None) -> TrainConfig:
+    """The fully explicit config: learner settings in full, task name from the dataset."""
+    task = cfg.task
+    if demos is not None:
+        task = replace(task, name=task_name_for_env(demos.env_args["env_name"]))
+    return replace(cfg, task=task, learner=to_mapping(cfg.learner_config()))
+
+
+class Trainer:
+    """Runs one cell in `run_dir`; `run()` returns the final status."""
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, demos: Demonstrations | None):
+        self.cfg, self.dir = cfg, run_dir
+        torch.set_num_threads(cfg.threads)
+        env_args = demos.env_args if demos is not None else None
+        self.task = make_task(cfg.task, env_args)
+        self.eval_task = make_task(cfg.task, env_args)  # same start states at every evaluation
+        obs_dim, act_dim = self.task.obs_dim, self.task.act_dim
+        lc = cfg.learner_config()
+        if demos is not None:
+            t = demos.transitions
+            if t.obs.shape[1] != obs_dim or t.actions.shape[1] != act_dim:
+                raise HarnessError(
+                    f"{demos.path}: demos have obs/action dims {t.obs.shape[1]}/{t.actions.shape[1]}, "
+                    f"the task gives {obs_dim}/{act_dim}: check task.obs_keys"
+                )
+            b = demos.box
+            mean, std, box = demos.obs_mean, demos.obs_std, (b.obs_min, b.obs_max, b.act_min, b.act_max)
+        else:
+            if lc.random_pairs and lc.box_from == "demos":
+                raise HarnessError("ubtd3 without a dataset needs learner.box_from: replay (there is no demonstration box)")
+            mean = std = box = None
+        self.agent = TD3(lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device)
+        n_demo = len(demos.transitions) if demos is not None else 0
+        self.buffer = ReplayBuffer(obs_dim, act_dim, n_demo + cfg.replay_capacity, seed=cfg.seed, device=cfg.device)
+        if demos is not None:
+            t = demos.transitions
+            self.buffer.load_demonstrations(t.obs, t.actions, t.rewards, t.next_obs, t.dones)
+        self.box_from_replay = lc.box_from == "replay" or demos is None
+        self.metrics = MetricsWriter(run_dir / store.METRICS)
+        self.recorder = None
+        if cfg.record:
+            from harness.recording import CellRecorder
+
+            self.recorder = CellRecorder(run_dir)
+        self.c = {"grad_step": 0, "env_step": 0, "episode": 0, "pretrain_done": False, "elapsed": 0.0}
+        self.t_env = self.t_learn = 0.0
+        self.stop_signal: str | None = None
+        self._t0 = time.monotonic()
+        self._elapsed0 = 0.0
+        self._ckpt_path = run_dir / store.CHECKPOINT
+
+    # -- bookkeeping --------------------------------------------------------------------------
+    def _elapsed(self) -> float:
+        return self._elapsed0 + time.monotonic() - self._t0
+
+    def _wall_exceeded(self) -> bool:
+        w = self.cfg.budget.wall_seconds
+        return w is not None and self._elapsed() >= w
+
+    def _on_signal(self, signum, _frame) -> None:
+        self.stop_signal = signal.Signals(signum).name
+
+    def _checkpoint(self) -> None:
+        self.c["elapsed"] = self._elapsed()
+        state = {
+            "counters": dict(self.c),
+            "agent": self.agent.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "task_rng": self.task.rng_state(),
+            "torch_rng": torch.get_rng_state(),
+            "metrics_offset": self.metrics.offset(),
+        }
+        save_checkpoint(self._ckpt_path, state)
+
+    def _restore(self) -> bool:
+        if not self._ckpt_path.exists():
+            self.metrics.truncate(self.metrics.header_length)  # rows of a run killed before its first checkpoint
+            return False
+        state = load_checkpoint(self._ckpt_path)
+        self.agent.load_state_dict(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.c = dict(state["counters"])
+        self._pending_task_rng = state["task_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.metrics.truncate(int(state["metrics_offset"]))
+        if self.recorder:
+            self.recorder.rebuild_from(self.metrics.path)
+        self._elapsed0 = float(self.c["elapsed"])
+        return True
+
+    def _status(self, status: str, **extra) -> None:
+        store.write_status(
+            self.dir,
+            status=status,
+            grad_step=self.c["grad_step"],
+            env_step=self.c["env_step"],
+            episode=self.c["episode"],
+            wall_seconds=round(self._elapsed(), 3),
+            time_env_s=round(self.t_env, 3),
+            time_learner_s=round(self.t_learn, 3),
+            **extra,
+        )
+
+    def _log(self, phase: str, metrics: dict[str, torch.Tensor]) -> str | None:
+        """Write batch + random-pair metrics; return a divergence reason, if any."""
+        metrics = {**metrics, **self.agent.diagnostics()}
+        names = list(metrics)
+        values = torch.stack([metrics[n].float() for n in names]).cpu().tolist()  # one host sync
+        row = dict(zip(names, values))
+        self._write(phase, row)
+        bad = [n for n, v in row.items() if not np.isfinite(v)]
+        if bad:
+            return f"{bad[0]} is {row[bad[0]]}"
+        q = {n: v for n, v in row.items() if n.startswith("q") and abs(v) > self.cfg.q_bound}
+        if q:
+            n = next(iter(q))
+            return f"{n} = {q[n]:.4g}, beyond q_bound {self.cfg.q_bound:g}"
+        return None
+
+    def _write(self, phase: str, row: dict[str, float]) -> None:
+        c = self.c
+        self.metrics.log(phase, c["grad_step"], c["env_step"], c["episode"], row)
+        self.metrics.flush()
+        if self.recorder:
+            self.recorder.log(phase, c["grad_step"], c["env_step"], row)
+        self._status("running", phase=phase)
+
+    # -- evaluation -----------------------------------------------------------------------------
+    def evaluate(self) -> dict[str, float]:
+        cfg, gamma = self.cfg, self.agent.cfg.gamma
+        returns, held, lengths, biases, paths = [], [], [], [], []
+        for i in range(cfg.eval_episodes):
+            obs, info = self.eval_task.reset(seed=cfg.seed + EVAL_SEED_OFFSET if i == 0 else None)
+            rows_o, rows_a, rews, terms = [], [], [], []
+            path = {"eef_pos": [info.get("eef_pos")], "object_pos": [info.get("object_pos")]}
+            while True:
+                a = self.agent.act(obs, explore=False)
+                nobs, r, term, _trunc, info = self.eval_task.step(a)
+                rows_o.append(obs)
+                rows_a.append(a)
+                rews.append(r)
+                terms.append(term)
+                path["eef_pos"].append(info.get("eef_pos"))
+                path["object_pos"].append(info.get("object_pos"))
+                obs = nobs
+                if info["episode_over"]:
+                    break
+            g, ret = np.zeros(len(rews)), 0.0
+            for t in range(len(rews) - 1, -1, -1):  # G_t = r_t + gamma (1 - d_t) G_{t+1}, 0 past the end
+                ret = rews[t] + gamma * (1.0 - terms[t]) * ret
+                g[t] = ret
+            biases.append(self.agent.q_value(np.stack(rows_o), np.stack(rows_a)) - g)
+            returns.append(float(np.sum(rews)))
+            held.append(float(info["success_steps"] >= cfg.task.hold_steps))
+            lengths.append(len(rews))
+            paths.append(path)
+        bias = np.concatenate(biases)
+        row = {
+            "eval_return": float(np.mean(returns)),
+            "eval_success": float(np.mean(held)),
+            "eval_length": float(np.mean(lengths)),
+            "bias_mean": float(bias.mean()),
+            "bias_std": float(bias.std()),
+        }
+        self._write("eval", row)
+        if self.recorder:
+            self.recorder.trajectories(self.c["grad_step"], self.c["env_step"], paths)
+        self._status("running", phase="eval", last_eval=row)
+        return row
+
+    # -- phases ---------------------------------------------------------------------------------
+    def _update(self, phase: str) -> str | None:
+        cfg = self.cfg
+        log = (self.c["grad_step"] + 1) % cfg.log_every == 0
+        m = self.agent.update(self.buffer.sample(self.agent.cfg.batch_size), want_metrics=log)
+        self.c["grad_step"] += 1
+        return self._log(phase, m) if log else None
+
+    def _pretrain(self) -> tuple[str, str] | None:
+        cfg = self.cfg
+        total = cfg.budget.pretrain_steps if self.buffer.size > 0 else 0
+        if cfg.budget.grad_steps is not None:
+            total = min(total, cfg.budget.grad_steps)
+        t0 = time.perf_counter()
+        while self.c["grad_step"] < total:
+            if self.stop_signal:
+                self._checkpoint()
+                return "interrupted", self.stop_signal
+            if self._wall_exceeded():
+                return "budget_exceeded", "wall_seconds"
+            reason = self._update("pretrain")
+            if reason:
+                return "diverged", reason
+            if self.c["grad_step"] % cfg.pretrain_checkpoint_every == 0:
+                self._checkpoint()
+        self.t_learn += time.perf_counter() - t0
+        self.c["pretrain_done"] = True
+        self.evaluate()
+        self._checkpoint()
+        if cfg.budget.grad_steps is not None and self.c["grad_step"] >= cfg.budget.grad_steps:
+            return "done", "grad_steps"
+        return None
+
+    def _online(self) -> tuple[str, str]:
+        cfg, budget = self.cfg, self.cfg.budget
+        obs, _ = self.task.reset(seed=cfg.seed)
+        if getattr(self, "_pending_task_rng", None) is not None and self.c["episode"] > 0:
+            self.task.set_rng_state(self._pending_task_rng)  # the model is rebuilt as in the first run
+            obs, _ = self.task.reset()
+        ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
+        while True:
+            planned = budget.planned_stop(self.c["env_step"], self.c["grad_step"])
+            if planned:
+                return "done", planned
+            if self._wall_exceeded():
+                return "budget_exceeded", "wall_seconds"
+            t0 = time.perf_counter()
+            a = self.agent.act(obs, explore=True)
+            next_obs, r, term, _trunc, info = self.task.step(a)
+            self.buffer.add(obs, a, r, next_obs, float(term))
+            t1 = time.perf_counter()
+            self.t_env += t1 - t0
+            self.c["env_step"] += 1
+            ep_return += r
+            ep_len += 1
+            for _ in range(cfg.updates_per_step):
+                reason = self._update("online")
+                if reason:
+                    return "diverged", reason
+            self.t_learn += time.perf_counter() - t1
+            obs = next_obs
+            if not info["episode_over"]:
+                continue
+            self.c["episode"] += 1
+            self._write(
+                "online",
+                {
+                    "train_return": ep_return,
+                    "train_success": float(info["success_steps"] >= cfg.task.hold_steps),
+                    "train_length": float(ep_len),
+                    "env_steps_per_s": ep_len / max(time.perf_counter() - ep_t0, 1e-9),
+                },
+            )
+            if self.box_from_replay:
+                self.agent.set_box(*self.buffer.box())
+            if self.c["episode"] % cfg.eval_every == 0:
+                self.evaluate()
+            if self.stop_signal:
+                self._checkpoint()
+                return "interrupted", self.stop_signal
+            if self.c["episode"] % cfg.checkpoint_every == 0:
+                self._checkpoint()
+            obs, _ = self.task.reset()
+            ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
+
+    def run(self) -> str:
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            resumed = self._restore()
+            self._status("running", phase="pretrain", resumed=resumed, stop_reason=None)
+            result = None if self.c["pretrain_done"] else self._pretrain()
+            if result is None:
+                if self.box_from_replay and self.buffer.size > 0:
+                    self.agent.set_box(*self.buffer.box())
+                result = self._online()
+            status, reason = result
+            if status != "interrupted":
+                self._checkpoint()  # the final state, for users who want the trained policy
+            self.metrics.flush()
+            self._status(status, stop_reason=reason)
+            return status
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+            self.metrics.close()
+            if self.recorder:
+                self.recorder.close()
+            self.task.close()
+            self.eval_task.close()
+
+
+def prepare_run_dir(config_path: str | None, run_dir: Path) -> TrainConfig:
+    """Write the resolved config (a new run) or read it back (a resume)."""
+    stored = run_dir / store.CONFIG
+    if stored.exists():
+        cfg = load_config(stored)
+        if config_path is not None:
+            given = load_config(config_path)
+            demos_path = resolve_dataset_path(given)
+            demos = load_demonstrations(demos_path, given.task.obs_keys, given.filter_key) if demos_path else None
+            if to_mapping(resolve(given, demos)) != to_mapping(cfg):
+                raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
+        return cfg
+    if config_path is None:
+        raise HarnessError(f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one")
+    cfg = load_config(config_path)
+    demos_path = resolve_dataset_path(cfg)
+    demos = load_demonstrations(demos_path, cfg.task.obs_keys, cfg.filter_key) if demos_path else None
+    cfg = resolve(cfg, demos)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_yaml(stored, cfg)
+    return cfg
+
+
+def train(run_dir: str | Path, config_path: str | None = None, device: str | None = None) -> str:
+    """Run (or resume) the cell in `run_dir`; returns its final status."""
+    run_dir = Path(run_dir)
+    cfg = prepare_run_dir(config_path, run_dir)
+    if device is not None:
+        cfg = dataclasses.replace(cfg, device=device)
+    if cfg.device.startswith("cuda") and not torch.cuda.is_available():
+        raise HarnessError(f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu")
+    previous = store.read_status(run_dir)
+    if previous.get("status") in store.FINISHED:
+        print(f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); nothing to do")
+        return previous["status"]
+    demos_path = resolve_dataset_path(cfg)
+    demos = load_demonstrations(demos_path, cfg.task.obs_keys, cfg.filter_key) if demos_path else None
+    return Trainer(cfg, run_dir, demos).run()
+
+
+def train_cli(args) -> int:
+    run_dir = Path(args.out)
+    try:
+        status = train(run_dir, args.config, args.device)
+    except HarnessError as err:
+        if (run_dir / store.CONFIG).exists():
+            store.write_status(run_dir, status="failed", error=str(err))
+        raise
+    except MemoryError:
+        store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error="MemoryError")
+        print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
+        return 4
+    except Exception as err:
+        store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
+        traceback.print_exc()
+        return 1
+    print(f"{run_dir}: {status}")
+    return 3 if status == "interrupted" else 0
+
+
+__all__ = ["TrainConfig", "Trainer", "train", "load_config", "Budget", "field"]

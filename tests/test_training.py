@@ -1,0 +1,141 @@
+"""The training loop: phases, budgets, divergence, the run folder, exact resume."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from harness import store
+from harness.errors import HarnessError
+from harness.training import train
+
+
+def rows(run_dir, drop=("env_steps_per_s",)):
+    """Metrics rows, without wall-clock figures (they differ between any two runs)."""
+    with open(run_dir / store.METRICS) as fh:
+        return [r for r in csv.reader(fh) if r[4] not in drop]
+
+
+def metric(run_dir, name):
+    return [(int(r[1]), float(r[5])) for r in rows(run_dir) if r[4] == name]
+
+
+def test_a_cell_runs_both_phases_and_writes_the_run_folder(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    assert train(run, str(tiny_config("ubtd3"))) == "done"
+    status = store.read_status(run)
+    assert status["status"] == "done" and status["stop_reason"] == "env_steps"
+    assert status["env_step"] == 200 and status["grad_step"] == 400
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    assert cfg["learner"]["target_bounds"] == [0.0, 1.0] and cfg["learner"]["random_pairs"] is True
+    assert cfg["task"]["name"] == "lift"  # from the dataset's env_args
+    phases = {r[0] for r in rows(run)[1:]}
+    assert phases == {"pretrain", "online", "eval"}
+    # Evaluations: right after pretraining (grad step 200, env step 0), then every 2 episodes.
+    evals = [(g, e) for p, g, e, _, m, _ in rows(run)[1:] if m == "eval_return"]
+    assert evals[0] == ("200", "0") and len(evals) == 1 + 200 // 40 // 2
+    names = {r[4] for r in rows(run)[1:]}
+    for n in ("q1_min", "q2_max", "rand_q1_max", "target_clip_frac", "random_loss", "bias_mean", "train_return"):
+        assert n in names
+    # BTD3's clipped targets: every logged target lies in [0, 1] after clipping, so Q stays near it.
+    assert (run / "checkpoint.pt").exists() and (run / "recording.rrd").exists()
+
+
+def test_td3_has_no_clipping_and_no_random_loss(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    train(run, str(tiny_config("td3")))
+    assert all(v == 0.0 for _, v in metric(run, "target_clip_frac"))
+    assert not metric(run, "random_loss") and metric(run, "rand_q1_max")
+
+
+def test_grad_step_budget_and_rerun_of_a_finished_cell(tmp_path, tiny_config, capsys):
+    run = tmp_path / "run"
+    cfg = tiny_config("btd3", extra="")
+    text = cfg.read_text().replace("env_steps: 200", "env_steps: null, grad_steps: 260")
+    cfg.write_text(text)
+    assert train(run, str(cfg)) == "done"
+    st = store.read_status(run)
+    assert st["stop_reason"] == "grad_steps" and st["grad_step"] == 260 and st["env_step"] == 60
+    assert train(run) == "done" and "already done" in capsys.readouterr().out
+
+
+def test_divergence_is_a_result_not_a_crash(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    assert train(run, str(tiny_config("td3", extra="q_bound: 1.0e-6\n"))) == "diverged"
+    st = store.read_status(run)
+    assert st["status"] == "diverged" and "beyond q_bound" in st["stop_reason"]
+    assert metric(run, "q1_min")  # what was logged is kept
+
+
+def test_wall_budget_ends_as_budget_exceeded(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    cfg = tiny_config("td3")
+    cfg.write_text(cfg.read_text().replace("env_steps: 200", "env_steps: 100000, wall_seconds: 3"))
+    assert train(run, str(cfg)) == "budget_exceeded"
+    assert store.read_status(run)["stop_reason"] == "wall_seconds"
+
+
+def test_bad_configs_are_one_line_errors(tmp_path, tiny_config):
+    bad = tiny_config("utd3")
+    with pytest.raises(HarnessError, match="algorithm 'utd3' is not one of td3, btd3, ubtd3, td3bc.*did you mean 'ubtd3'"):
+        train(tmp_path / "a", str(bad))
+    bad = tiny_config("td3", extra="learner: {k_stat: 2}\n")
+    bad.write_text(bad.read_text().replace("learner: {hidden: [32, 32]}\n", ""))
+    with pytest.raises(HarnessError, match=r"learner: unknown key 'k_stat' \(did you mean 'k_state'\?\)"):
+        train(tmp_path / "b", str(bad))
+    with pytest.raises(HarnessError, match="no run there to resume"):
+        train(tmp_path / "c")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_existing_run_dir_with_another_config_is_refused(tmp_path, tiny_config):
+    run = tmp_path / "run"
+    train(run, str(tiny_config("td3", extra="record: false\n")))
+    with pytest.raises(HarnessError, match="different config"):
+        train(run, str(tiny_config("btd3", extra="record: false\n")))
+
+
+def test_online_only_gymnasium_task(tmp_path):
+    cfg = tmp_path / "pendulum.yaml"
+    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+                   "learner: {hidden: [32, 32]}\nbudget: {env_steps: 150}\neval_every: 1\neval_episodes: 1\nrecord: false\n")
+    run = tmp_path / "run"
+    assert train(run, str(cfg)) == "done"
+    assert len(metric(run, "train_return")) == 3 and all(v < 0 for _, v in metric(run, "train_return"))
+
+
+def _harness(*args):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def _wait_for(predicate, timeout=120):
+    t0 = time.time()
+    while not predicate():
+        assert time.time() - t0 < timeout, "timed out"
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig):
+    cfg = str(tiny_config("ubtd3"))
+    straight = tmp_path / "straight"
+    assert train(straight, cfg) == "done"
+
+    cut = tmp_path / "cut"
+    proc = _harness("train", cfg, "--out", str(cut))
+    # Kill in the online phase, after at least one online checkpoint (checkpoint_every: 1 episode).
+    _wait_for(lambda: (cut / "metrics.csv").exists() and (cut / "metrics.csv").read_text().count("train_return") >= 2)
+    proc.send_signal(sig)
+    proc.wait(timeout=60)
+    assert store.read_status(cut)["status"] in ("interrupted", "running")
+    resumed = _harness("train", "--out", str(cut))
+    out = resumed.communicate(timeout=300)[0].decode()
+    assert resumed.returncode == 0, out
+    assert rows(cut) == rows(straight)
+    assert store.read_status(cut)["status"] == "done" and store.read_status(cut)["resumed"] is True
