@@ -22,7 +22,8 @@ class Budget:
     wall_seconds: float | None = None
     """Wall-clock limit for the cell (ends it as budget_exceeded)."""
     memory_mb: int | None = None
-    """Address-space limit for the cell's process (set by the runner with setrlimit)."""
+    """Resident-memory limit for the cell's process, enforced by the runner (RSS watched from
+    outside, plus an address-space setrlimit in the child as a backstop)."""
 
     def __post_init__(self) -> None:
         if self.pretrain_steps < 0:

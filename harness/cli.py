@@ -27,6 +27,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return train_cli(args)
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from harness.runner import run_suite
+
+    return run_suite(args)
+
+
+def _cmd_status(args: argparse.Namespace) -> int:
+    from harness.runner import status_cli
+
+    return status_cli(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harness",
@@ -52,6 +64,21 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", required=True, help="run folder; an existing one is resumed")
     train.add_argument("--device", default=None, help="cpu or cuda (default: the config's)")
     train.set_defaults(handler=_cmd_train)
+
+    run = sub.add_parser("run", help="run a suite: every cell of its matrix, under budgets")
+    run.add_argument("suite", help="suite YAML (see suites/)")
+    run.add_argument("--runs-dir", default="runs", help="run store root (default: runs/); cells go to RUNS/<suite name>/")
+    run.add_argument("--dry-run", action="store_true", help="print the cells and their budgets, run nothing")
+    run.add_argument("--workers", type=int, default=None, help="local executor: cells at a time (default: the suite's, else the number of cores)")
+    run.add_argument("--executor", choices=("local", "ray"), default=None, help="where cells run (default: the suite's, else local)")
+    run.add_argument("--address", default=None, help="ray executor: cluster address (auto or HOST:PORT)")
+    run.add_argument("--retry-failed", action="store_true", help="rerun cells that failed (finished ones are always skipped)")
+    run.add_argument("--force-new", action="store_true", help="the suite changed: move the old runs aside and start anew")
+    run.set_defaults(handler=_cmd_run)
+
+    status = sub.add_parser("status", help="show every cell of a suite run: status, progress, last evaluation")
+    status.add_argument("suite_dir", help="RUNS/<suite> (or one cell's folder)")
+    status.set_defaults(handler=_cmd_status)
     return parser
 
 

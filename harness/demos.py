@@ -337,6 +337,24 @@ def resolve_dataset(spec: str, demos: int | None = None, seed: int = 0, generate
     return path
 
 
+def dataset_env_name(spec: str) -> str:
+    """The robosuite env a dataset was recorded in, without generating or reading its data."""
+    if spec in DATASET_NAMES:
+        return "Lift" if spec.startswith("lift") else "PickPlaceCan"
+    import json
+
+    import h5py
+
+    path = resolve_dataset(spec, generate=False)
+    if not path.is_file():
+        raise HarnessError(f"dataset '{spec}': no such file")
+    try:
+        with h5py.File(path, "r") as f:
+            return json.loads(f["data"].attrs["env_args"])["env_name"]
+    except (OSError, KeyError, ValueError, TypeError):
+        raise HarnessError(f"{path}: cannot read data.env_args (not a robomimic dataset?)") from None
+
+
 def make_dataset_cli(args) -> int:
     import sys
 

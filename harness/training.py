@@ -113,11 +113,14 @@ def resolve_dataset_path(cfg: TrainConfig) -> Path | None:
     return resolve_dataset(cfg.dataset, cfg.dataset_demos, cfg.dataset_seed)
 
 
-def resolve(cfg: TrainConfig, demos: Demonstrations | None) -> TrainConfig:
-    """The fully explicit config: learner settings in full, task name from the dataset."""
+def resolve(cfg: TrainConfig) -> TrainConfig:
+    """The fully explicit config: learner settings in full, task name from the dataset (read
+    from a file's env_args, or known for a generated name, so nothing is generated here)."""
     task = cfg.task
-    if demos is not None:
-        task = replace(task, name=task_name_for_env(demos.env_args["env_name"]))
+    if cfg.dataset is not None:
+        from harness.demos import dataset_env_name
+
+        task = replace(task, name=task_name_for_env(dataset_env_name(cfg.dataset)))
     return replace(cfg, task=task, learner=to_mapping(cfg.learner_config()))
 
 
@@ -401,18 +404,12 @@ def prepare_run_dir(config_path: str | None, run_dir: Path) -> TrainConfig:
     if stored.exists():
         cfg = load_config(stored)
         if config_path is not None:
-            given = load_config(config_path)
-            demos_path = resolve_dataset_path(given)
-            demos = load_demonstrations(demos_path, given.task.obs_keys, given.filter_key) if demos_path else None
-            if to_mapping(resolve(given, demos)) != to_mapping(cfg):
+            if to_mapping(resolve(load_config(config_path))) != to_mapping(cfg):
                 raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
         return cfg
     if config_path is None:
         raise HarnessError(f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one")
-    cfg = load_config(config_path)
-    demos_path = resolve_dataset_path(cfg)
-    demos = load_demonstrations(demos_path, cfg.task.obs_keys, cfg.filter_key) if demos_path else None
-    cfg = resolve(cfg, demos)
+    cfg = resolve(load_config(config_path))
     run_dir.mkdir(parents=True, exist_ok=True)
     write_yaml(stored, cfg)
     return cfg
@@ -445,6 +442,14 @@ def train_cli(args) -> int:
         raise
     except MemoryError:
         store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error="MemoryError")
+        print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
+        return 4
+    except RuntimeError as err:
+        if "can't allocate memory" not in str(err):  # torch's allocator failing under the rlimit
+            store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
+            traceback.print_exc()
+            return 1
+        store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error=str(err)[:300])
         print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
         return 4
     except Exception as err:

@@ -1,0 +1,216 @@
+"""Executors: where a cell's subprocess runs. Both run the same function, `run_cell_process`:
+`harness train --out CELL_DIR` in its own process group, log captured, memory capped with
+setrlimit in the child, wall time enforced from outside (SIGTERM so it checkpoints, SIGKILL
+after the grace period). The local executor calls it from a thread pool; the Ray executor
+ships it to the cluster as a task."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+from harness import store
+
+# A cell gets this long past its own wall budget (which it enforces itself) before the runner
+# stops it from outside: the outside limit is for hangs, not for normal budget stops.
+WALL_SLACK_SECONDS = 15.0
+# memory_mb caps resident memory (RSS), watched from outside. The child also gets an address-space
+# rlimit this much higher as a backstop that fails a runaway allocation at once: torch, MuJoCo and
+# numba reserve a few GB of address space they never touch (a Lift cell: ~4.6 GB virtual, 0.9 GB RSS).
+VIRTUAL_HEADROOM_MB = 8192
+_MEMORY_MARKERS = ("MemoryError", "Cannot allocate memory", "std::bad_alloc", "DefaultCPUAllocator: can't allocate")
+
+
+@dataclass
+class CellResult:
+    cell_dir: str
+    returncode: int | None
+    killed_for: str | None  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C
+    seconds: float
+
+
+def _limit_memory(memory_mb: int | None) -> Callable[[], None] | None:
+    if not memory_mb:
+        return None
+
+    def preexec() -> None:
+        import resource
+
+        limit = (int(memory_mb) + VIRTUAL_HEADROOM_MB) * 1024 * 1024
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    return preexec
+
+
+def _rss_mb(pid: int) -> float:
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024
+    except (FileNotFoundError, ProcessLookupError, ValueError):
+        pass
+    return 0.0
+
+
+def run_cell_process(
+    cell_dir: str,
+    wall_seconds: float | None,
+    memory_mb: int | None,
+    grace_seconds: float,
+    stop: threading.Event | None = None,
+    env: dict | None = None,
+) -> CellResult:
+    """Run one cell to its end; returns how it ended (the cell writes its own status)."""
+    t0 = time.monotonic()
+    cmd = [sys.executable, "-m", "harness.cli", "train", "--out", cell_dir]
+    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable", **(env or {})}
+    with open(Path(cell_dir) / store.LOG, "ab") as log:
+        proc = subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            start_new_session=True, preexec_fn=_limit_memory(memory_mb), env=full_env,
+        )
+        deadline = None if wall_seconds is None else t0 + wall_seconds + WALL_SLACK_SECONDS
+        killed_for = None
+        while proc.poll() is None:
+            if killed_for is None and deadline is not None and time.monotonic() > deadline:
+                killed_for = "wall_seconds"
+            if killed_for is None and memory_mb and _rss_mb(proc.pid) > memory_mb:
+                killed_for = "memory_mb"
+            if killed_for is None and stop is not None and stop.is_set():
+                killed_for = "interrupted"
+            if killed_for is not None:
+                _stop_group(proc, grace_seconds)
+                break
+            time.sleep(0.2)
+        proc.wait()
+    return CellResult(cell_dir, proc.returncode, killed_for, time.monotonic() - t0)
+
+
+def _stop_group(proc: subprocess.Popen, grace_seconds: float) -> None:
+    """SIGTERM the cell's process group (it checkpoints), SIGKILL whatever is left after grace."""
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        return
+    try:
+        proc.wait(timeout=grace_seconds)
+    except subprocess.TimeoutExpired:
+        pass
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def settle_status(result: CellResult, memory_mb: int | None) -> dict:
+    """The cell's final status from what it wrote and how its process ended."""
+    cell_dir = Path(result.cell_dir)
+    status = store.read_status(cell_dir)
+    if status.get("status") in store.FINISHED + ("interrupted", "failed"):
+        if result.killed_for in ("wall_seconds", "memory_mb") and status["status"] == "interrupted":
+            status = store.write_status(cell_dir, status="budget_exceeded", stop_reason=result.killed_for)
+        return store.write_status(cell_dir, exit_code=result.returncode, run_seconds=round(result.seconds, 3))
+    # It died without saying how: find out from the way it ended and its log.
+    tail = _log_tail(cell_dir / store.LOG)
+    if result.killed_for in ("wall_seconds", "memory_mb"):
+        fields = {"status": "budget_exceeded", "stop_reason": result.killed_for}
+    elif result.killed_for == "interrupted":
+        fields = {"status": "interrupted", "stop_reason": "runner stopped"}
+    elif memory_mb and any(m in tail for m in _MEMORY_MARKERS):
+        fields = {"status": "budget_exceeded", "stop_reason": "memory_mb"}
+    else:
+        last = [ln for ln in tail.splitlines() if ln.strip()]
+        fields = {"status": "failed", "error": last[-1][:500] if last else f"exit code {result.returncode}"}
+    return store.write_status(cell_dir, exit_code=result.returncode, run_seconds=round(result.seconds, 3), **fields)
+
+
+def _log_tail(path: Path, size: int = 8192) -> str:
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(max(0, path.stat().st_size - size))
+            return fh.read().decode(errors="replace")
+    except FileNotFoundError:
+        return ""
+
+
+@dataclass
+class Job:
+    cell_dir: str
+    wall_seconds: float | None
+    memory_mb: int | None
+
+
+class LocalExecutor:
+    """Cells as subprocesses on this machine, `workers` at a time."""
+
+    def __init__(self, workers: int, grace_seconds: float):
+        self.workers = max(1, workers)
+        self.grace = grace_seconds
+        self.stop = threading.Event()
+
+    def map(self, jobs: Iterable[Job], on_start: Callable[[Job], None], on_done: Callable[[Job, CellResult], None], tick: Callable[[], None]) -> None:
+        jobs = list(jobs)
+        with ThreadPoolExecutor(self.workers) as pool:
+            pending: dict[Future, Job] = {}
+            queue = list(jobs)
+            while queue or pending:
+                while queue and len(pending) < self.workers and not self.stop.is_set():
+                    job = queue.pop(0)
+                    on_start(job)
+                    pending[pool.submit(run_cell_process, job.cell_dir, job.wall_seconds, job.memory_mb, self.grace, self.stop)] = job
+                if self.stop.is_set():
+                    queue.clear()
+                if not pending:
+                    break
+                done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    on_done(pending.pop(fut), fut.result())
+                tick()
+
+
+class RayExecutor:
+    """Cells as Ray tasks (`cpus_per_cell` CPUs each); the run store must be on a path every node
+    sees. The task runs the same `run_cell_process` as the local executor."""
+
+    def __init__(self, address: str, cpus_per_cell: float, grace_seconds: float):
+        try:
+            import ray
+        except ImportError:
+            from harness.errors import HarnessError
+
+            raise HarnessError("the ray executor needs Ray: pip install -e '.[ray]'") from None
+        self.ray = ray
+        if not ray.is_initialized():
+            ray.init(address=address, log_to_driver=False)
+        self.cpus = cpus_per_cell
+        self.grace = grace_seconds
+        self.stop = threading.Event()
+
+    def map(self, jobs: Iterable[Job], on_start, on_done, tick) -> None:
+        ray = self.ray
+        remote = ray.remote(num_cpus=self.cpus, max_retries=0)(run_cell_process)
+        refs = {}
+        for job in jobs:
+            on_start(job)
+            refs[remote.remote(job.cell_dir, job.wall_seconds, job.memory_mb, self.grace)] = job
+        while refs:
+            if self.stop.is_set():
+                for ref in refs:
+                    ray.cancel(ref, force=True)  # also kills the cell's subprocess
+                for job in refs.values():
+                    on_done(job, CellResult(job.cell_dir, None, "interrupted", 0.0))
+                return
+            done, _ = ray.wait(list(refs), num_returns=1, timeout=1.0)
+            for ref in done:
+                job = refs.pop(ref)
+                on_done(job, ray.get(ref))
+            tick()

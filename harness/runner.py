@@ -1,0 +1,287 @@
+"""`harness run suite.yaml`: expand the matrix, run each cell as a subprocess under its budget,
+isolate failures, resume what was interrupted; and `harness status`."""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import platform
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+
+from harness import store
+from harness.config import to_mapping, write_yaml
+from harness.errors import HarnessError
+from harness.executors import Job, LocalExecutor, RayExecutor, settle_status
+from harness.suites import Suite, load_suite
+
+MANIFEST = "manifest.json"
+LOCK = ".lock"
+PACKAGES = ("torch", "numpy", "robosuite", "mujoco", "h5py", "pandas", "rerun-sdk", "gymnasium", "ray")
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            out[name] = metadata.version(name)
+    return out
+
+
+def _git_commit() -> str | None:
+    try:
+        here = Path(__file__).resolve().parent
+        res = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        if res.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5)
+        return res.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+@contextlib.contextmanager
+def suite_lock(suite_dir: Path):
+    """One `harness run` per suite folder; the kernel drops the lock when its holder dies."""
+    suite_dir.mkdir(parents=True, exist_ok=True)
+    fh = open(suite_dir / LOCK, "a+")  # noqa: SIM115 (held for the whole run)
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        fh.close()
+        raise HarnessError(f"{suite_dir} is in use by another `harness run` ({holder}); wait for it to finish or stop it") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"pid {os.getpid()} on {socket.gethostname()} since {_now()}")
+    fh.flush()
+    try:
+        yield
+    finally:
+        fh.close()
+
+
+def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
+    """Refuse to mix a changed suite into an existing run folder (unless --force-new)."""
+    mismatched = []
+    for cell in suite.cells:
+        cfg_path = suite_dir / cell.id / store.CONFIG
+        if cfg_path.exists():
+            from harness.config import read_yaml
+
+            if read_yaml(cfg_path) != to_mapping(cell.config):
+                mismatched.append(cell.id)
+    manifest = suite_dir / MANIFEST
+    stale = []
+    if manifest.exists():
+        old = json.loads(manifest.read_text()).get("cells", {})
+        stale = [c for c in old if c not in {cell.id for cell in suite.cells}]
+    if not (mismatched or stale):
+        return
+    if not force_new:
+        what = f"cell {mismatched[0]} has a different stored config" if mismatched else f"cell {stale[0]} is no longer in the suite"
+        raise HarnessError(
+            f"{suite_dir}: the suite changed since these runs ({what}); use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
+        )
+    aside = suite_dir.with_name(f"{suite_dir.name}.old-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    for entry in list(suite_dir.iterdir()):
+        if entry.name != LOCK:
+            aside.mkdir(exist_ok=True)
+            shutil.move(str(entry), aside / entry.name)
+    print(f"harness: earlier runs moved to {aside}", file=sys.stderr)
+
+
+def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
+    path = suite_dir / MANIFEST
+    old = json.loads(path.read_text()) if path.exists() else {}
+    manifest = {
+        "suite": suite.name,
+        "suite_file": str(suite.path),
+        "suite_text": suite.text,
+        "description": suite.description,
+        "cells": {c.id: {"keys": c.keys, "config": to_mapping(c.config)} for c in suite.cells},
+        "cell_order": [c.id for c in suite.cells],
+        "git_commit": _git_commit(),
+        "versions": _versions(),
+        "host": socket.gethostname(),
+        "platform": platform.platform(),
+        "first_started": old.get("first_started", _now()),
+        **extra,
+    }
+    store.write_json(path, manifest)
+
+
+def _progress(cell_dir: Path) -> tuple[str, float | None]:
+    """'env 1200/5000' style progress of a cell and its fraction done."""
+    from harness.config import read_yaml
+
+    st = store.read_status(cell_dir)
+    try:
+        b = read_yaml(cell_dir / store.CONFIG)["budget"]
+    except (HarnessError, KeyError, TypeError):
+        return st.get("status", "pending"), None
+    g, e = st.get("grad_step", 0), st.get("env_step", 0)
+    pre = b.get("pretrain_steps") or 0
+    if g < pre and not e:
+        return f"pretrain {g}/{pre}", 0.5 * g / pre if b.get("env_steps") else g / pre
+    if b.get("env_steps"):
+        return f"env {e}/{b['env_steps']}", (0.5 if pre else 0.0) + (0.5 if pre else 1.0) * e / b["env_steps"]
+    if b.get("grad_steps"):
+        return f"grad {g}/{b['grad_steps']}", g / b["grad_steps"]
+    return f"env {e}", None
+
+
+class ProgressView:
+    """A live view on a TTY, a plain line every 30 s elsewhere."""
+
+    def __init__(self, suite_dir: Path, cells: list[str], total: int, already: int):
+        self.dir, self.cells, self.total, self.already = suite_dir, cells, total, already
+        self.running: dict[str, float] = {}
+        self.counts: dict[str, int] = {}
+        self.durations: list[float] = []
+        self.tty = sys.stderr.isatty()
+        self._last = 0.0
+        self._lines = 0
+        self.t0 = time.monotonic()
+
+    def start(self, cell: str) -> None:
+        self.running[cell] = time.monotonic()
+
+    def done(self, cell: str, status: str) -> None:
+        self.durations.append(time.monotonic() - self.running.pop(cell, time.monotonic()))
+        self.counts[status] = self.counts.get(status, 0) + 1
+        print(f"[{self.finished}/{self.total}] {cell}: {status}", file=sys.stderr, flush=True)
+        self._lines = 0
+
+    @property
+    def finished(self) -> int:
+        return self.already + sum(self.counts.values())
+
+    def _eta(self, workers: int) -> str:
+        left = self.total - self.finished
+        if not self.durations or left <= 0:
+            return "?"
+        secs = sum(self.durations) / len(self.durations) * left / max(1, min(workers, left))
+        return f"{secs / 60:.1f} min"
+
+    def tick(self, workers: int) -> None:
+        now = time.monotonic()
+        if not self.tty and now - self._last < 30:
+            return
+        self._last = now
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none finished yet"
+        head = f"{self.finished}/{self.total} cells finished ({counts}); running {len(self.running)}; ETA {self._eta(workers)}"
+        rows = [f"  {c}: {_progress(self.dir / c)[0]}, {now - t:.0f}s" for c, t in self.running.items()]
+        if self.tty:
+            sys.stderr.write("\x1b[F\x1b[K" * self._lines + "\n".join([head, *rows]) + "\n")
+            self._lines = 1 + len(rows)
+        else:
+            sys.stderr.write("\n".join([head, *rows]) + "\n")
+        sys.stderr.flush()
+
+
+def run_suite(args) -> int:
+    suite = load_suite(args.suite)
+    suite_dir = Path(args.runs_dir) / suite.name
+    executor_cfg = suite.executor
+    kind = args.executor or executor_cfg.kind
+    workers = args.workers or executor_cfg.workers or os.cpu_count() or 1
+    if args.dry_run:
+        print(f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ (executor {kind}, {workers} workers)")
+        for cell in suite.cells:
+            b = cell.config.budget
+            print(
+                f"  {cell.id}: pretrain {b.pretrain_steps}, env_steps {b.env_steps}, grad_steps {b.grad_steps}, "
+                f"wall {b.wall_seconds}s, memory {b.memory_mb} MB"
+            )
+        return 0
+    with suite_lock(suite_dir):
+        _check_store(suite, suite_dir, args.force_new)
+        _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
+        todo, skipped = [], 0
+        for cell in suite.cells:
+            d = suite_dir / cell.id
+            d.mkdir(parents=True, exist_ok=True)
+            if not (d / store.CONFIG).exists():
+                write_yaml(d / store.CONFIG, cell.config)
+            status = store.read_status(d).get("status", "pending")
+            if status in store.FINISHED or (status == "failed" and not args.retry_failed):
+                skipped += 1
+                continue
+            if status == "pending":
+                store.write_status(d, status="pending")
+            b = cell.config.budget
+            todo.append(Job(str(d), b.wall_seconds, b.memory_mb))
+        if skipped:
+            print(f"harness: {skipped} cells already finished or failed (see `harness status {suite_dir}`; --retry-failed reruns failed ones)", file=sys.stderr)
+        view = ProgressView(suite_dir, [c.id for c in suite.cells], len(suite.cells), skipped)
+        if kind == "ray":
+            executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds)
+        else:
+            executor = LocalExecutor(workers, executor_cfg.grace_seconds)
+
+        def on_start(job: Job) -> None:
+            store.write_status(job.cell_dir, status="running")
+            view.start(Path(job.cell_dir).name)
+
+        def on_done(job: Job, result) -> None:
+            st = settle_status(result, job.memory_mb)
+            view.done(Path(job.cell_dir).name, st["status"])
+
+        def on_sigint(_sig, _frame) -> None:
+            print("\nharness: stopping; cells checkpoint and a later `harness run` continues them", file=sys.stderr)
+            executor.stop.set()
+
+        old = signal.signal(signal.SIGINT, on_sigint)
+        old_term = signal.signal(signal.SIGTERM, on_sigint)
+        try:
+            executor.map(todo, on_start, on_done, lambda: view.tick(workers))
+        finally:
+            signal.signal(signal.SIGINT, old)
+            signal.signal(signal.SIGTERM, old_term)
+        _write_manifest(suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3))
+    statuses = [store.read_status(suite_dir / c.id).get("status") for c in suite.cells]
+    summary = ", ".join(f"{s} {statuses.count(s)}" for s in store.STATUSES if statuses.count(s))
+    print(f"{suite_dir}: {summary}")
+    if executor.stop.is_set():
+        return 130
+    return 0 if all(s in store.FINISHED for s in statuses) else 1
+
+
+def status_cli(args) -> int:
+    suite_dir = Path(args.suite_dir)
+    if not (suite_dir / MANIFEST).exists():
+        if (suite_dir / store.CONFIG).exists():  # one cell
+            cells = [suite_dir.name]
+            suite_dir = suite_dir.parent
+        else:
+            raise HarnessError(f"{suite_dir}: not a suite run folder (no {MANIFEST}); give RUNS/<suite>")
+    else:
+        manifest = json.loads((suite_dir / MANIFEST).read_text())
+        cells = manifest.get("cell_order") or list(manifest["cells"])
+    width = max(len(c) for c in cells)
+    print(f"{'cell':<{width}}  {'status':<15} {'progress':<20} {'wall':>8}  last evaluation")
+    for c in cells:
+        d = suite_dir / c
+        st = store.read_status(d)
+        prog = _progress(d)[0] if d.exists() else "-"
+        ev = st.get("last_eval") or {}
+        last = f"return {ev['eval_return']:.2f}, success {ev['eval_success']:.0%}" if ev else "-"
+        reason = f" ({st['stop_reason']})" if st.get("stop_reason") and st.get("status") != "done" else ""
+        wall = f"{st['wall_seconds']:.0f}s" if "wall_seconds" in st else "-"
+        print(f"{c:<{width}}  {st.get('status', 'pending') + reason:<15} {prog:<20} {wall:>8}  {last}")
+    return 0

@@ -1,0 +1,303 @@
+"""Suites: a YAML matrix of cells, validated strictly before anything runs.
+
+    name: smoke                      # runs/<name>/ (default: the file's stem)
+    description: ...
+    base: {...}                      # a TrainConfig mapping shared by every cell
+    matrix:                          # dotted config keys -> values; cells = the product
+      algorithm: [td3, btd3, ubtd3]
+      dataset: [lift-mh, can-mg]
+      seed: [0, 15, 22, 96]
+      ubtd3.k_state: [1.0, 2.0]      # <preset>.<learner key>: only varies that preset's cells
+    include: [{algorithm: ubtd3, dataset: lift-mh, seed: 0, learner.k_action: 2.0}]
+    exclude: [{algorithm: td3, dataset: can-mg}]   # drops cells matching every given key
+    budget: {wall_seconds: 3600, memory_mb: 6000}  # per cell, over base.budget
+    executor: {kind: local, workers: 2}
+
+Every error is one line naming the file, the line and the key, with the nearest valid name for
+a typo. YAML is loaded with the safe loader: a suite can never run code.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from dataclasses import dataclass, field, fields, is_dataclass
+from pathlib import Path
+from typing import Any, Literal, get_type_hints
+
+import yaml
+
+from algorithms.td3 import PRESETS, TD3Config
+from harness.budgets import Budget
+from harness.config import from_mapping, nearest, to_mapping
+from harness.errors import HarnessError
+from harness.training import TrainConfig, resolve
+
+SEED_KEY = "seed"
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """Where cells run."""
+
+    kind: Literal["local", "ray"] = "local"
+    """local: subprocesses on this machine; ray: Ray tasks on a cluster."""
+    workers: int = 0
+    """Local: cells at a time (0 = the number of cores)."""
+    address: str = "auto"
+    """Ray: cluster address (auto, or HOST:PORT)."""
+    cpus_per_cell: float = 1.0
+    """Ray: CPUs reserved per cell."""
+    grace_seconds: float = 30.0
+    """After SIGTERM, how long a cell may take to checkpoint before SIGKILL."""
+
+
+@dataclass(frozen=True)
+class SuiteFile:
+    name: str = ""
+    description: str = ""
+    base: dict[str, Any] = field(default_factory=dict)
+    matrix: dict[str, list[Any]] = field(default_factory=dict)
+    include: list[dict[str, Any]] = field(default_factory=list)
+    exclude: list[dict[str, Any]] = field(default_factory=list)
+    budget: dict[str, Any] = field(default_factory=dict)
+    executor: ExecutorConfig = field(default_factory=ExecutorConfig)
+
+
+@dataclass(frozen=True)
+class Cell:
+    id: str
+    keys: dict[str, Any]  # the matrix/include values that define it
+    config: TrainConfig  # resolved
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    path: Path
+    text: str
+    description: str
+    cells: tuple[Cell, ...]
+    executor: ExecutorConfig
+    budget: Budget  # the shared per-cell budget (cells may override pieces)
+
+
+# ---------------------------------------------------------------------------------------------
+# YAML with line numbers.
+# ---------------------------------------------------------------------------------------------
+def _line_map(node, path=(), out=None) -> dict[tuple, int]:
+    """(key, path, ...) -> 1-based line, for every mapping key and list item in the document."""
+    out = {} if out is None else out
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            key = path + (str(k.value),)
+            out[key] = k.start_mark.line + 1
+            _line_map(v, key, out)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, v in enumerate(node.value):
+            out[path + (i,)] = v.start_mark.line + 1
+            _line_map(v, path + (i,), out)
+    return out
+
+
+class _Located:
+    def __init__(self, file: Path, lines: dict[tuple, int]):
+        self.file, self.lines = file, lines
+
+    def error(self, path: tuple, message: str) -> HarnessError:
+        p = tuple(path)
+        while p and p not in self.lines:
+            p = p[:-1]
+        line = f":{self.lines[p]}" if p else ""
+        return HarnessError(f"{self.file}{line}: {message}")
+
+    def wrap(self, path: tuple, err: HarnessError) -> HarnessError:
+        """Re-anchor a from_mapping error (whose text starts with the dotted key path)."""
+        msg = str(err)
+        m = re.match(r"([\w.\[\]\-]+): ", msg)
+        if m:
+            sub = tuple(int(p) if p.isdigit() else p for p in re.split(r"[.\[\]]+", m.group(1)) if p)
+            return self.error(path + sub[1:], msg)
+        return self.error(path, msg)
+
+
+# ---------------------------------------------------------------------------------------------
+# Key paths.
+# ---------------------------------------------------------------------------------------------
+def _valid_key(key: str) -> str | None:
+    """None if `key` is a settable dotted config key, else the reason."""
+    parts = key.split(".")
+    if parts[0] in PRESETS:  # <preset>.<learner key>
+        if len(parts) != 2 or parts[1] not in {f.name for f in fields(TD3Config)}:
+            return f"'{key}': {parts[0]}.<key> takes a learner key{nearest(parts[-1], [f.name for f in fields(TD3Config)])}"
+        return None
+    cls: Any = TrainConfig
+    for i, part in enumerate(parts):
+        names = [f.name for f in fields(cls)]
+        if part not in names:
+            options = names + [f"{p}.<learner key>" for p in PRESETS] if i == 0 else names
+            return f"unknown key '{key}'{nearest(part, names)}; valid: {', '.join(options)}"
+        hint = get_type_hints(cls)[part]
+        if part == "learner":
+            if i + 1 < len(parts):
+                cls = TD3Config
+                continue
+            return None
+        if is_dataclass(hint):
+            cls = hint
+        elif i + 1 < len(parts):
+            return f"'{key}': '{part}' has no sub-keys"
+    return None
+
+
+def _set(mapping: dict, key: str, value: Any, algorithm: str | None) -> None:
+    parts = key.split(".")
+    if parts[0] in PRESETS:
+        if algorithm != parts[0]:
+            return  # a preset-scoped key leaves other algorithms' cells alone
+        parts = ["learner", parts[1]]
+    d = mapping
+    for p in parts[:-1]:
+        d = d.setdefault(p, {})
+        if not isinstance(d, dict):
+            raise HarnessError(f"'{key}': '{p}' is not a mapping in base")
+    d[parts[-1]] = value
+
+
+def _cell_id(keys: dict[str, Any], varying: list[str]) -> str:
+    parts = []
+    for k in varying:
+        if k not in keys:
+            continue
+        v = keys[k]
+        if k == "algorithm":
+            parts.append(str(v))
+        elif k == "dataset":
+            parts.append(Path(str(v)).stem if v is not None else "online")
+        elif k == SEED_KEY:
+            parts.append(f"seed{v}")
+        else:
+            parts.append(f"{k.split('.')[-1]}={v}")
+    text = "__".join(parts) or "cell"
+    return re.sub(r"[^A-Za-z0-9_.=+\-]", "-", text)
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading.
+# ---------------------------------------------------------------------------------------------
+def load_suite(path: str | Path) -> Suite:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise HarnessError(f"{path}: no such suite file") from None
+    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as err:
+        raise HarnessError(f"{path}: cannot read ({err.__class__.__name__})") from None
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        line = f":{mark.line + 1}" if mark is not None else ""
+        raise HarnessError(f"{path}{line}: not valid YAML ({getattr(err, 'problem', None) or 'parse error'})") from None
+    loc = _Located(path, _line_map(node) if node is not None else {})
+    if not isinstance(data, dict):
+        raise loc.error((), "a suite is a mapping with keys name, base, matrix, ... (see suites/smoke.yaml)")
+    try:
+        sf = from_mapping(SuiteFile, data, where="suite")
+    except HarnessError as err:
+        raise loc.wrap((), err) from None
+    name = sf.name or path.stem
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise loc.error(("name",), f"name '{name}' must be letters, digits, '.', '_' or '-' (it names a folder)")
+
+    for key, values in sf.matrix.items():
+        reason = _valid_key(key)
+        if reason:
+            raise loc.error(("matrix", key), f"matrix: {reason}")
+        if not values:
+            raise loc.error(("matrix", key), f"matrix.{key} is empty: give at least one value")
+    for section in ("include", "exclude"):
+        for i, rule in enumerate(getattr(sf, section)):
+            for key in rule:
+                reason = _valid_key(key)
+                if reason:
+                    raise loc.error((section, i, key), f"{section}[{i}]: {reason}")
+    try:
+        budget_map = {**to_mapping(Budget()), **sf.base.get("budget", {}), **sf.budget} if isinstance(sf.base.get("budget", {}), dict) else None
+        shared_budget = from_mapping(Budget, budget_map, where="suite.budget")
+    except HarnessError as err:
+        raise loc.wrap((), err) from None
+    except TypeError:
+        raise loc.error(("base", "budget"), "base.budget must be a mapping") from None
+
+    matrix_keys = list(sf.matrix)
+    combos = [dict(zip(matrix_keys, vals)) for vals in itertools.product(*sf.matrix.values())] if matrix_keys else [{}]
+    combos = [c for c in combos if not any(all(c.get(k) == v for k, v in rule.items()) for rule in sf.exclude)]
+    combos += [dict(rule) for rule in sf.include]
+    if not combos or (not matrix_keys and not sf.include):
+        raise loc.error(("matrix",) if matrix_keys else (), "the suite has no cells: give a matrix (or include rules) that some cell survives")
+
+    varying = [k for k in dict.fromkeys(matrix_keys + [k for r in sf.include for k in r]) if len({repr(c.get(k)) for c in combos}) > 1]
+    varying = [k for k in varying if k != SEED_KEY] + ([SEED_KEY] if SEED_KEY in varying else [])
+    cells: list[Cell] = []
+    seen: dict[str, int] = {}
+    resolved_seen: dict[str, str] = {}
+    for i, combo in enumerate(combos):
+        where_path = ("include", i - (len(combos) - len(sf.include))) if i >= len(combos) - len(sf.include) else ("matrix",)
+        mapping = _deep_copy(sf.base)
+        mapping.setdefault("budget", {})
+        if not isinstance(mapping["budget"], dict):
+            raise loc.error(("base", "budget"), "base.budget must be a mapping")
+        mapping["budget"].update(sf.budget)
+        algorithm = combo.get("algorithm", mapping.get("algorithm", TrainConfig.algorithm))
+        try:
+            for key, value in combo.items():
+                _set(mapping, key, value, algorithm)
+            cfg = from_mapping(TrainConfig, mapping, where="cell")
+            cfg.learner_config(where="cell")
+        except HarnessError as err:
+            keyed = [k for k in combo if k.split(".")[0] in str(err)]
+            anchor = where_path + ((keyed[0],) if keyed and where_path[0] == "matrix" else ())
+            raise loc.error(anchor, f"cell {_describe(combo)}: {str(err).removeprefix('cell.').removeprefix('cell: ')}") from None
+        _check_dataset(cfg, loc, where_path)
+        try:
+            resolved = resolve(cfg)
+        except HarnessError as err:
+            raise loc.error(where_path, f"cell {_describe(combo)}: {err}") from None
+        fingerprint = repr(to_mapping(resolved))
+        if fingerprint in resolved_seen:
+            if i >= len(combos) - len(sf.include):
+                raise loc.error(where_path, f"duplicate cells: {_describe(combo)} is the same run as {resolved_seen[fingerprint]}")
+            continue  # e.g. ubtd3.k_state values on a td3 cell: one run, not several
+        resolved_seen[fingerprint] = _describe(combo)
+        cid = _cell_id(combo, varying)
+        if cid in seen:
+            cid = f"{cid}__{seen[cid]}"
+        seen[cid] = seen.get(cid, 0) + 1
+        cells.append(Cell(cid, combo, resolved))
+    return Suite(name, path, text, sf.description, tuple(cells), sf.executor, shared_budget)
+
+
+def _describe(combo: dict) -> str:
+    return "{" + ", ".join(f"{k}: {v}" for k, v in combo.items()) + "}"
+
+
+def _deep_copy(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _deep_copy(v) for k, v in d.items()}
+    if isinstance(d, list):
+        return [_deep_copy(v) for v in d]
+    return d
+
+
+def _check_dataset(cfg: TrainConfig, loc: _Located, where: tuple) -> None:
+    from harness.demos import DATASET_NAMES
+
+    spec = cfg.dataset
+    if spec is None or spec in DATASET_NAMES:
+        return
+    p = Path(spec).expanduser()
+    if not p.is_file():
+        hint = nearest(spec, DATASET_NAMES)
+        raise loc.error(where, f"dataset '{spec}' is neither a generated dataset ({', '.join(DATASET_NAMES)}) nor an existing file{hint}")

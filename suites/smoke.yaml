@@ -1,0 +1,19 @@
+# Every algorithm x three small generated datasets x 1 seed, tiny budgets: the whole suite,
+# report included, in a few minutes on 2 cores. `make demo` and CI use it.
+name: smoke
+description: Smoke test of every algorithm on small lift-ph, lift-mh and can-mg datasets.
+base:
+  dataset_demos: 6
+  task: {horizon: 80, hold_steps: 10}
+  learner: {hidden: [64, 64]}
+  budget: {pretrain_steps: 300, env_steps: 240}
+  eval_every: 1
+  eval_episodes: 2
+  log_every: 50
+  checkpoint_every: 2
+matrix:
+  algorithm: [td3, btd3, ubtd3, td3bc]
+  dataset: [lift-ph, lift-mh, can-mg]
+  seed: [0]
+budget: {wall_seconds: 240, memory_mb: 3000}
+executor: {kind: local, grace_seconds: 20}
