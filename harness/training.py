@@ -403,9 +403,8 @@ def prepare_run_dir(config_path: str | None, run_dir: Path) -> TrainConfig:
     stored = run_dir / store.CONFIG
     if stored.exists():
         cfg = load_config(stored)
-        if config_path is not None:
-            if to_mapping(resolve(load_config(config_path))) != to_mapping(cfg):
-                raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
+        if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(cfg):
+            raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
         return cfg
     if config_path is None:
         raise HarnessError(f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one")
