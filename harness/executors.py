@@ -124,6 +124,9 @@ def settle_status(result: CellResult, memory_mb: int | None) -> dict:
         fields = {"status": "interrupted", "stop_reason": "runner stopped"}
     elif memory_mb and any(m in tail for m in _MEMORY_MARKERS):
         fields = {"status": "budget_exceeded", "stop_reason": "memory_mb"}
+    elif result.returncode is not None and result.returncode < 0:
+        # Killed from outside (OOM killer, a lost node, kill -9): resumable from its checkpoint.
+        fields = {"status": "interrupted", "stop_reason": f"killed by {signal.Signals(-result.returncode).name}"}
     else:
         last = [ln for ln in tail.splitlines() if ln.strip()]
         fields = {"status": "failed", "error": last[-1][:500] if last else f"exit code {result.returncode}"}

@@ -115,10 +115,13 @@ class _Located:
         """Re-anchor a from_mapping error (whose text starts with the dotted key path)."""
         msg = str(err)
         m = re.match(r"([\w.\[\]\-]+): ", msg)
+        sub: tuple = ()
         if m:
-            sub = tuple(int(p) if p.isdigit() else p for p in re.split(r"[.\[\]]+", m.group(1)) if p)
-            return self.error(path + sub[1:], msg)
-        return self.error(path, msg)
+            sub = tuple(int(p) if p.isdigit() else p for p in re.split(r"[.\[\]]+", m.group(1)) if p)[1:]
+        unknown = re.search(r"unknown key '([^']+)'", msg)
+        if unknown:
+            sub += (unknown.group(1),)
+        return self.error(path + sub, msg)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -239,6 +242,8 @@ def load_suite(path: str | Path) -> Suite:
         raise loc.error(("matrix",) if matrix_keys else (), "the suite has no cells: give a matrix (or include rules) that some cell survives")
 
     varying = [k for k in dict.fromkeys(matrix_keys + [k for r in sf.include for k in r]) if len({repr(c.get(k)) for c in combos}) > 1]
+    if not varying:  # one cell: name it by all its keys rather than nothing
+        varying = list(dict.fromkeys(k for c in combos for k in c))
     varying = [k for k in varying if k != SEED_KEY] + ([SEED_KEY] if SEED_KEY in varying else [])
     cells: list[Cell] = []
     seen: dict[str, int] = {}

@@ -14,6 +14,7 @@ current episode finish (at most `horizon` steps) before the cell checkpoints and
 from __future__ import annotations
 
 import dataclasses
+import os
 import signal
 import sys
 import time
@@ -376,7 +377,7 @@ class Trainer:
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
             resumed = self._restore()
-            self._status("running", phase="pretrain", resumed=resumed, stop_reason=None)
+            self._status("running", phase="pretrain", resumed=resumed, stop_reason=None, pid=os.getpid())
             result = None if self.c["pretrain_done"] else self._pretrain()
             if result is None:
                 if self.box_from_replay and self.buffer.size > 0:

@@ -1,0 +1,28 @@
+"""Fault injection for the runner's reliability tests, loaded only when a test puts this folder
+on PYTHONPATH. A cell whose seed is 101 raises, 102 hangs, 103 allocates memory without bound."""
+
+import os
+
+if os.environ.get("HARNESS_FAULTS") == "1":
+    import harness.training as training
+
+    _run = training.Trainer.run
+
+    def run(self):
+        seed = self.cfg.seed
+        if seed == 101:
+            raise RuntimeError("injected failure")
+        if seed == 102:
+            import time
+
+            while True:
+                time.sleep(1)
+        if seed == 103:
+            import numpy as np
+
+            hog = []
+            while True:
+                hog.append(np.ones(50_000_000 // 8))  # 50 MB a step, touched
+        return _run(self)
+
+    training.Trainer.run = run

@@ -1,0 +1,131 @@
+"""The matrix runner: isolation of failures, budgets from outside, resume, locking."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from harness import store
+from harness.errors import HarnessError
+
+FAULTS = str(Path(__file__).parent / "faults")
+
+PENDULUM = """\
+name: {name}
+base:
+  algorithm: td3
+  dataset: null
+  task: {{name: Pendulum-v1, horizon: 50}}
+  learner: {{hidden: [32, 32]}}
+  budget: {{env_steps: {env_steps}}}
+  eval_every: 2
+  eval_episodes: 1
+  checkpoint_every: 1
+  log_every: 25
+  record: false
+matrix:
+  seed: {seeds}
+budget: {{wall_seconds: {wall}, memory_mb: {memory}}}
+executor: {{grace_seconds: 5}}
+"""
+
+
+def suite_file(tmp_path, name="p", seeds="[0]", env_steps=200, wall=120, memory=2500):
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(PENDULUM.format(name=name, seeds=seeds, env_steps=env_steps, wall=wall, memory=memory))
+    return path
+
+
+def harness(*args, env=None, wait=True, timeout=600):
+    e = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=e, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    if not wait:
+        return proc
+    out = proc.communicate(timeout=timeout)[0].decode()
+    return proc.returncode, out
+
+
+def metrics(cell):
+    return [ln for ln in (cell / store.METRICS).read_text().splitlines() if ",env_steps_per_s," not in ln]
+
+
+def test_failures_hangs_and_memory_hogs_are_recorded_while_the_rest_completes(tmp_path):
+    suite = suite_file(tmp_path, seeds="[0, 101, 102, 103]", wall=8, memory=1200)
+    env = {"PYTHONPATH": FAULTS + os.pathsep + os.environ.get("PYTHONPATH", ""), "HARNESS_FAULTS": "1"}
+    code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"), "--workers", "2", env=env)
+    assert code == 1, out  # not every cell finished
+    d = tmp_path / "runs" / "p"
+    st = {c: store.read_status(d / c) for c in ("seed0", "seed101", "seed102", "seed103")}
+    assert st["seed0"]["status"] == "done"
+    assert st["seed101"]["status"] == "failed" and "injected failure" in st["seed101"]["error"]
+    assert st["seed102"]["status"] == "budget_exceeded" and st["seed102"]["stop_reason"] == "wall_seconds"
+    assert st["seed103"]["status"] == "budget_exceeded" and st["seed103"]["stop_reason"] == "memory_mb"
+    assert "injected failure" in (d / "seed101" / store.LOG).read_text()  # the traceback is in the log
+    # `harness status` shows all of it.
+    code, out = harness("status", str(d))
+    assert code == 0 and "budget_exceeded (wall_seconds)" in out and "failed" in out and "done" in out
+
+
+def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(tmp_path):
+    suite = suite_file(tmp_path, seeds="[0, 1]", env_steps=400)
+    runs = tmp_path / "runs"
+    straight_suite = suite_file(tmp_path, name="straight", seeds="[1]", env_steps=400)
+    assert harness("run", str(straight_suite), "--runs-dir", str(runs), "--workers", "1")[0] == 0
+
+    proc = harness("run", str(suite), "--runs-dir", str(runs), "--workers", "2", wait=False)
+    cell = runs / "p" / "seed1"
+    t0 = time.time()
+    while not ((cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= 3):
+        assert time.time() - t0 < 120
+        time.sleep(0.05)
+    os.kill(store.read_status(cell)["pid"], signal.SIGKILL)  # a cell killed at some point
+    out = proc.communicate(timeout=300)[0].decode()
+    assert store.read_status(cell)["status"] == "interrupted", out
+    assert "killed by SIGKILL" in store.read_status(cell)["stop_reason"]
+
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 0, out
+    assert "1 cells already finished" in out
+    assert store.read_status(cell)["status"] == "done" and store.read_status(cell)["resumed"]
+    assert metrics(cell) == metrics(runs / "straight" / "seed1")  # same final metrics as uninterrupted
+
+    store.write_status(runs / "p" / "seed0", status="failed")
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert "2 cells already finished or failed" in out and store.read_status(runs / "p" / "seed0")["status"] == "failed"
+    code, out = harness("run", str(suite), "--runs-dir", str(runs), "--retry-failed")
+    assert code == 0 and store.read_status(runs / "p" / "seed0")["status"] == "done"
+
+    manifest = json.loads((runs / "p" / "manifest.json").read_text())
+    assert manifest["cell_order"] == ["seed0", "seed1"] and "torch" in manifest["versions"] and manifest["suite_text"].startswith("name: p")
+
+
+def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
+    runs = tmp_path / "runs"
+    suite = suite_file(tmp_path, env_steps=50)
+    assert harness("run", str(suite), "--runs-dir", str(runs))[0] == 0
+    suite.write_text(suite.read_text().replace("env_steps: 50", "env_steps: 60"))
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 2 and "the suite changed" in out and "--force-new" in out
+    code, out = harness("run", str(suite), "--runs-dir", str(runs), "--force-new")
+    assert code == 0 and list(runs.glob("p.old-*"))
+
+
+def test_second_runner_on_the_same_folder_refuses_and_dead_holders_leave_no_lock(tmp_path):
+    from harness.runner import suite_lock
+
+    d = tmp_path / "runs" / "p"
+    with suite_lock(d), pytest.raises(HarnessError, match="in use by another `harness run`"), suite_lock(d):
+        pass
+    holder = subprocess.Popen([sys.executable, "-c", f"from harness.runner import suite_lock\nimport time\nwith suite_lock(__import__('pathlib').Path('{d}')):\n    print('held', flush=True); time.sleep(60)"], stdout=subprocess.PIPE)
+    assert holder.stdout.readline().strip() == b"held"
+    with pytest.raises(HarnessError), suite_lock(d):
+        pass
+    holder.kill()
+    holder.wait()
+    with suite_lock(d):  # the kernel released it with the dead process
+        pass
