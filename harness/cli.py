@@ -39,6 +39,18 @@ def _cmd_status(args: argparse.Namespace) -> int:
     return status_cli(args)
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from reports.report import report_cli
+
+    return report_cli(args)
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from reports.view import view_cli
+
+    return view_cli(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harness",
@@ -79,6 +91,17 @@ def build_parser() -> argparse.ArgumentParser:
     status = sub.add_parser("status", help="show every cell of a suite run: status, progress, last evaluation")
     status.add_argument("suite_dir", help="RUNS/<suite> (or one cell's folder)")
     status.set_defaults(handler=_cmd_status)
+
+    report = sub.add_parser("report", help="tables, figures, index.html and report.md from a suite's run store")
+    report.add_argument("suite_dir", help="RUNS/<suite>")
+    report.add_argument("--out", default=None, help="report folder (default: RUNS/<suite>/report)")
+    report.set_defaults(handler=_cmd_report)
+
+    view = sub.add_parser("view", help="merge a suite's (or one cell's) Rerun recordings and open the viewer")
+    view.add_argument("target", help="RUNS/<suite> or one cell's folder")
+    view.add_argument("--save", default=None, metavar="FILE", help="write the merged recording to FILE instead of opening it")
+    view.add_argument("--web", action="store_true", help="serve the web viewer on localhost instead of a native window")
+    view.set_defaults(handler=_cmd_view)
     return parser
 
 

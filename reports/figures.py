@@ -1,0 +1,143 @@
+"""Figures in the thesis' style: one facet per dataset, one colour per algorithm, mean over seeds
+with a +-1 sd band; per-seed versions for the appendix. Deterministic bytes: Agg backend, fixed
+hash salt, no dates or software tags in the files, fixed orders and colours."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+ALGORITHM_ORDER = ("td3", "btd3", "ubtd3", "td3bc")
+DATASET_ORDER = ("lift-ph", "lift-mh", "lift-mg", "can-ph", "can-mh", "can-mg")
+# The thesis draws the standard algorithm in blue; a colour-blind-safe palette for the rest.
+COLORS = {"td3": "#1f77b4", "btd3": "#ff7f0e", "ubtd3": "#2ca02c", "td3bc": "#d62728"}
+EXTRA_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
+RC = {
+    "svg.hashsalt": "o2o-harness",
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "figure.dpi": 110,
+    "savefig.dpi": 110,
+    "legend.fontsize": 8,
+}
+
+
+@dataclass(frozen=True)
+class Figure:
+    name: str
+    title: str
+    metrics: tuple[str, ...]  # first solid, second dashed
+    x: str  # grad_step | env_step | episode
+    phase: tuple[str, ...]
+    ylabel: str
+    unit_band: bool = False  # draw the [0, 1] band
+    hline: float | None = None
+
+
+FIGURES = (
+    Figure("fig_7_1_batch_q_minmax", "Q min (dashed) and max (solid) on replay batches", ("q1_max", "q1_min"), "grad_step", ("pretrain", "online"), "critic 1: Q(s, a)", unit_band=True),
+    Figure("fig_7_2_batch_q_mean", "Mean Q on replay batches", ("q1_mean",), "grad_step", ("pretrain", "online"), "critic 1: mean Q(s, a)", unit_band=True),
+    Figure("fig_7_3_random_q_pretrain", "Q on random box pairs during pretraining: max (solid), min (dashed)", ("rand_q1_max", "rand_q1_min"), "grad_step", ("pretrain",), "critic 1: Q on random pairs", unit_band=True),
+    Figure("fig_7_4_test_return", "Average test return", ("eval_return",), "episode", ("eval",), "mean return of test episodes"),
+    Figure("fig_bias", "Estimation bias on test episodes", ("bias_mean",), "episode", ("eval",), "mean of Q1(s, pi(s)) - G", hline=0.0),
+)
+XLABELS = {"grad_step": "gradient steps", "env_step": "env steps", "episode": "training episodes (0 = after pretraining)"}
+
+
+def _algorithms(df: pd.DataFrame) -> list[str]:
+    present = list(dict.fromkeys(df["algorithm"]))
+    return [a for a in ALGORITHM_ORDER if a in present] + sorted(a for a in present if a not in ALGORITHM_ORDER)
+
+
+def _color(alg: str, algorithms: list[str]) -> str:
+    if alg in COLORS:
+        return COLORS[alg]
+    extra = [a for a in algorithms if a not in COLORS]
+    return EXTRA_COLORS[extra.index(alg) % len(EXTRA_COLORS)]
+
+
+def _symlog_if_wide(ax, values: np.ndarray) -> None:
+    finite = values[np.isfinite(values)]
+    if finite.size and np.abs(finite).max() > 20:
+        ax.set_yscale("symlog", linthresh=1.0)
+
+
+def _save(fig, out: Path, name: str) -> list[str]:
+    files = []
+    for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+        path = out / f"{name}.{ext}"
+        fig.savefig(path, metadata=meta, bbox_inches="tight")
+        files.append(path.name)
+    plt.close(fig)
+    return files
+
+
+def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = False, hold_steps: float | None = None, pretrain_steps: float | None = None) -> list[str] | None:
+    """One figure; returns the files written (None if the suite has no such metric)."""
+    df = metrics[metrics["metric"].isin(fig_spec.metrics) & metrics["phase"].isin(fig_spec.phase)]
+    if df.empty:
+        return None
+    present = list(dict.fromkeys(df["dataset"]))
+    datasets = [d for d in DATASET_ORDER if d in present] + sorted(d for d in present if d not in DATASET_ORDER)
+    algorithms = _algorithms(df)
+    with plt.rc_context(RC):
+        fig, axes = plt.subplots(1, len(datasets), figsize=(4.6 * len(datasets), 3.4), squeeze=False, layout="constrained")
+        for ax, ds in zip(axes[0], datasets):
+            sub = df[df["dataset"] == ds]
+            for alg in algorithms:
+                color = _color(alg, algorithms)
+                for k, metric in enumerate(fig_spec.metrics):
+                    part = sub[(sub["algorithm"] == alg) & (sub["metric"] == metric)]
+                    if part.empty:
+                        continue
+                    style = "-" if k == 0 else "--"
+                    label = alg if k == 0 else None
+                    if per_seed:
+                        for j, (seed, s) in enumerate(part.groupby("seed", sort=True)):
+                            s = s.sort_values(fig_spec.x)
+                            ax.plot(s[fig_spec.x], s["value"], style, color=color, lw=0.8, alpha=0.8, label=label if j == 0 else None)
+                    else:
+                        g = part.groupby(fig_spec.x, sort=True)["value"]
+                        mean, sd = g.mean(), g.std(ddof=1).fillna(0.0)
+                        ax.plot(mean.index, mean.values, style, color=color, lw=1.5, label=label)
+                        ax.fill_between(mean.index, (mean - sd).values, (mean + sd).values, color=color, alpha=0.18, lw=0)
+            if fig_spec.unit_band:
+                ax.axhspan(0.0, 1.0, color="0.85", alpha=0.5, zorder=0, label="[0, 1]")
+            if pretrain_steps and fig_spec.x == "grad_step" and "online" in fig_spec.phase and sub["grad_step"].max() > pretrain_steps:
+                ax.axvline(pretrain_steps, color="0.3", lw=0.8, ls=":", zorder=0, label="end of pretraining")
+            if fig_spec.hline is not None:
+                ax.axhline(fig_spec.hline, color="0.3", lw=0.8, zorder=0)
+            if fig_spec.name == "fig_7_4_test_return" and hold_steps:
+                ax.axhline(hold_steps, color="0.3", lw=0.8, ls=":", zorder=0, label=f"max ({hold_steps:g})")
+            _symlog_if_wide(ax, sub["value"].to_numpy())
+            ax.set_title(ds)
+            ax.set_xlabel(XLABELS[fig_spec.x])
+            ax.set_ylabel(fig_spec.ylabel)
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        fig.suptitle(("Per seed: " if per_seed else "") + fig_spec.title + ("" if per_seed else " (mean over seeds, band = ±1 sd)"))
+        fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
+        return _save(fig, out, fig_spec.name)
+
+
+def draw_all(metrics: pd.DataFrame, out: Path, hold_steps: float | None, pretrain_steps: float | None = None) -> list[tuple[str, Figure, list[str]]]:
+    """Main figures, then the per-seed appendix (A-1, A-2, ...)."""
+    written = []
+    for spec in FIGURES:
+        files = draw(metrics, spec, out, hold_steps=hold_steps, pretrain_steps=pretrain_steps)
+        if files:
+            written.append(("main", spec, files))
+    for i, spec in enumerate(FIGURES, start=1):
+        appendix = Figure(f"appendix_A{i}_{spec.name.split('_', 1)[1]}", spec.title, spec.metrics, spec.x, spec.phase, spec.ylabel, spec.unit_band, spec.hline)
+        files = draw(metrics, appendix, out, per_seed=True, hold_steps=hold_steps, pretrain_steps=pretrain_steps)
+        if files:
+            written.append((f"A-{i}", appendix, files))
+    return written

@@ -1,0 +1,109 @@
+"""`harness report RUNS/SUITE`: tables, figures, index.html and report.md from the run store.
+
+The same run store gives byte-identical files: CSVs use a fixed float format, figures the
+deterministic recipe in reports/figures.py, and nothing reads the clock.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness.errors import HarnessError
+from reports.figures import draw_all
+from reports.runstore import read_suite_run
+from reports.tables import markdown_table, per_cell, summary
+
+FLOAT = "%.6g"
+SUMMARY_VIEW = [
+    "algorithm", "dataset", "cells", "done", "diverged", "budget_exceeded", "failed", "in_progress",
+    "final_success_mean", "final_success_sd", "final_success_iqm", "final_success_iqm_ci_low", "final_success_iqm_ci_high",
+    "final_return_mean", "final_return_sd", "best_return_mean", "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median",
+]
+CELL_VIEW = ["cell", "status", "final_success", "best_success", "final_return", "best_return", "env_steps", "env_steps_to_100"]
+
+
+def _describe(run, cells: pd.DataFrame) -> list[str]:
+    m = run.manifest
+    configs = [c["config"] for c in m.get("cells", {}).values()]
+    budgets = sorted({json.dumps(c.get("budget", {}), sort_keys=True) for c in configs})
+    versions = ", ".join(f"{k} {v}" for k, v in sorted(m.get("versions", {}).items()))
+    statuses = cells["status"].value_counts().sort_index()
+    lines = [
+        f"Suite **{m.get('suite')}**: {m.get('description') or '(no description)'}",
+        f"{len(cells)} cells ({', '.join(f'{n} {s}' for s, n in statuses.items())}); "
+        f"algorithms {', '.join(dict.fromkeys(cells['algorithm']))}; datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
+        f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",
+        "Budgets per cell: " + "; ".join(budgets) + ".",
+        f"Code: git {m.get('git_commit') or 'unknown'}; host {m.get('host')}; versions: {versions}.",
+        "Aggregates over seeds: mean and sd (ddof 1); IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
+        "Figures: mean over seeds with a ±1 sd band; the grey band is the [0, 1] range of true Q-values under the sparse reward.",
+    ]
+    return lines
+
+
+def _html_table(df: pd.DataFrame, columns: list[str]) -> str:
+    def fmt(v):
+        if isinstance(v, (float, np.floating)):
+            return "–" if np.isnan(v) else format(float(v), ".3g")
+        return html.escape(str(v))
+
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+    body = "".join("<tr>" + "".join(f"<td>{fmt(r[c])}</td>" for c in columns) + "</tr>" for _, r in df[columns].iterrows())
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
+    run = read_suite_run(suite_dir)
+    out = Path(out) if out is not None else run.dir / "report"
+    if out.exists() and not out.is_dir():
+        raise HarnessError(f"{out}: exists and is not a folder; give another --out")
+    if out.exists():
+        shutil.rmtree(out)
+    (out / "figures").mkdir(parents=True)
+
+    tidy = run.metrics.sort_values(["cell", "phase", "grad_step", "env_step", "metric"], kind="stable").reset_index(drop=True)
+    tidy.to_csv(out / "metrics.csv", index=False, float_format=FLOAT)
+    tidy.to_parquet(out / "metrics.parquet", index=False)
+    cells = per_cell(run)
+    cells.to_csv(out / "cells.csv", index=False, float_format=FLOAT)
+    summ = summary(cells)
+    summ.to_csv(out / "summary.csv", index=False, float_format=FLOAT)
+
+    holds = {c["config"].get("task", {}).get("hold_steps") for c in run.manifest.get("cells", {}).values()}
+    hold = holds.pop() if len(holds) == 1 else None
+    pres = {c["config"].get("budget", {}).get("pretrain_steps") for c in run.manifest.get("cells", {}).values()}
+    figures = draw_all(run.metrics, out / "figures", hold, pres.pop() if len(pres) == 1 else None)
+
+    desc = _describe(run, run.cells)
+    md = ["# Report: " + str(run.manifest.get("suite")), "", *[f"{d}  " for d in desc], "",
+          "## Summary per algorithm x dataset", "", markdown_table(summ, SUMMARY_VIEW), "",
+          "## Cells", "", markdown_table(cells, CELL_VIEW), "", "## Figures", ""]
+    parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+             "<h2>Summary per algorithm x dataset</h2>", _html_table(summ, SUMMARY_VIEW), "<h2>Cells</h2>", _html_table(cells, CELL_VIEW), "<h2>Figures</h2>"]
+    for label, spec, files in figures:
+        png = next(f for f in files if f.endswith(".png"))
+        caption = spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
+        md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
+        data = base64.b64encode((out / "figures" / png).read_bytes()).decode()
+        parts.append(f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(caption)}'><figcaption>{html.escape(caption)}</figcaption></figure>")
+    md += ["## Files", "", "metrics.csv / metrics.parquet (tidy, every logged value), cells.csv, summary.csv, figures/*.png|svg", ""]
+    (out / "report.md").write_text("\n".join(md))
+    style = ("body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;font-size:12px;margin:1em 0}"
+             "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}img{max-width:100%}figure{margin:2em 0}")
+    page = f"<!doctype html><html><head><meta charset='utf-8'><title>Report: {html.escape(str(run.manifest.get('suite')))}</title><style>{style}</style></head><body>{''.join(parts)}</body></html>"
+    (out / "index.html").write_text(page)
+    return out
+
+
+def report_cli(args) -> int:
+    out = write_report(args.suite_dir, args.out)
+    print(f"report: {out / 'index.html'}")
+    print(f"        {out / 'report.md'}")
+    return 0

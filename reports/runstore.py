@@ -1,0 +1,66 @@
+"""Read a suite's run store (harness/store.py describes the layout): the only input of reports."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from harness import store
+from harness.errors import HarnessError
+
+MANIFEST = "manifest.json"
+
+
+@dataclass(frozen=True)
+class SuiteRun:
+    dir: Path
+    manifest: dict
+    cells: pd.DataFrame  # one row per cell: cell, algorithm, dataset, seed, status, stop_reason, ...
+    metrics: pd.DataFrame  # tidy: cell, algorithm, dataset, seed, status, phase, grad_step, env_step, episode, metric, value
+
+
+def _dataset_label(config: dict) -> str:
+    d = config.get("dataset")
+    return "online" if d is None else Path(str(d)).stem
+
+
+def read_suite_run(suite_dir: str | Path) -> SuiteRun:
+    suite_dir = Path(suite_dir)
+    if not (suite_dir / MANIFEST).is_file():
+        raise HarnessError(f"{suite_dir}: not a run store (no {MANIFEST}); give RUNS/<suite> as written by `harness run`")
+    manifest = json.loads((suite_dir / MANIFEST).read_text())
+    order = manifest.get("cell_order") or list(manifest.get("cells", {}))
+    cell_rows, frames = [], []
+    for cell in order:
+        d = suite_dir / cell
+        try:
+            config = yaml.safe_load((d / store.CONFIG).read_text())
+        except FileNotFoundError:
+            config = manifest["cells"][cell]["config"]
+        st = store.read_status(d)
+        row = {
+            "cell": cell,
+            "algorithm": config["algorithm"],
+            "dataset": _dataset_label(config),
+            "seed": int(config["seed"]),
+            "status": st.get("status", "pending"),
+            "stop_reason": st.get("stop_reason"),
+            "env_step": st.get("env_step", 0),
+            "grad_step": st.get("grad_step", 0),
+            "wall_seconds": st.get("wall_seconds"),
+        }
+        cell_rows.append(row)
+        path = d / store.METRICS
+        if path.is_file() and path.stat().st_size > 0:
+            m = pd.read_csv(path, dtype={"phase": str, "metric": str, "grad_step": "int64", "env_step": "int64", "episode": "int64", "value": "float64"})
+            m = m.assign(cell=cell, algorithm=row["algorithm"], dataset=row["dataset"], seed=row["seed"], status=row["status"])
+            frames.append(m)
+    if not frames or sum(len(f) for f in frames) == 0:
+        raise HarnessError(f"{suite_dir}: no metrics yet (no cell has logged anything); run `harness run` first, or wait")
+    cols = ["cell", "algorithm", "dataset", "seed", "status", "phase", "grad_step", "env_step", "episode", "metric", "value"]
+    metrics = pd.concat(frames, ignore_index=True)[cols]
+    return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics)

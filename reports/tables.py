@@ -1,0 +1,71 @@
+"""The summary table per algorithm x dataset, aggregated over seeds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from reports.stats import aggregate
+
+STATUS_COLUMNS = ("done", "diverged", "budget_exceeded", "failed")
+
+
+def _first_step_reaching(evals: pd.DataFrame, level: float) -> float:
+    hit = evals[evals["value"] >= level - 1e-9]
+    return float(hit["env_step"].iloc[0]) if len(hit) else float("nan")
+
+
+def per_cell(run) -> pd.DataFrame:
+    """One row per cell: final and best success/return, env steps to 80% / 100% success."""
+    m = run.metrics
+    rows = []
+    for _, cell in run.cells.iterrows():
+        ev = m[(m["cell"] == cell["cell"]) & (m["phase"] == "eval")]
+        succ = ev[ev["metric"] == "eval_success"].sort_values(["grad_step", "env_step"])
+        ret = ev[ev["metric"] == "eval_return"].sort_values(["grad_step", "env_step"])
+        rows.append(
+            {
+                **{k: cell[k] for k in ("cell", "algorithm", "dataset", "seed", "status")},
+                "final_success": float(succ["value"].iloc[-1]) if len(succ) else np.nan,
+                "best_success": float(succ["value"].max()) if len(succ) else np.nan,
+                "final_return": float(ret["value"].iloc[-1]) if len(ret) else np.nan,
+                "best_return": float(ret["value"].max()) if len(ret) else np.nan,
+                "env_steps_to_80": _first_step_reaching(succ, 0.8),
+                "env_steps_to_100": _first_step_reaching(succ, 1.0),
+                "env_steps": cell["env_step"],
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    rows = []
+    for (alg, ds), g in cells.groupby(["algorithm", "dataset"], sort=False):
+        row = {"algorithm": alg, "dataset": ds, "cells": len(g)}
+        for s in STATUS_COLUMNS:
+            row[s] = int((g["status"] == s).sum())
+        row["in_progress"] = int((~g["status"].isin(STATUS_COLUMNS)).sum())
+        for col in ("final_success", "best_success", "final_return", "best_return"):
+            agg = aggregate(g[col].to_numpy(), seed=seed)
+            for k in ("mean", "sd", "iqm", "iqm_ci_low", "iqm_ci_high"):
+                row[f"{col}_{k}"] = agg[k]
+        for level in ("80", "100"):
+            reached = g[f"env_steps_to_{level}"].dropna()
+            row[f"reached_{level}"] = f"{len(reached)}/{len(g)}"
+            row[f"env_steps_to_{level}_median"] = float(reached.median()) if len(reached) else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def markdown_table(df: pd.DataFrame, columns: list[str], floatfmt: str = ".3g") -> str:
+    """A GitHub markdown table (no tabulate dependency)."""
+
+    def fmt(v):
+        if isinstance(v, float):
+            return "–" if np.isnan(v) else format(v, floatfmt)
+        return str(v)
+
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for _, r in df[columns].iterrows():
+        lines.append("| " + " | ".join(fmt(r[c]) for c in columns) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,58 @@
+"""`harness view RUNS/SUITE`: merge the cells' Rerun recordings and open (or save, or serve) them.
+
+Every cell records under /<panel>/<cell id>/... with one recording id per suite, so the merged
+recording shows every seed and algorithm side by side in the thesis' panel layout."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from harness import store
+from harness.errors import HarnessError
+
+
+def _rerun_cli() -> str:
+    exe = Path(sys.executable).with_name("rerun")
+    found = str(exe) if exe.exists() else shutil.which("rerun")
+    if not found:
+        raise HarnessError("the `rerun` command is missing (it comes with rerun-sdk); reinstall the package")
+    return found
+
+
+def recordings(target: Path) -> list[Path]:
+    if (target / store.RECORDING).is_file():
+        return [target / store.RECORDING]
+    found = sorted(target.glob(f"*/{store.RECORDING}"))
+    if not found:
+        raise HarnessError(f"{target}: no Rerun recordings (cells write {store.RECORDING} when record: true)")
+    return found
+
+
+def merge(files: list[Path], out: Path) -> Path:
+    env = {**os.environ, "RERUN_ANALYTICS": "false"}
+    res = subprocess.run([_rerun_cli(), "rrd", "merge", "-o", str(out), *map(str, files)], capture_output=True, text=True, env=env)
+    if res.returncode != 0:
+        last = (res.stderr.strip().splitlines() or ["unknown error"])[-1]
+        raise HarnessError(f"could not merge recordings: {last}")
+    return out
+
+
+def view_cli(args) -> int:
+    target = Path(args.target)
+    files = recordings(target)
+    if args.save:
+        out = merge(files, Path(args.save))
+        print(f"merged {len(files)} recordings into {out}")
+        return 0
+    with tempfile.TemporaryDirectory() as tmp:
+        merged = merge(files, Path(tmp) / "merged.rrd")
+        cmd = [_rerun_cli(), str(merged)]
+        if args.web:
+            cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1"]
+            print("serving the web viewer on http://127.0.0.1:9090 (Ctrl-C to stop)")
+        return subprocess.call(cmd, env={**os.environ, "RERUN_ANALYTICS": "false"})

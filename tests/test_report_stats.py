@@ -1,0 +1,45 @@
+"""IQM and stratified bootstrap on hand-computed cases."""
+
+import numpy as np
+import pytest
+
+from reports.stats import aggregate, iqm, stratified_bootstrap_ci
+
+
+def test_iqm_hand_computed():
+    assert iqm([1, 2, 3, 4]) == 2.5  # cut 1 per end: mean(2, 3)
+    assert iqm([0, 1, 2, 3, 100]) == 2.0  # cut 1 per end: mean(1, 2, 3)
+    assert iqm([4, 1, 3, 2, 8, 7, 6, 5]) == 4.5  # cut 2 per end: mean(3, 4, 5, 6)
+    assert iqm([7.0]) == 7.0 and np.isnan(iqm([]))
+    assert iqm([1, np.nan, 3]) == 2.0  # cut 0 of 2
+
+
+def test_iqm_matches_scipy_trim_mean():
+    scipy_stats = pytest.importorskip("scipy.stats")
+    rng = np.random.default_rng(0)
+    for n in range(1, 30):
+        x = rng.normal(size=n)
+        assert iqm(x) == pytest.approx(scipy_stats.trim_mean(x, 0.25))
+
+
+def test_bootstrap_ci_constant_and_two_point_cases():
+    assert stratified_bootstrap_ci({"a": np.full(4, 0.8)}) == (0.8, 0.8)
+    # Two runs {0, 1}: each resample's IQM (n=2, no cut) is its mean, in {0, 0.5, 1} with
+    # probabilities 1/4, 1/2, 1/4; the 2.5% and 97.5% quantiles are 0 and 1.
+    assert stratified_bootstrap_ci({"a": np.array([0.0, 1.0])}, reps=4000) == (0.0, 1.0)
+
+
+def test_bootstrap_is_stratified_and_deterministic():
+    runs = {"lift": np.array([0.0, 0.0, 0.0, 0.0]), "can": np.array([1.0, 1.0, 1.0, 1.0])}
+    # Within-task resampling keeps 4 zeros and 4 ones in every resample: the IQM is always 0.5.
+    assert stratified_bootstrap_ci(runs) == (0.5, 0.5)
+    a = stratified_bootstrap_ci({"x": np.arange(6.0)}, seed=3)
+    assert a == stratified_bootstrap_ci({"x": np.arange(6.0)}, seed=3)
+    assert a[0] <= iqm(np.arange(6.0)) <= a[1]
+
+
+def test_aggregate_mean_sd_over_seeds():
+    out = aggregate([1.0, 2.0, 3.0, 4.0])
+    assert out["n"] == 4 and out["mean"] == 2.5 and out["sd"] == pytest.approx(np.std([1, 2, 3, 4], ddof=1))
+    assert out["iqm"] == 2.5 and out["iqm_ci_low"] <= 2.5 <= out["iqm_ci_high"]
+    assert np.isnan(aggregate([5.0])["sd"])

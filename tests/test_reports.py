@@ -1,0 +1,167 @@
+"""Reports and Rerun recordings, read back from a real (tiny) run store."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness import store
+from harness.errors import HarnessError
+from reports.report import write_report
+
+SUITE = """\
+name: rep
+base:
+  dataset_demos: 2
+  task: {horizon: 30, hold_steps: 5}
+  learner: {hidden: [32, 32]}
+  budget: {pretrain_steps: 100, env_steps: 90}
+  eval_every: 1
+  eval_episodes: 1
+  log_every: 25
+matrix:
+  algorithm: [td3, ubtd3]
+  dataset: [lift-ph]
+  seed: [0, 1]
+"""
+
+
+@pytest.fixture(scope="module")
+def suite_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("rep")
+    (root / "rep.yaml").write_text(SUITE)
+    res = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(root / "rep.yaml"), "--runs-dir", str(root / "runs"), "--workers", "2"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return root / "runs" / "rep"
+
+
+def read_recording(path: Path) -> dict[str, list[tuple[int, float]]]:
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list] = {}
+    with warnings.catch_warnings():  # a recording cut by SIGKILL has no footer: read it as a stream
+        warnings.simplefilter("ignore")
+        chunks = list(RrdReader(str(path)).stream())
+    for chunk in chunks:
+        rb = chunk.to_record_batch()
+        if "Scalars:scalars" not in rb.schema.names:
+            continue
+        steps = rb.column(rb.schema.names.index("grad_step")).to_pylist()
+        vals = [v[0] for v in rb.column(rb.schema.names.index("Scalars:scalars")).to_pylist()]
+        out.setdefault(chunk.entity_path, []).extend(zip(steps, vals))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def test_report_files_tables_and_labels(suite_run, tmp_path):
+    out = write_report(suite_run, tmp_path / "report")
+    for name in ("index.html", "report.md", "metrics.csv", "metrics.parquet", "summary.csv", "cells.csv"):
+        assert (out / name).is_file(), name
+    for fig in ("fig_7_1_batch_q_minmax", "fig_7_2_batch_q_mean", "fig_7_3_random_q_pretrain", "fig_7_4_test_return", "fig_bias", "appendix_A1_7_1_batch_q_minmax"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 5000, fig
+    summary = pd.read_csv(out / "summary.csv")
+    assert list(summary["algorithm"]) == ["td3", "ubtd3"] and (summary["cells"] == 2).all() and (summary["done"] == 2).all()
+    tidy = pd.read_parquet(out / "metrics.parquet")
+    assert set(tidy["cell"]) == {"td3__seed0", "td3__seed1", "ubtd3__seed0", "ubtd3__seed1"}
+    assert {"pretrain", "online", "eval"} <= set(tidy["phase"])
+    html = (out / "index.html").read_text()
+    assert "data:image/png;base64," in html and "http" not in html.replace("http-equiv", "")  # opens offline
+    assert "Suite **rep**" in (out / "report.md").read_text()
+
+
+def test_report_labels_unfinished_cells(suite_run, tmp_path):
+    import shutil
+
+    copy = tmp_path / "rep"
+    shutil.copytree(suite_run, copy)
+    store.write_status(copy / "td3__seed1", status="failed")
+    store.write_status(copy / "ubtd3__seed0", status="running")
+    summary = pd.read_csv(write_report(copy, tmp_path / "r") / "summary.csv")
+    td3, ub = summary.iloc[0], summary.iloc[1]
+    assert (td3["done"], td3["failed"]) == (1, 1) and (ub["done"], ub["in_progress"]) == (1, 1)
+
+
+def test_same_store_gives_byte_identical_reports(suite_run, tmp_path):
+    a, b = write_report(suite_run, tmp_path / "a"), write_report(suite_run, tmp_path / "b")
+    files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    assert len(files) > 10
+    for rel in files:
+        assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
+
+
+def test_bad_report_input_is_one_line(tmp_path):
+    with pytest.raises(HarnessError, match="not a run store"):
+        write_report(tmp_path)
+    (tmp_path / "manifest.json").write_text('{"cells": {"x": {"config": {"algorithm": "td3", "seed": 0, "dataset": null}}}, "cell_order": ["x"]}')
+    with pytest.raises(HarnessError, match="no metrics yet"):
+        write_report(tmp_path)
+
+
+def test_recordings_hold_the_metrics_table(suite_run):
+    cell = suite_run / "ubtd3__seed1"
+    rec = read_recording(cell / store.RECORDING)
+    with open(cell / store.METRICS) as fh:
+        rows = list(csv.DictReader(fh))
+    for metric, panel in (("q1_min", "batch_q_minmax"), ("rand_q1_max", "random_q"), ("eval_return", "test_return"), ("bias_mean", "estimation_bias")):
+        expected = sorted((int(r["grad_step"]), float(r["value"])) for r in rows if r["metric"] == metric)
+        assert rec[f"/{panel}/ubtd3__seed1/{metric}"] == expected, metric
+    from rerun.chunk import RrdReader
+
+    paths = {c.entity_path for c in RrdReader(str(cell / store.RECORDING)).store().stream()}
+    assert any(p.startswith("/trajectories/ubtd3__seed1/eef/") for p in paths)
+
+
+def test_view_save_merges_every_cell(suite_run, tmp_path):
+    from harness.cli import main
+
+    out = tmp_path / "merged.rrd"
+    assert main(["view", str(suite_run), "--save", str(out)]) == 0
+    cells = {p.split("/")[2] for p in read_recording(out) if p.startswith("/batch_q_minmax/")}
+    assert cells == {"td3__seed0", "td3__seed1", "ubtd3__seed0", "ubtd3__seed1"}
+    assert main(["view", str(tmp_path), "--save", str(out)]) == 2
+
+
+def test_recording_cut_by_sigkill_is_readable_up_to_its_last_flush(tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
+                   "budget: {env_steps: 100000}\nlog_every: 5\neval_every: 1000\n")
+    run = tmp_path / "suite" / "cell"
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "train", str(cfg), "--out", str(run)], env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while not ((run / store.METRICS).exists() and (run / store.METRICS).stat().st_size > 60_000):
+        assert time.time() - t0 < 120
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    rec = read_recording(run / store.RECORDING)
+    got = rec["/batch_q_minmax/cell/q1_max"]
+    with open(run / store.METRICS) as fh:
+        expected = [(int(r["grad_step"]), float(r["value"])) for r in csv.DictReader(fh) if r["metric"] == "q1_max"]
+    assert len(got) >= 10 and got == expected[: len(got)]  # a prefix of what was logged, nothing corrupt
+
+
+def test_per_cell_steps_to_success():
+    from reports.tables import per_cell
+
+    class Run:
+        cells = pd.DataFrame([{"cell": "c", "algorithm": "td3", "dataset": "lift-ph", "seed": 0, "status": "done", "env_step": 900}])
+        metrics = pd.DataFrame(
+            [{"cell": "c", "phase": "eval", "grad_step": g, "env_step": e, "metric": "eval_success", "value": v}
+             for g, e, v in ((0, 0, 0.0), (10, 200, 0.8), (20, 400, 0.6), (30, 600, 1.0), (40, 800, 1.0))]
+            + [{"cell": "c", "phase": "eval", "grad_step": 40, "env_step": 800, "metric": "eval_return", "value": 5.0}]
+        )
+
+    row = per_cell(Run).iloc[0]
+    assert (row["env_steps_to_80"], row["env_steps_to_100"]) == (200.0, 600.0)
+    assert (row["final_success"], row["best_success"], row["final_return"]) == (1.0, 1.0, 5.0)
+    assert np.isnan(per_cell(type("R", (), {"cells": Run.cells, "metrics": Run.metrics[Run.metrics["value"] < 0.7]})).iloc[0]["env_steps_to_80"])
