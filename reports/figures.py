@@ -102,7 +102,7 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
                     style = "-" if k == 0 else "--"
                     label = alg if k == 0 else None
                     if per_seed:
-                        for j, (seed, s) in enumerate(part.groupby("seed", sort=True)):
+                        for j, (_seed, s) in enumerate(part.groupby("seed", sort=True)):
                             s = s.sort_values(fig_spec.x)
                             ax.plot(s[fig_spec.x], s["value"], style, color=color, lw=0.8, alpha=0.8, label=label if j == 0 else None)
                     else:
