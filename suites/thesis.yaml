@@ -1,0 +1,21 @@
+# The thesis' matrix (chapters 6-7): standard TD3, BTD3 and UBTD3, pretrained on demonstrations
+# and then trained online, on Lift (machine-generated and multi-human) and PickPlaceCan
+# (machine-generated), seeds 0, 15, 22, 96, full-size datasets. Episodes of 200 steps end once
+# success holds for 20 steps; 5 test episodes after every 5th training episode.
+# Budgets: the thesis trained Lift-mg for ~1000 episodes, Lift-mh for ~2500 and Can for longer;
+# 500k env steps (2500 episodes of 200 steps) per cell covers all three. This is days of CPU:
+# run it on a cluster (`--executor ray`) or with many workers.
+name: thesis
+description: TD3 vs BTD3 vs UBTD3 (thesis ch. 7) on lift-mg, lift-mh and can-mg, 4 seeds, full-size generated datasets.
+base:
+  task: {horizon: 200, hold_steps: 20}
+  budget: {pretrain_steps: 20000, env_steps: 500000}
+  eval_every: 5
+  eval_episodes: 5
+  log_every: 200
+matrix:
+  algorithm: [td3, btd3, ubtd3]
+  dataset: [lift-mg, lift-mh, can-mg]
+  seed: [0, 15, 22, 96]
+budget: {wall_seconds: 172800, memory_mb: 12000}
+executor: {kind: local, grace_seconds: 60}
