@@ -4,51 +4,19 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from harness.errors import HarnessError
 
 
-def _cmd_demos_make(args: argparse.Namespace) -> int:
-    from harness.demos import make_dataset_cli
+def _lazy(module: str, function: str):
+    """A handler that imports its module only when its subcommand runs (instant --help)."""
 
-    return make_dataset_cli(args)
+    def handler(args: argparse.Namespace) -> int:
+        return getattr(importlib.import_module(module), function)(args)
 
-
-def _cmd_demos_info(args: argparse.Namespace) -> int:
-    from harness.datasets import dataset_info_cli
-
-    return dataset_info_cli(args)
-
-
-def _cmd_train(args: argparse.Namespace) -> int:
-    from harness.training import train_cli
-
-    return train_cli(args)
-
-
-def _cmd_run(args: argparse.Namespace) -> int:
-    from harness.runner import run_suite
-
-    return run_suite(args)
-
-
-def _cmd_status(args: argparse.Namespace) -> int:
-    from harness.runner import status_cli
-
-    return status_cli(args)
-
-
-def _cmd_report(args: argparse.Namespace) -> int:
-    from reports.report import report_cli
-
-    return report_cli(args)
-
-
-def _cmd_view(args: argparse.Namespace) -> int:
-    from reports.view import view_cli
-
-    return view_cli(args)
+    return handler
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,17 +33,17 @@ def build_parser() -> argparse.ArgumentParser:
     make.add_argument("--demos", type=int, default=None, help="number of episodes (default: the public dataset's size)")
     make.add_argument("--seed", type=int, default=0, help="generator seed (same seed, same data)")
     make.add_argument("--out", default=None, help="output file (default: the dataset cache)")
-    make.set_defaults(handler=_cmd_demos_make)
+    make.set_defaults(handler=_lazy("harness.demos", "make_dataset_cli"))
     info = demos_sub.add_parser("info", help="summarise a robomimic HDF5 file")
     info.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
     info.add_argument("--filter-key", default=None, help="only the demos in mask/<filter-key>")
-    info.set_defaults(handler=_cmd_demos_info)
+    info.set_defaults(handler=_lazy("harness.datasets", "dataset_info_cli"))
 
     train = sub.add_parser("train", help="train one cell (pretrain on demos, then online)")
     train.add_argument("config", nargs="?", default=None, help="config YAML (omit to resume --out)")
     train.add_argument("--out", required=True, help="run folder; an existing one is resumed")
     train.add_argument("--device", default=None, help="cpu or cuda (default: the config's)")
-    train.set_defaults(handler=_cmd_train)
+    train.set_defaults(handler=_lazy("harness.training", "train_cli"))
 
     run = sub.add_parser("run", help="run a suite: every cell of its matrix, under budgets")
     run.add_argument("suite", help="suite YAML (see suites/)")
@@ -86,22 +54,22 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--address", default=None, help="ray executor: cluster address (auto or HOST:PORT)")
     run.add_argument("--retry-failed", action="store_true", help="rerun cells that failed (finished ones are always skipped)")
     run.add_argument("--force-new", action="store_true", help="the suite changed: move the old runs aside and start anew")
-    run.set_defaults(handler=_cmd_run)
+    run.set_defaults(handler=_lazy("harness.runner", "run_suite"))
 
     status = sub.add_parser("status", help="show every cell of a suite run: status, progress, last evaluation")
     status.add_argument("suite_dir", help="RUNS/<suite> (or one cell's folder)")
-    status.set_defaults(handler=_cmd_status)
+    status.set_defaults(handler=_lazy("harness.runner", "status_cli"))
 
     report = sub.add_parser("report", help="tables, figures, index.html and report.md from a suite's run store")
     report.add_argument("suite_dir", help="RUNS/<suite>")
     report.add_argument("--out", default=None, help="report folder (default: RUNS/<suite>/report)")
-    report.set_defaults(handler=_cmd_report)
+    report.set_defaults(handler=_lazy("reports.report", "report_cli"))
 
     view = sub.add_parser("view", help="merge a suite's (or one cell's) Rerun recordings and open the viewer")
     view.add_argument("target", help="RUNS/<suite> or one cell's folder")
     view.add_argument("--save", default=None, metavar="FILE", help="write the merged recording to FILE instead of opening it")
     view.add_argument("--web", action="store_true", help="serve the web viewer on localhost instead of a native window")
-    view.set_defaults(handler=_cmd_view)
+    view.set_defaults(handler=_lazy("reports.view", "view_cli"))
     return parser
 
 
@@ -113,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     except HarnessError as err:
         print(f"harness: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        return 0
     except KeyboardInterrupt:
         print("harness: interrupted", file=sys.stderr)
         return 130

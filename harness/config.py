@@ -136,22 +136,31 @@ def to_mapping(obj: Any) -> Any:
     return obj
 
 
-def read_yaml(path: str | Path) -> Any:
-    """Parse a YAML file safely (no tags, no code), with a one-line error for any problem."""
+def read_text(path: str | Path, what: str = "file") -> str:
+    """A text file's contents, or a one-line error naming it."""
     path = Path(path)
     try:
-        text = path.read_text()
+        return path.read_text()
     except FileNotFoundError:
-        raise HarnessError(f"{path}: no such file") from None
+        raise HarnessError(f"{path}: no such {what}") from None
     except (IsADirectoryError, PermissionError, UnicodeDecodeError) as err:
         raise HarnessError(f"{path}: cannot read ({err.__class__.__name__})") from None
+
+
+def parse_yaml(text: str, path: str | Path) -> Any:
+    """Parse YAML safely (no tags, no code); a syntax error is one line with its line number."""
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        line = f" line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
-        raise HarnessError(f"{path}:{line}: not valid YAML ({problem})") from None
+        line = f":{mark.line + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or "parse error"
+        raise HarnessError(f"{path}{line}: not valid YAML ({problem})") from None
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Read and parse a YAML file, with a one-line error for any problem."""
+    return parse_yaml(read_text(path), path)
 
 
 def write_yaml(path: str | Path, data: Any) -> None:

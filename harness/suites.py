@@ -29,7 +29,7 @@ import yaml
 
 from algorithms.td3 import PRESETS, TD3Config
 from harness.budgets import Budget
-from harness.config import from_mapping, nearest, to_mapping
+from harness.config import from_mapping, nearest, parse_yaml, read_text, to_mapping
 from harness.errors import HarnessError
 from harness.training import TrainConfig, resolve
 
@@ -190,19 +190,9 @@ def _cell_id(keys: dict[str, Any], varying: list[str]) -> str:
 # ---------------------------------------------------------------------------------------------
 def load_suite(path: str | Path) -> Suite:
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise HarnessError(f"{path}: no such suite file") from None
-    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as err:
-        raise HarnessError(f"{path}: cannot read ({err.__class__.__name__})") from None
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise HarnessError(f"{path}{line}: not valid YAML ({getattr(err, 'problem', None) or 'parse error'})") from None
+    text = read_text(path, what="suite file")
+    data = parse_yaml(text, path)
+    node = yaml.compose(text, Loader=yaml.SafeLoader)
     loc = _Located(path, _line_map(node) if node is not None else {})
     if not isinstance(data, dict):
         raise loc.error((), "a suite is a mapping with keys name, base, matrix, ... (see suites/smoke.yaml)")

@@ -1,0 +1,256 @@
+"""Speed benchmarks (`make bench`; never part of `make test`). Each measures its variants side by
+side in the same process, alternating rounds so a noisy machine hits both alike, and prints
+medians and ratios. Figures also land in .benchmarks/figures.txt."""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+pytestmark = pytest.mark.benchmark
+FIGURES = Path(__file__).resolve().parents[2] / ".benchmarks" / "figures.txt"
+
+
+def paired(fns: dict, rounds: int) -> dict[str, float]:
+    """Median seconds per call of each function, alternating calls round by round."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, f in fns.items():
+            t0 = time.perf_counter()
+            f()
+            times[k].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def report(title: str, lines: list[str]) -> None:
+    text = f"== {title}\n" + "\n".join(f"   {ln}" for ln in lines) + "\n"
+    print("\n" + text)
+    FIGURES.parent.mkdir(exist_ok=True)
+    with open(FIGURES, "a") as fh:
+        fh.write(text)
+
+
+def _warm(task, steps=30):
+    task.reset(seed=0)
+    for _ in range(steps):  # numba JIT and caches, kept out of measured time
+        task.step(np.zeros(task.act_dim))
+
+
+@pytest.mark.parametrize("name", ["lift", "can"])
+def test_task_layer_vs_raw_robosuite_step(benchmark, name):
+    from harness.tasks import TaskConfig, make_task
+
+    task = make_task(TaskConfig(name=name, horizon=10**6, hold_steps=10**6))
+    _warm(task)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(100, 7))
+
+    def ours():
+        for a in actions:
+            task.step(a)
+
+    def raw():
+        for a in actions:
+            task.env.step(a)
+
+    med = paired({"task layer": ours, "raw robosuite": raw}, rounds=20)
+    benchmark.pedantic(ours, rounds=3)
+    r = med["task layer"] / med["raw robosuite"]
+    report(f"{name}: env step through the task layer vs raw env.step (same env, 100 steps x 20 rounds)", [
+        f"task layer     {med['task layer'] * 10:.3f} ms/step  ({100 / med['task layer']:.0f} steps/s)",
+        f"raw robosuite  {med['raw robosuite'] * 10:.3f} ms/step  ({100 / med['raw robosuite']:.0f} steps/s)",
+        f"overhead       {100 * (r - 1):+.1f}%  (target <= +5%)",
+    ])
+
+
+def test_episode_vs_robosuite_default_config(benchmark):
+    from harness.tasks import TaskConfig, import_robosuite, make_task
+
+    robosuite = import_robosuite()
+    task = make_task(TaskConfig(name="lift", horizon=200, hold_steps=10**6))
+    default = robosuite.make("Lift", robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, horizon=200)
+    _warm(task)
+    default.reset()
+    zeros = np.zeros(7)
+
+    def ours():
+        task.reset()
+        for _ in range(200):
+            task.step(zeros)
+
+    def theirs():
+        default.reset()
+        for _ in range(200):
+            default.step(zeros)
+
+    med = paired({"ours": ours, "default": theirs}, rounds=6)
+    benchmark.pedantic(ours, rounds=1)
+    report("lift: whole episode (reset + 200 steps), task layer vs robosuite default config (hard reset, all observables)", [
+        f"task layer        {med['ours'] * 1000:.0f} ms/episode",
+        f"robosuite default {med['default'] * 1000:.0f} ms/episode",
+        f"speed-up          {med['default'] / med['ours']:.2f}x",
+    ])
+
+
+def test_demonstration_generation_rate(benchmark):
+    from harness.demos import generate
+    from harness.tasks import TaskConfig, make_task
+
+    task = make_task(TaskConfig(name="lift", horizon=10**6, hold_steps=10**6))
+    _warm(task)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(300, 7))
+    t0 = time.perf_counter()
+    for a in actions:
+        task.env.step(a)
+    raw = 300 / (time.perf_counter() - t0)
+    generate("lift-ph", 2, seed=1)  # warm
+    rates = {}
+    for name, n in (("lift-ph", 20), ("lift-mh", 12), ("lift-mg", 6)):
+        _, _, attrs = generate(name, n, seed=0)
+        rates[name] = attrs["steps_per_second"]
+    benchmark.pedantic(lambda: None, rounds=1)
+    report("demonstration generation vs raw robosuite steps/s (lift)", [f"raw env.step    {raw:.0f} steps/s"] + [
+        f"{k:<15} {v:.0f} steps/s ({v / raw:.0%} of raw)" for k, v in rates.items()
+    ])
+
+
+def _sb3_td3(batch_size: int, obs_dim=19, act_dim=7):
+    import gymnasium as gym
+    from stable_baselines3 import TD3 as SB3TD3
+
+    class Box(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (act_dim,), np.float32)
+
+        def reset(self, seed=None, options=None):
+            return np.zeros(obs_dim, np.float32), {}
+
+        def step(self, a):
+            return np.zeros(obs_dim, np.float32), 0.0, False, False, {}
+
+    model = SB3TD3("MlpPolicy", Box(), batch_size=batch_size, learning_starts=0, policy_kwargs={"net_arch": [256, 256]},
+                   learning_rate=1e-3, tau=0.005, gamma=0.99, policy_delay=2, buffer_size=20_000, device="cpu", seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(10_000):
+        model.replay_buffer.add(rng.normal(size=(1, obs_dim)), rng.normal(size=(1, obs_dim)), rng.uniform(-1, 1, (1, act_dim)),
+                                np.array([rng.random() < 0.1], np.float32), np.array([rng.random() < 0.1]), [{}])
+    model._setup_learn(1, None)
+    return model
+
+
+def _ours(preset_name: str, batch_size: int, obs_dim=19, act_dim=7):
+    from algorithms.td3 import TD3, preset
+    from harness.replay import ReplayBuffer
+
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(obs_dim, act_dim, 20_000)
+    buf.load_demonstrations(rng.normal(size=(10_000, obs_dim)).astype(np.float32), rng.uniform(-1, 1, (10_000, act_dim)).astype(np.float32),
+                            (rng.random(10_000) < 0.1).astype(np.float32), rng.normal(size=(10_000, obs_dim)).astype(np.float32),
+                            (rng.random(10_000) < 0.1).astype(np.float32))
+    agent = TD3(preset(preset_name, batch_size=batch_size), obs_dim, act_dim, box=buf.box(), seed=0)
+    return agent, buf
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_learner_updates_vs_stable_baselines3(benchmark, threads):
+    pytest.importorskip("stable_baselines3", reason="make bench installs the bench extra")
+    torch.set_num_threads(threads)
+    n = 200
+    lines = []
+    for batch in (100, 256):
+        sb3 = _sb3_td3(batch)
+        td3, buf = _ours("td3", batch)
+        btd3, _ = _ours("btd3", batch)
+        ubtd3, _ = _ours("ubtd3", batch)
+
+        def run(agent, buf=buf, batch=batch):
+            return lambda: [agent.update(buf.sample(batch)) for _ in range(n)]
+
+        def sb3_train(sb3=sb3, batch=batch):
+            sb3.train(gradient_steps=n, batch_size=batch)
+
+        med = paired({"sb3": sb3_train, "td3": run(td3), "btd3": run(btd3), "ubtd3": run(ubtd3)}, rounds=7)
+        ups = {k: n / v for k, v in med.items()}
+        lines += [
+            f"batch {batch}: SB3 TD3.train {ups['sb3']:.0f} updates/s | ours td3 {ups['td3']:.0f} ({ups['td3'] / ups['sb3']:.2f}x SB3), "
+            f"btd3 {ups['btd3']:.0f}, ubtd3 {ups['ubtd3']:.0f} (UBTD3 costs {100 * (ups['btd3'] / ups['ubtd3'] - 1):+.0f}% per update vs BTD3)",
+        ]
+    benchmark.pedantic(run(td3), rounds=1)
+    torch.set_num_threads(1)
+    report(f"gradient updates/s, fp32 CPU, {threads} thread(s), MLP 256x256, obs 19, act 7 (targets: 1.5x SB3 at batch 100, 1.2x at 256)", lines)
+
+
+def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
+    """Milliseconds per env step of online training on Lift (env + 1 update per step, batch 100)."""
+    pytest.importorskip("stable_baselines3", reason="make bench installs the bench extra")
+    from robosuite.wrappers import GymWrapper
+    from stable_baselines3 import TD3 as SB3TD3
+
+    from harness.tasks import import_robosuite
+    from harness.training import train
+
+    torch.set_num_threads(1)
+    steps = 1200
+    cfg = tmp_path / "e2e.yaml"
+    cfg.write_text(f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 100000\n")
+    os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
+    train(tmp_path / "warm", str(cfg))  # dataset, numba, imports
+    train(tmp_path / "ours", str(cfg))
+    st = json.loads((tmp_path / "ours" / "status.json").read_text())
+    import csv
+
+    with open(tmp_path / "ours" / "metrics.csv") as fh:
+        sps = [float(r["value"]) for r in csv.DictReader(fh) if r["metric"] == "env_steps_per_s"]
+    ours_ms = 1000.0 / statistics.median(sps)
+
+    robosuite = import_robosuite()
+    env = GymWrapper(robosuite.make("Lift", robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False,
+                                    reward_shaping=False, horizon=200))
+    model = SB3TD3("MlpPolicy", env, batch_size=100, learning_starts=0, train_freq=1, gradient_steps=1, policy_kwargs={"net_arch": [256, 256]},
+                   learning_rate=1e-3, device="cpu", seed=0)
+    model.learn(200)  # warm
+    t0 = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    sb3_ms = (time.perf_counter() - t0) * 1000 / steps
+    benchmark.pedantic(lambda: None, rounds=1)
+    env_share = st["time_env_s"] / (st["time_env_s"] + st["time_learner_s"])
+    report(f"end to end: online training on Lift, 1 update/step, batch 100, 1 thread, {steps} steps", [
+        f"ours (task layer + fused TD3)     {ours_ms:.2f} ms/env step (median over episodes)",
+        f"SB3 TD3 + robosuite GymWrapper    {sb3_ms:.2f} ms/env step",
+        f"speed-up                          {sb3_ms / ours_ms:.2f}x (target >= 1.35x)",
+        f"our cell's wall time: env {env_share:.0%}, learner {1 - env_share:.0%}",
+    ])
+
+
+def test_runner_throughput_two_workers_vs_one(benchmark, tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "HARNESS_CACHE": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "harness.cli", "run", str(root / "suites" / "smoke.yaml")]
+    subprocess.run([*cmd, "--runs-dir", str(tmp_path / "warm"), "--workers", "2"], env=env, check=True, capture_output=True)  # datasets cached
+    results = {}
+    for workers in (1, 2):
+        runs = tmp_path / f"w{workers}"
+        t0 = time.perf_counter()
+        subprocess.run([*cmd, "--runs-dir", str(runs), "--workers", str(workers)], env=env, check=True, capture_output=True)
+        wall = time.perf_counter() - t0
+        statuses = [json.loads(p.read_text()) for p in sorted((runs / "smoke").glob("*/status.json"))]
+        overhead = statistics.median(s["run_seconds"] - s["wall_seconds"] for s in statuses)
+        steps = sum(s["env_step"] for s in statuses)
+        results[workers] = (wall, len(statuses) * 3600 / wall, steps / wall, overhead)
+        shutil.rmtree(runs)
+    benchmark.pedantic(lambda: None, rounds=1)
+    report("runner: smoke suite (12 cells), datasets cached, 2 cores", [
+        f"{w} worker(s): {r[0]:.0f} s wall, {r[1]:.0f} cells/hour, {r[2]:.0f} env steps/s summed; per-cell start-up overhead {r[3]:.1f} s (median)"
+        for w, r in results.items()
+    ] + [f"throughput ratio 2 vs 1 workers: {results[2][1] / results[1][1]:.2f}x (target >= 1.8x)"])
