@@ -48,6 +48,7 @@ FIGURES = (
     Figure("fig_7_2_batch_q_mean", "Mean Q on replay batches", ("q1_mean",), "grad_step", ("pretrain", "online"), "critic 1: mean Q(s, a)", unit_band=True),
     Figure("fig_7_3_random_q_pretrain", "Q on random box pairs during pretraining: max (solid), min (dashed)", ("rand_q1_max", "rand_q1_min"), "grad_step", ("pretrain",), "critic 1: Q on random pairs", unit_band=True),
     Figure("fig_7_4_test_return", "Average test return", ("eval_return",), "episode", ("eval",), "mean return of test episodes"),
+    Figure("fig_test_success", "Test success rate", ("eval_success",), "episode", ("eval",), "fraction of test episodes held for hold_steps"),
     Figure("fig_bias", "Estimation bias on test episodes", ("bias_mean",), "episode", ("eval",), "mean of Q1(s, pi(s)) - G", hline=0.0),
 )
 XLABELS = {"grad_step": "gradient steps", "env_step": "env steps", "episode": "training episodes (0 = after pretraining)"}

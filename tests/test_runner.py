@@ -129,3 +129,23 @@ def test_second_runner_on_the_same_folder_refuses_and_dead_holders_leave_no_lock
     holder.wait()
     with suite_lock(d):  # the kernel released it with the dead process
         pass
+
+
+def test_ctrl_c_stops_cleanly_and_a_later_run_continues(tmp_path):
+    suite = suite_file(tmp_path, seeds="[0, 1]", env_steps=2000)
+    runs = tmp_path / "runs"
+    proc = harness("run", str(suite), "--runs-dir", str(runs), "--workers", "2", wait=False)
+    cells = [runs / "p" / "seed0", runs / "p" / "seed1"]
+    t0 = time.time()
+    while not all((c / store.CHECKPOINT).exists() for c in cells):
+        assert time.time() - t0 < 120
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    out = proc.communicate(timeout=120)[0].decode()
+    assert proc.returncode == 130, out
+    for c in cells:
+        st = store.read_status(c)
+        assert st["status"] == "interrupted" and st["env_step"] < 2000, st
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 0, out
+    assert all(store.read_status(c)["status"] == "done" and store.read_status(c)["resumed"] for c in cells)
