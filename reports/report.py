@@ -18,13 +18,17 @@ import pandas as pd
 from harness.errors import HarnessError
 from reports.figures import draw_all
 from reports.runstore import read_suite_run
-from reports.tables import markdown_table, per_cell, summary
+from reports.tables import markdown_table, per_cell, pretraining, summary
 
 FLOAT = "%.6g"
 SUMMARY_VIEW = [
     "algorithm", "dataset", "cells", "done", "diverged", "budget_exceeded", "failed", "in_progress",
     "final_success_mean", "final_success_sd", "final_success_iqm", "final_success_iqm_ci_low", "final_success_iqm_ci_high",
     "final_return_mean", "final_return_sd", "best_return_mean", "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median",
+]
+PRETRAIN_VIEW = [
+    "algorithm", "dataset", "cells", "grad_steps", "batch_q_min_mean", "batch_q_min_sd", "batch_q_max_mean", "batch_q_max_sd",
+    "batch_q_mean_final_mean", "random_q_min_final_mean", "random_q_mean_final_mean", "random_q_max_final_mean", "random_q_max_final_sd",
 ]
 CELL_VIEW = ["cell", "status", "final_success", "best_success", "final_return", "best_return", "env_steps", "env_steps_to_100"]
 
@@ -75,6 +79,9 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     cells.to_csv(out / "cells.csv", index=False, float_format=FLOAT)
     summ = summary(cells)
     summ.to_csv(out / "summary.csv", index=False, float_format=FLOAT)
+    pre = pretraining(run)
+    if not pre.empty:
+        pre.to_csv(out / "pretrain.csv", index=False, float_format=FLOAT)
 
     holds = {c["config"].get("task", {}).get("hold_steps") for c in run.manifest.get("cells", {}).values()}
     hold = holds.pop() if len(holds) == 1 else None
@@ -84,9 +91,17 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     desc = _describe(run, run.cells)
     md = ["# Report: " + str(run.manifest.get("suite")), "", *[f"{d}  " for d in desc], "",
           "## Summary per algorithm x dataset", "", markdown_table(summ, SUMMARY_VIEW), "",
-          "## Cells", "", markdown_table(cells, CELL_VIEW), "", "## Figures", ""]
+          "## Cells", "", markdown_table(cells, CELL_VIEW), ""]
+    if not pre.empty:
+        md += ["## Pretraining (demonstrations only)", "",
+               "Batch Q min/max over all pretraining log points (both critics); final = the last pretraining log point; random = critic 1 on fresh random box pairs. Mean (and sd) over seeds.", "",
+               markdown_table(pre, PRETRAIN_VIEW), ""]
+    md += ["## Figures", ""]
     parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
-             "<h2>Summary per algorithm x dataset</h2>", _html_table(summ, SUMMARY_VIEW), "<h2>Cells</h2>", _html_table(cells, CELL_VIEW), "<h2>Figures</h2>"]
+             "<h2>Summary per algorithm x dataset</h2>", _html_table(summ, SUMMARY_VIEW), "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
+    if not pre.empty:
+        parts += ["<h2>Pretraining (demonstrations only)</h2>", _html_table(pre, PRETRAIN_VIEW)]
+    parts.append("<h2>Figures</h2>")
     for label, spec, files in figures:
         png = next(f for f in files if f.endswith(".png"))
         caption = spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"

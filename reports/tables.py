@@ -69,3 +69,34 @@ def markdown_table(df: pd.DataFrame, columns: list[str], floatfmt: str = ".3g") 
     for _, r in df[columns].iterrows():
         lines.append("| " + " | ".join(fmt(r[c]) for c in columns) + " |")
     return "\n".join(lines)
+
+
+def pretraining(run) -> pd.DataFrame:
+    """The thesis' pretraining question per algorithm x dataset (mean and sd over seeds): how far
+    batch Q leaves [0, 1] while learning from demonstrations only, and what random box pairs end at."""
+    m = run.metrics[run.metrics["phase"] == "pretrain"]
+    if m.empty:
+        return pd.DataFrame()
+    per = []
+    for cell, g in m.groupby("cell", sort=False):
+        last = g[g["grad_step"] == g["grad_step"].max()].set_index("metric")["value"]
+        q = g[g["metric"].isin(["q1_min", "q2_min", "q1_max", "q2_max"])]
+        per.append({
+            "cell": cell, "algorithm": g["algorithm"].iloc[0], "dataset": g["dataset"].iloc[0],
+            "grad_steps": int(g["grad_step"].max()),
+            "batch_q_min": float(q[q["metric"].str.endswith("min")]["value"].min()),
+            "batch_q_max": float(q[q["metric"].str.endswith("max")]["value"].max()),
+            "batch_q_mean_final": float(last.get("q1_mean", np.nan)),
+            "random_q_max_final": float(last.get("rand_q1_max", np.nan)),
+            "random_q_mean_final": float(last.get("rand_q1_mean", np.nan)),
+            "random_q_min_final": float(last.get("rand_q1_min", np.nan)),
+        })
+    per = pd.DataFrame(per)
+    rows = []
+    for (alg, ds), g in per.groupby(["algorithm", "dataset"], sort=False):
+        row = {"algorithm": alg, "dataset": ds, "cells": len(g), "grad_steps": int(g["grad_steps"].max())}
+        for col in ("batch_q_min", "batch_q_max", "batch_q_mean_final", "random_q_min_final", "random_q_mean_final", "random_q_max_final"):
+            row[f"{col}_mean"] = float(g[col].mean())
+            row[f"{col}_sd"] = float(g[col].std(ddof=1)) if len(g) > 1 else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
