@@ -71,31 +71,38 @@ def test_task_layer_vs_raw_robosuite_step(benchmark, name):
 
 
 def test_episode_vs_robosuite_default_config(benchmark):
-    from harness.tasks import TaskConfig, import_robosuite, make_task
+    """robosuite's own defaults differ from the robomimic datasets' physics (lite_physics True
+    there, False in the datasets and so in our tasks), so two baselines: robosuite's defaults as
+    they are, and robosuite with the datasets' env kwargs but its default hard reset and
+    observables (what a harness without our task layer would run)."""
+    import copy
+
+    from harness.tasks import OSC_POSE_WORLD, TaskConfig, import_robosuite, make_task
 
     robosuite = import_robosuite()
-    task = make_task(TaskConfig(name="lift", horizon=200, hold_steps=10**6))
-    default = robosuite.make("Lift", robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, horizon=200)
-    _warm(task)
-    default.reset()
+    common = dict(robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, horizon=200)
+    variants = {
+        "task layer (dataset physics, soft reset, unused observables off)": make_task(TaskConfig(name="lift", horizon=200, hold_steps=10**6)),
+        "task layer, lite_physics (robosuite's default physics)": make_task(TaskConfig(name="lift", horizon=200, hold_steps=10**6, env_kwargs={"lite_physics": True})),
+    }
+    envs = {
+        "robosuite, dataset env kwargs, default hard reset + observables": robosuite.make("Lift", **common, lite_physics=False, controller_configs=copy.deepcopy(OSC_POSE_WORLD)),
+        "robosuite default config (lite_physics, hard reset, all observables)": robosuite.make("Lift", **common),
+    }
     zeros = np.zeros(7)
-
-    def ours():
-        task.reset()
-        for _ in range(200):
-            task.step(zeros)
-
-    def theirs():
-        default.reset()
-        for _ in range(200):
-            default.step(zeros)
-
-    med = paired({"ours": ours, "default": theirs}, rounds=6)
-    benchmark.pedantic(ours, rounds=1)
-    report("lift: whole episode (reset + 200 steps), task layer vs robosuite default config (hard reset, all observables)", [
-        f"task layer        {med['ours'] * 1000:.0f} ms/episode",
-        f"robosuite default {med['default'] * 1000:.0f} ms/episode",
-        f"speed-up          {med['default'] / med['ours']:.2f}x",
+    fns = {}
+    for name, task in variants.items():
+        _warm(task)
+        fns[name] = lambda task=task: (task.reset(), [task.step(zeros) for _ in range(200)])
+    for name, env in envs.items():
+        env.reset()
+        fns[name] = lambda env=env: (env.reset(), [env.step(zeros) for _ in range(200)])
+    med = paired(fns, rounds=6)
+    benchmark.pedantic(next(iter(fns.values())), rounds=1)
+    names = list(fns)
+    report("lift: whole episode (reset + 200 steps)", [f"{n:<72} {med[n] * 1000:5.0f} ms/episode" for n in names] + [
+        f"same physics: task layer {med[names[2]] / med[names[0]]:.2f}x faster than robosuite with hard reset + all observables",
+        f"lite physics: task layer {med[names[3]] / med[names[1]]:.2f}x faster than robosuite's default config",
     ])
 
 
@@ -210,6 +217,12 @@ def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
         sps = [float(r["value"]) for r in csv.DictReader(fh) if r["metric"] == "env_steps_per_s"]
     ours_ms = 1000.0 / statistics.median(sps)
 
+    cfg.write_text(cfg.read_text() + "task: {env_kwargs: {lite_physics: true}}\n")
+    train(tmp_path / "ours_lite", str(cfg))
+    with open(tmp_path / "ours_lite" / "metrics.csv") as fh:
+        sps = [float(r["value"]) for r in csv.DictReader(fh) if r["metric"] == "env_steps_per_s"]
+    ours_lite_ms = 1000.0 / statistics.median(sps)
+
     robosuite = import_robosuite()
     env = GymWrapper(robosuite.make("Lift", robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False,
                                     reward_shaping=False, horizon=200))
@@ -222,9 +235,10 @@ def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
     benchmark.pedantic(lambda: None, rounds=1)
     env_share = st["time_env_s"] / (st["time_env_s"] + st["time_learner_s"])
     report(f"end to end: online training on Lift, 1 update/step, batch 100, 1 thread, {steps} steps", [
-        f"ours (task layer + fused TD3)     {ours_ms:.2f} ms/env step (median over episodes)",
-        f"SB3 TD3 + robosuite GymWrapper    {sb3_ms:.2f} ms/env step",
-        f"speed-up                          {sb3_ms / ours_ms:.2f}x (target >= 1.35x)",
+        f"ours, dataset physics (lite_physics False, as robomimic)  {ours_ms:.2f} ms/env step (median over episodes)",
+        f"ours, lite_physics True (robosuite's default physics)     {ours_lite_ms:.2f} ms/env step",
+        f"SB3 TD3 + robosuite GymWrapper, default settings          {sb3_ms:.2f} ms/env step",
+        f"speed-up, same physics: {sb3_ms / ours_lite_ms:.2f}x; with the datasets' heavier physics: {sb3_ms / ours_ms:.2f}x (target >= 1.35x)",
         f"our cell's wall time: env {env_share:.0%}, learner {1 - env_share:.0%}",
     ])
 
