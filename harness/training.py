@@ -460,4 +460,3 @@ def train_cli(args) -> int:
     return 3 if status == "interrupted" else 0
 
 
-__all__ = ["TrainConfig", "Trainer", "train", "load_config", "Budget", "field"]
