@@ -194,6 +194,36 @@ class ProgressView:
         sys.stderr.flush()
 
 
+def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
+    """Generate the suite's generated datasets up front, `workers` at a time, so that no cell
+    waits on another's generation (cells would serialise on the cache lock otherwise)."""
+    from harness.demos import DATASET_NAMES, cache_path
+
+    specs = {(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) for c in suite.cells if c.config.dataset in DATASET_NAMES}
+    queue = sorted((s for s in specs if not cache_path(*s).exists()), key=lambda s: (s[0], s[1] or 0, s[2]))
+    if not queue:
+        return
+    names = ", ".join(f"{n} ({d if d is not None else 'full size'})" for n, d, _ in queue)
+    print(f"harness: generating {len(queue)} dataset(s) before the cells start: {names}", file=sys.stderr)
+    log_path = suite_dir / "datasets.log"
+    running: dict[subprocess.Popen, str] = {}
+    with open(log_path, "ab") as log:
+        while queue or running:
+            while queue and len(running) < workers:
+                name, demos, seed = queue.pop(0)
+                cmd = [sys.executable, "-m", "harness.cli", "demos", "make", name, "--seed", str(seed)]
+                cmd += [] if demos is None else ["--demos", str(demos)]
+                running[subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)] = name
+            time.sleep(0.2)
+            for proc in [p for p in running if p.poll() is not None]:
+                name = running.pop(proc)
+                if proc.returncode != 0:
+                    for other in running:
+                        other.terminate()
+                    raise HarnessError(f"generating dataset {name} failed (exit {proc.returncode}); see {log_path}")
+                print(f"harness: dataset {name} ready", file=sys.stderr)
+
+
 def run_suite(args) -> int:
     suite = load_suite(args.suite)
     suite_dir = Path(args.runs_dir) / suite.name
@@ -229,6 +259,8 @@ def run_suite(args) -> int:
         if skipped:
             print(f"harness: {skipped} cells already finished or failed (see `harness status {suite_dir}`; --retry-failed reruns failed ones)", file=sys.stderr)
         view = ProgressView(suite_dir, [c.id for c in suite.cells], len(suite.cells), skipped)
+        if todo and kind == "local":
+            prepare_datasets(suite, suite_dir, workers)
         if kind == "ray":
             executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds)
         else:

@@ -149,3 +149,16 @@ def test_ctrl_c_stops_cleanly_and_a_later_run_continues(tmp_path):
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
     assert code == 0, out
     assert all(store.read_status(c)["status"] == "done" and store.read_status(c)["resumed"] for c in cells)
+
+
+def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
+    suite = tmp_path / "d.yaml"
+    suite.write_text("name: d\nbase:\n  dataset_demos: 1\n  dataset_seed: 7\n  task: {horizon: 20}\n  learner: {hidden: [16]}\n"
+                     "  budget: {pretrain_steps: 20, env_steps: 20}\n  eval_episodes: 1\n  record: false\n"
+                     "matrix:\n  algorithm: [td3, btd3]\n  dataset: [lift-ph]\n")
+    code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"), "--workers", "2")
+    assert code == 0, out
+    assert "generating 1 dataset(s) before the cells start: lift-ph (1)" in out and "dataset lift-ph ready" in out
+    assert (tmp_path / "runs" / "d" / "datasets.log").stat().st_size > 0
+    code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"))
+    assert "generating" not in out
