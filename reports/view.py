@@ -5,8 +5,10 @@ recording shows every seed and algorithm side by side in the thesis' panel layou
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -53,6 +55,15 @@ def view_cli(args) -> int:
         merged = merge(files, Path(tmp) / "merged.rrd")
         cmd = [_rerun_cli(), str(merged)]
         if args.web:
-            cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1"]
-            print("serving the web viewer on http://127.0.0.1:9090 (Ctrl-C to stop)")
-        return subprocess.call(cmd, env={**os.environ, "RERUN_ANALYTICS": "false"})
+            cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port), "--port", "auto"]
+            print(f"serving the web viewer on http://127.0.0.1:{args.port} (Ctrl-C to stop)", flush=True)
+        # SIGTERM ends us through `finally`, so the viewer never outlives the command.
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+        # Its own process group: the `rerun` wrapper starts the native viewer as a child.
+        viewer = subprocess.Popen(cmd, env={**os.environ, "RERUN_ANALYTICS": "false"}, start_new_session=True)
+        try:
+            return viewer.wait()
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(viewer.pid, signal.SIGTERM)
+            viewer.wait(timeout=30)

@@ -1,5 +1,6 @@
 """Reports and Rerun recordings, read back from a real (tiny) run store."""
 
+import contextlib
 import csv
 import os
 import signal
@@ -128,6 +129,30 @@ def test_view_save_merges_every_cell(suite_run, tmp_path):
     cells = {p.split("/")[2] for p in read_recording(out) if p.startswith("/batch_q_minmax/")}
     assert cells == {"td3__seed0", "td3__seed1", "ubtd3__seed0", "ubtd3__seed1"}
     assert main(["view", str(tmp_path), "--save", str(out)]) == 2
+
+
+def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
+    import socket
+    import urllib.request
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "view", str(suite_run), "--web", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env={**os.environ, "BROWSER": "true"})
+    try:
+        t0, status = time.time(), None
+        while status != 200 and time.time() - t0 < 60:
+            time.sleep(0.5)
+            with contextlib.suppress(OSError):
+                status = urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2).status
+        assert status == 200
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    time.sleep(1)
+    with pytest.raises(OSError):  # the viewer went with the command
+        urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2)
 
 
 def test_recording_cut_by_sigkill_is_readable_up_to_its_last_flush(tmp_path):
