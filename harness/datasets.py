@@ -150,7 +150,7 @@ def load_demonstrations(
             raise HarnessError(f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})")
 
         cols: dict[str, list[np.ndarray]] = {"obs": [], "next_obs": [], "actions": [], "rewards": []}
-        lengths, operators = [], []
+        lengths, operators, kept = [], [], []
         for name in names:
             demo = data[name]
             for key in (*_REQUIRED, "obs", "next_obs"):
@@ -194,10 +194,10 @@ def load_demonstrations(
             cols["actions"].append(actions.astype(np.float32))
             cols["rewards"].append(rewards)
             lengths.append(n)
+            kept.append(name)
             operators.append(str(demo.attrs.get("operator", "")))
         if not lengths:
             raise HarnessError(f"{path}: every demonstration is empty (0 samples)")
-        kept = [n for n, ln in zip(names, [data[n]["actions"].shape[0] for n in names]) if ln > 0]
         rewards = np.concatenate(cols["rewards"])
         transitions = Transitions(
             obs=np.concatenate(cols["obs"]),

@@ -165,6 +165,7 @@ class Trainer:
         self.c = {"grad_step": 0, "env_step": 0, "episode": 0, "pretrain_done": False, "elapsed": 0.0}
         self.t_env = self.t_learn = 0.0
         self.stop_signal: str | None = None
+        self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
         self._t0 = time.monotonic()
         self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
@@ -324,7 +325,7 @@ class Trainer:
     def _online(self) -> tuple[str, str]:
         cfg, budget = self.cfg, self.cfg.budget
         obs, _ = self.task.reset(seed=cfg.seed)
-        if getattr(self, "_pending_task_rng", None) is not None and self.c["episode"] > 0:
+        if self._pending_task_rng is not None and self.c["episode"] > 0:
             self.task.set_rng_state(self._pending_task_rng)  # the model is rebuilt as in the first run
             obs, _ = self.task.reset()
         ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
