@@ -68,12 +68,11 @@ def run_cell_process(
     memory_mb: int | None,
     grace_seconds: float,
     stop: threading.Event | None = None,
-    env: dict | None = None,
 ) -> CellResult:
     """Run one cell to its end; returns how it ended (the cell writes its own status)."""
     t0 = time.monotonic()
     cmd = [sys.executable, "-m", "harness.cli", "train", "--out", cell_dir]
-    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable", **(env or {})}
+    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable"}
     with open(Path(cell_dir) / store.LOG, "ab") as log:
         proc = subprocess.Popen(
             cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,

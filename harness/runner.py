@@ -19,7 +19,7 @@ from importlib import metadata
 from pathlib import Path
 
 from harness import store
-from harness.config import to_mapping, write_yaml
+from harness.config import read_yaml, to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.suites import Suite, load_suite
@@ -80,11 +80,8 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     mismatched = []
     for cell in suite.cells:
         cfg_path = suite_dir / cell.id / store.CONFIG
-        if cfg_path.exists():
-            from harness.config import read_yaml
-
-            if read_yaml(cfg_path) != to_mapping(cell.config):
-                mismatched.append(cell.id)
+        if cfg_path.exists() and read_yaml(cfg_path) != to_mapping(cell.config):
+            mismatched.append(cell.id)
     manifest = suite_dir / MANIFEST
     stale = []
     if manifest.exists():
@@ -127,8 +124,6 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
 
 def _progress(cell_dir: Path) -> tuple[str, float | None]:
     """'env 1200/5000' style progress of a cell and its fraction done."""
-    from harness.config import read_yaml
-
     st = store.read_status(cell_dir)
     try:
         b = read_yaml(cell_dir / store.CONFIG)["budget"]

@@ -441,19 +441,12 @@ def train_cli(args) -> int:
         if (run_dir / store.CONFIG).exists():
             store.write_status(run_dir, status="failed", error=str(err))
         raise
-    except MemoryError:
-        store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error="MemoryError")
-        print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
-        return 4
-    except RuntimeError as err:
-        if "can't allocate memory" not in str(err):  # torch's allocator failing under the rlimit
-            store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
-            traceback.print_exc()
-            return 1
-        store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error=str(err)[:300])
-        print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
-        return 4
     except Exception as err:
+        # MemoryError, or torch's allocator failing under the memory_mb rlimit.
+        if isinstance(err, MemoryError) or "can't allocate memory" in str(err):
+            store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error=f"{err.__class__.__name__}: {str(err)[:300]}")
+            print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
+            return 4
         store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
         traceback.print_exc()
         return 1
