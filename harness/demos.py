@@ -337,10 +337,10 @@ def resolve_dataset(spec: str, demos: int | None = None, seed: int = 0, generate
     return path
 
 
-def dataset_env_name(spec: str) -> str:
-    """The robosuite env a dataset was recorded in, without generating or reading its data."""
+def dataset_env_args(spec: str) -> dict:
+    """The env_args a dataset was recorded with, without generating or reading its data."""
     if spec in DATASET_NAMES:
-        return "Lift" if spec.startswith("lift") else "PickPlaceCan"
+        return default_env_args("Lift" if spec.startswith("lift") else "PickPlaceCan")
     import json
 
     import h5py
@@ -350,9 +350,16 @@ def dataset_env_name(spec: str) -> str:
         raise HarnessError(f"dataset '{spec}': no such file")
     try:
         with h5py.File(path, "r") as f:
-            return json.loads(f["data"].attrs["env_args"])["env_name"]
+            env_args = json.loads(f["data"].attrs["env_args"])
+            env_args["env_name"]  # noqa: B018 (a file without it is not a robomimic dataset)
+            return env_args
     except (OSError, KeyError, ValueError, TypeError):
         raise HarnessError(f"{path}: cannot read data.env_args (not a robomimic dataset?)") from None
+
+
+def dataset_env_name(spec: str) -> str:
+    """The robosuite env a dataset was recorded in, without generating or reading its data."""
+    return dataset_env_args(spec)["env_name"]
 
 
 def make_dataset_cli(args) -> int:

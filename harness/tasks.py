@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import logging
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -26,6 +27,7 @@ from harness.errors import HarnessError
 # Robomimic's low-dim observation set, used by the thesis and most papers on these tasks.
 DEFAULT_OBS_KEYS = ("object", "robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
 ROBOSUITE_TASKS = {"lift": "Lift", "can": "PickPlaceCan"}
+ENGINES = ("fast", "robosuite")
 # The body whose position is the task's "object" (for trajectories in recordings).
 _OBJECT_POS_KEY = {"Lift": "cube_pos", "PickPlaceCan": "Can_pos"}
 
@@ -86,8 +88,14 @@ class TaskConfig:
     """robosuite's hard reset rebuilds the model every episode (~130x slower, same states)."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra robosuite/Gymnasium kwargs; they win over the defaults and the dataset's."""
+    engine: str = "fast"
+    """How a robosuite env steps: `fast` (harness/fast_step.py: compiled OSC controller, the
+    same physics to round-off, ~4x the steps/s) or `robosuite` (its own `env.step`). A config
+    is resolved to `robosuite` where the fast step does not cover the env's controller."""
 
     def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got '{self.engine}'")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
         if self.hold_steps < 1:
@@ -131,6 +139,31 @@ def default_env_args(env_name: str) -> dict:
     }
 
 
+def robosuite_kwargs(config: TaskConfig, env_args: dict) -> dict:
+    """The kwargs a task passes to robosuite.make: the env_args', ours forced, the config's last."""
+    kwargs = dict(env_args.get("env_kwargs", {}))
+    kwargs.update(_FORCED_KWARGS)
+    kwargs.update(config.env_kwargs)
+    kwargs["hard_reset"] = config.hard_reset
+    kwargs["horizon"] = config.horizon
+    return kwargs
+
+
+def resolve_engine(config: TaskConfig, env_args: dict | None = None) -> TaskConfig:
+    """`engine: fast` stays only where the fast step covers the env exactly; otherwise the
+    config says `robosuite`, with a one-line notice (in the cell's train.log)."""
+    if config.engine != "fast" or config.name not in ROBOSUITE_TASKS:
+        return config
+    from harness.fast_step import unsupported_reason
+
+    env_args = env_args if env_args is not None else default_env_args(env_name_for(config.name))
+    reason = unsupported_reason(robosuite_kwargs(config, env_args))
+    if reason is None:
+        return config
+    print(f"task: the fast step does not cover {reason}; using robosuite's own step", flush=True)
+    return dataclasses.replace(config, engine="robosuite")
+
+
 def env_name_for(task_name: str) -> str:
     """robosuite env name for a task name (`lift` -> `Lift`)."""
     return ROBOSUITE_TASKS[task_name]
@@ -151,13 +184,10 @@ class RobosuiteTask:
         robosuite = import_robosuite()
         if env_args is None:
             env_args = default_env_args(env_name_for(config.name))
-        self.config = config
         self.env_name = env_args["env_name"]
-        kwargs = dict(env_args.get("env_kwargs", {}))
-        kwargs.update(_FORCED_KWARGS)
-        kwargs.update(config.env_kwargs)
-        kwargs["hard_reset"] = config.hard_reset
-        kwargs["horizon"] = config.horizon
+        config = resolve_engine(config, env_args)
+        self.config = config
+        kwargs = robosuite_kwargs(config, env_args)
         # Placement and joint noise in robosuite 1.5.1 draw from the global numpy RNG; the task
         # owns its own stream and swaps it in around each reset (see reset()).
         # Lift's cube size is drawn when the model is built, so building uses that stream too.
@@ -168,6 +198,13 @@ class RobosuiteTask:
         self.obs_keys = tuple(config.obs_keys)
         self._robosuite_keys = self._resolve_keys(self.obs_keys)
         self._switch_off_unused_observables()
+        self.engine = config.engine
+        if self.engine == "fast":
+            from harness.fast_step import FastStep
+
+            self._step_env = FastStep(self.env)
+        else:
+            self._step_env = lambda action: self.env.step(action)[0]
         obs = self._observe(self.env._get_observations(force_update=True))
         self.obs_dim = int(obs.shape[0])
         self.act_dim = int(self.env.action_spec[0].shape[0])
@@ -229,7 +266,7 @@ class RobosuiteTask:
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        obs_dict, _, _, _ = self.env.step(action)
+        obs_dict = self._step_env(action)
         self._t += 1
         success = bool(self.env._check_success())
         self._success_steps = self._success_steps + 1 if success else 0

@@ -35,7 +35,7 @@ from harness.datasets import Demonstrations, load_demonstrations
 from harness.errors import HarnessError
 from harness.metrics import MetricsWriter
 from harness.replay import ReplayBuffer
-from harness.tasks import TaskConfig, make_task, task_name_for_env
+from harness.tasks import TaskConfig, make_task, resolve_engine, task_name_for_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
 
@@ -116,13 +116,17 @@ def resolve_dataset_path(cfg: TrainConfig) -> Path | None:
 
 def resolve(cfg: TrainConfig) -> TrainConfig:
     """The fully explicit config: learner settings in full, task name from the dataset (read
-    from a file's env_args, or known for a generated name, so nothing is generated here)."""
+    from a file's env_args, or known for a generated name, so nothing is generated here), and
+    the step engine that will really run (`robosuite` where the fast step does not cover the
+    env's controller)."""
     task = cfg.task
+    env_args = None
     if cfg.dataset is not None:
-        from harness.demos import dataset_env_name
+        from harness.demos import dataset_env_args
 
-        task = replace(task, name=task_name_for_env(dataset_env_name(cfg.dataset)))
-    return replace(cfg, task=task, learner=to_mapping(cfg.learner_config()))
+        env_args = dataset_env_args(cfg.dataset)
+        task = replace(task, name=task_name_for_env(env_args["env_name"]))
+    return replace(cfg, task=resolve_engine(task, env_args), learner=to_mapping(cfg.learner_config()))
 
 
 class Trainer:
