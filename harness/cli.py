@@ -38,6 +38,11 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
     info.add_argument("--filter-key", default=None, help="only the demos in mask/<filter-key>")
     info.set_defaults(handler=_lazy("harness.datasets", "dataset_info_cli"))
+    check = demos_sub.add_parser("check", help="recompute a file's observations from its states and compare, key by key")
+    check.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
+    check.add_argument("--demos", type=int, default=None, help="only the first N demos (default: all)")
+    check.add_argument("--tolerance", type=float, default=1e-6, help="largest difference that passes (default 1e-6)")
+    check.set_defaults(handler=_lazy("harness.obs_check", "check_cli"))
 
     train = sub.add_parser("train", help="train one cell (pretrain on demos, then online)")
     train.add_argument("config", nargs="?", default=None, help="config YAML (omit to resume --out)")

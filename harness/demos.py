@@ -31,7 +31,9 @@ from harness.datasets import Episode, write_dataset
 from harness.errors import HarnessError
 from harness.tasks import TaskConfig, default_env_args, make_task
 
-GENERATOR_VERSION = 1
+# 2: the fast step (harness/fast_step.py), and Can observations that match `states` (each
+# observation is recomputed from the state after the step, with a fresh observation cache).
+GENERATOR_VERSION = 2
 # Public sizes: demos per dataset (mg: checkpoints x rollouts).
 DEFAULT_SIZES = {"ph": 200, "mh": 300, "mg_lift": 1500, "mg_can": 3900}
 MG_CHECKPOINTS = {"lift": 5, "can": 13}
@@ -197,8 +199,7 @@ def rollout(task, style: Style, rng: np.random.Generator, max_steps: int, fixed_
     for _ in range(max_steps):
         states.append(task.sim_state())
         a = picker.act()
-        _, reward, _, _, info = task.step(a)
-        task.observe_state()  # observations consistent with the recorded states
+        _, reward, _, _, info = task.step(a)  # its observation is a function of the state
         nxt = [np.array(task._last_obs_dict[k], dtype=np.float64) for k in keys]
         obs_rows.append(current)
         next_rows.append(nxt)

@@ -258,15 +258,15 @@ class RobosuiteTask:
                 self.env.reset()
             finally:
                 self.env.hard_reset = self.config.hard_reset
-        # PickPlaceCan returns zeros for the object-to-eef obs right after reset: observe again.
-        obs = self._observe(self.env._get_observations(force_update=True))
+        obs = self.observe_state()
         self._t = 0
         self._success_steps = 0
         return obs, self._info(False)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        obs_dict = self._step_env(action)
+        self._step_env(action)
+        obs = self.observe_state()
         self._t += 1
         success = bool(self.env._check_success())
         self._success_steps = self._success_steps + 1 if success else 0
@@ -274,7 +274,7 @@ class RobosuiteTask:
         truncated = self._t >= self.config.horizon and not held
         info = self._info(success)
         info["episode_over"] = held or truncated
-        return self._observe(obs_dict), float(success), success, truncated, info
+        return obs, float(success), success, truncated, info
 
     @contextlib.contextmanager
     def _own_global_rng(self):
@@ -316,10 +316,16 @@ class RobosuiteTask:
         return self.observe_state()
 
     def observe_state(self) -> np.ndarray:
-        """The observation computed from the current MuJoCo state. robosuite's step returns
-        kinematics from before the last physics substep (~2 ms stale); robomimic's files, like
-        ours, hold observations consistent with `states`, as this gives."""
+        """The observation as a function of the current MuJoCo state alone: what the task returns
+        after reset and step, and what generated files hold beside `states`.
+
+        robosuite's own step returns observations sampled two substeps before its end (4 ms
+        stale), and PickPlaceCan's `Can_to_robot0_eef_*` sensors read `Can_pos`/`Can_quat`
+        from the observation cache before those are refreshed, so one update builds them from
+        the previous call's Can pose. Forward kinematics, then two sensor passes (the second
+        sees a fresh cache), give the same function of the state everywhere."""
         self.env.sim.forward()
+        self.env._update_observables(force=True)
         return self._observe(self.env._get_observations(force_update=True))
 
     def model_xml(self) -> str:

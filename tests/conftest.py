@@ -11,20 +11,21 @@ import torch  # noqa: E402
 torch.set_num_threads(1)
 
 
-@pytest.fixture(scope="session")
-def lift_task():
+@pytest.fixture(scope="session", params=["fast", "robosuite"])
+def lift_task(request):
+    """The task tests run on both step engines: the task layer's semantics are the same."""
     from harness.tasks import TaskConfig, make_task
 
-    task = make_task(TaskConfig(name="lift"))
+    task = make_task(TaskConfig(name="lift", engine=request.param))
     yield task
     task.close()
 
 
-@pytest.fixture(scope="session")
-def can_task():
+@pytest.fixture(scope="session", params=["fast", "robosuite"])
+def can_task(request):
     from harness.tasks import TaskConfig, make_task
 
-    task = make_task(TaskConfig(name="can"))
+    task = make_task(TaskConfig(name="can", engine=request.param))
     yield task
     task.close()
 

@@ -1,0 +1,77 @@
+"""`harness demos check`: do a file's observations match its own `states`?
+
+A learner pretrains on the file's `obs` and then meets the task's observations online, which
+are recomputed from the MuJoCo state after every step (`RobosuiteTask.observe_state`). If the
+file's observations are some other function of the state (a stale observation cache, a
+different robosuite version), pretraining and online see different features. This check sets
+every stored state, recomputes each obs key the env produces, and reports the largest
+difference per key (obs against `states[i]`, next_obs against `states[i + 1]`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from harness.datasets import _open, read_obs_keys
+from harness.errors import HarnessError
+from harness.tasks import TaskConfig, make_task, task_name_for_env
+
+
+def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[dict[str, np.ndarray], list[str], int]:
+    """(max |stored - recomputed| per obs key and dim, keys the env does not produce, samples)."""
+    path = Path(path)
+    with _open(path) as f:
+        if "data" not in f or "env_args" not in f["data"].attrs:
+            raise HarnessError(f"{path}: no data.env_args (not a robomimic dataset)")
+        env_args = json.loads(f["data"].attrs["env_args"])
+    stored_keys = read_obs_keys(path)
+    probe = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"])), env_args)
+    produced = {"object" if k == "object-state" else k for k in probe.env._get_observations(force_update=True)}
+    probe.close()
+    keys = tuple(k for k in stored_keys if k in produced)
+    missing = [k for k in stored_keys if k not in produced]
+    if not keys:
+        raise HarnessError(f"{path}: none of the file's obs keys ({', '.join(stored_keys)}) is produced by {env_args['env_name']}")
+    task = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=keys), env_args)
+    worst: dict[str, np.ndarray] = {}
+    samples = 0
+    try:
+        with h5py.File(path, "r") as f:
+            names = sorted(f["data"], key=lambda n: int(n.split("_")[-1]))[:max_demos]
+            for name in names:
+                demo = f["data"][name]
+                states = demo["states"][()]
+                for group, offset in (("obs", 0), ("next_obs", 1)):
+                    if group not in demo:
+                        continue
+                    stored = {k: demo[group][k][()] for k in keys}
+                    for i in range(len(states) - offset):
+                        task.set_sim_state(states[i + offset])
+                        now = task._last_obs_dict
+                        for k in keys:
+                            rk = "object-state" if k == "object" else k
+                            diff = np.abs(np.asarray(now[rk], np.float64).ravel() - stored[k][i].ravel())
+                            worst[k] = np.maximum(worst.get(k, diff), diff)
+                    samples += len(states) - offset
+    finally:
+        task.close()
+    return worst, missing, samples
+
+
+def check_cli(args) -> int:
+    from harness.demos import resolve_dataset
+
+    path = resolve_dataset(args.file, generate=False)
+    worst, missing, samples = check_observations(path, args.demos)
+    print(f"{path}: {samples} observations recomputed from their states")
+    for key, diff in worst.items():
+        bad = np.flatnonzero(diff > args.tolerance)
+        verdict = "ok" if not len(bad) else f"MISMATCH in dims {', '.join(map(str, bad))}"
+        print(f"  {key:<24} max |stored - recomputed| {diff.max():.3g}  {verdict}")
+    for key in missing:
+        print(f"  {key:<24} not produced by this robosuite version (not checked)")
+    return 0 if all(d.max() <= args.tolerance for d in worst.values()) else 1
