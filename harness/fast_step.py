@@ -155,11 +155,11 @@ class FastStep:
         self._bind()
 
     def _bind(self) -> None:
-        """The current robot, controllers, observables and MjModel/MjData views (a hard reset
-        builds new ones of all of them)."""
+        """The current robot, controllers, observables and MjModel/MjData views: a hard reset
+        builds new ones of all of them, and every reset builds new controllers."""
         env = self.env
         robot = self.robot = env.robots[0]
-        cc = robot.composite_controller
+        cc = self.cc = robot.composite_controller
         arm = self.arm = cc.part_controllers["right"]
         self.grip = cc.part_controllers["right_gripper"]
         self.gripper_model = cc.grippers["right_gripper"]
@@ -191,7 +191,7 @@ class FastStep:
         env = self.env
         if env.done:
             raise ValueError("executing action in terminated episode")
-        if env.sim is not self.sim:
+        if env.sim is not self.sim or env.robots[0].composite_controller is not self.cc:
             self._bind()
         arm, grip = self.arm, self.grip
         clock_state = self.clock.shared_state()

@@ -11,7 +11,7 @@ import pytest
 
 from harness import demos as demos_mod
 from harness.datasets import Episode, load_demonstrations, write_dataset
-from harness.demos import generate, make_dataset
+from harness.demos import GENERATOR_VERSION, generate, make_dataset
 from harness.errors import HarnessError
 from harness.tasks import DEFAULT_OBS_KEYS, TaskConfig, default_env_args, make_task
 
@@ -243,7 +243,7 @@ def test_cache_generates_once_even_when_asked_concurrently(tmp_path, monkeypatch
     for t in threads:
         t.join()
     assert len(calls) == 1 and len(set(paths)) == 1 and paths[0].exists()
-    assert paths[0].parent == tmp_path / "datasets" and "lift-ph-v1-n1-s0" in paths[0].name
+    assert paths[0].parent == tmp_path / "datasets" and f"lift-ph-v{GENERATOR_VERSION}-n1-s0" in paths[0].name
     assert not any(p.name.endswith(".tmp") for p in paths[0].parent.iterdir())
 
 

@@ -141,15 +141,20 @@ def test_demo_replays_succeed_alike(demo_file):
     fast.close()
 
 
-def test_trajectory_from_a_seeded_reset_matches_to_round_off():
+def test_episodes_across_soft_resets_match_to_round_off():
+    """Every reset builds new controllers (robosuite's `_load_controller`): the fast step must
+    follow them, or it steers with the last episode's nullspace target."""
     ref, fast = _pair("lift")
     ref.reset(seed=9)
     fast.reset(seed=9)
     rng = np.random.default_rng(1)
-    for t in range(20):
-        a = rng.uniform(-1, 1, 7)
-        oa, ob = ref.step(a)[0], fast.step(a)[0]
-        np.testing.assert_allclose(oa, ob, atol=1e-6, err_msg=f"step {t}")
+    for episode in range(3):
+        if episode:
+            np.testing.assert_array_equal(ref.reset()[0], fast.reset()[0])
+        for t in range(12):
+            a = rng.uniform(-1, 1, 7)
+            oa, ob = ref.step(a)[0], fast.step(a)[0]
+            np.testing.assert_allclose(oa, ob, atol=1e-6, err_msg=f"episode {episode}, step {t}")
     ref.close()
     fast.close()
 

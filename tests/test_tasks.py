@@ -136,3 +136,18 @@ def test_bad_task_config_values_rejected():
         from_mapping(TaskConfig, {"horizon": 0}, where="task")
     with pytest.raises(HarnessError, match="unknown key 'hold_step'.*did you mean 'hold_steps'"):
         from_mapping(TaskConfig, {"hold_step": 3}, where="task")
+
+
+def test_episode_after_a_soft_reset_does_not_depend_on_history(lift_task):
+    """A resumed cell rebuilds its task and soft-resets from a restored RNG: the episode must be
+    the one a straight run gets (robosuite builds new controllers at every reset)."""
+    actions = np.random.default_rng(0).uniform(-1, 1, (10, 7))
+    lift_task.reset(seed=5)
+    for a in actions:
+        lift_task.step(a)
+    rng = lift_task.rng_state()
+    straight = [lift_task.reset()[0]] + [lift_task.step(a)[0] for a in actions]
+    lift_task.reset(seed=5)
+    lift_task.set_rng_state(rng)
+    resumed = [lift_task.reset()[0]] + [lift_task.step(a)[0] for a in actions]
+    np.testing.assert_array_equal(np.stack(straight), np.stack(resumed))

@@ -268,3 +268,113 @@ def test_runner_throughput_two_workers_vs_one(benchmark, tmp_path):
         f"{w} worker(s): {r[0]:.0f} s wall, {r[1]:.0f} cells/hour, {r[2]:.0f} env steps/s summed; per-cell start-up overhead {r[3]:.1f} s (median)"
         for w, r in results.items()
     ] + [f"throughput ratio 2 vs 1 workers: {results[2][1] / results[1][1]:.2f}x (target >= 1.8x)"])
+
+
+@pytest.mark.parametrize("name", ["lift", "can"])
+def test_fast_step_vs_robosuite_step(benchmark, name):
+    """env steps/s of the fast step vs robosuite's own env.step on the same env config, the
+    cost of each part per substep, and the physics-only floor (MuJoCo stepping the same model
+    25 substeps with zero Python in between)."""
+    import mujoco
+
+    import harness.fast_step as F
+    from harness.tasks import TaskConfig, make_task
+
+    fast = make_task(TaskConfig(name=name, horizon=10**6, hold_steps=10**6, engine="fast"))
+    slow = make_task(TaskConfig(name=name, horizon=10**6, hold_steps=10**6, engine="robosuite"))
+    _warm(fast)
+    _warm(slow)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(100, 7))
+    fs = fast._step_env
+    m, d = fs.m, fs.d
+    n = fs.n_substeps
+
+    def run(step):
+        def go():
+            for a in actions:
+                step(a)
+        return go
+
+    def physics_floor():
+        for _ in actions:
+            mujoco.mj_step(m, d, n)
+
+    def physics_split():
+        for _ in actions:
+            for _ in range(n):
+                mujoco.mj_step1(m, d)
+                mujoco.mj_step2(m, d)
+
+    arm = fs.arm
+
+    def controller():
+        for _ in actions:
+            for _ in range(n):
+                mujoco.mj_jacSite(m, d, fs.jacp, fs.jacr, fs.eef_site)
+                mujoco.mj_fullM(m, fs.mass_full, d.qM)
+                fs.ctrl[fs.arm_act] = F.osc_torques(
+                    fs.site_xpos, fs.site_xmat, fs.jacp, fs.jacr, fs.qpos, fs.qvel, fs.mass_full, fs.qfrc_bias,
+                    fs.qpos_idx, fs.qvel_idx, arm.goal_pos, arm.goal_ori, arm.kp, arm.kd,
+                    np.asarray(arm.initial_joint, dtype=np.float64), fs.arm_low, fs.arm_high)
+
+    def observation():
+        for _ in actions:
+            fs.clock.sample()
+            fast.env._get_observations()
+            fast.observe_state()
+
+    med = paired({
+        "robosuite env.step": run(lambda a: slow.env.step(a)),
+        "fast step": run(fs),
+        "task.step, robosuite engine": run(slow.step),
+        "task.step, fast engine": run(fast.step),
+        "physics floor": physics_floor,
+        "physics (step1+step2)": physics_split,
+        "controller": controller,
+        "observation": observation,
+    }, rounds=15)
+    benchmark.pedantic(run(fs), rounds=3)
+    ms = {k: v * 10 for k, v in med.items()}  # 100 env steps per call
+    us_sub = {k: v * 1000 / n for k, v in ms.items()}
+    report(f"{name}: fast step vs robosuite's env.step (100 steps x 15 rounds, medians)", [
+        f"robosuite env.step        {ms['robosuite env.step']:.3f} ms/step ({1000 / ms['robosuite env.step']:.0f} steps/s)",
+        f"fast step                 {ms['fast step']:.3f} ms/step ({1000 / ms['fast step']:.0f} steps/s)  "
+        f"speed-up {ms['robosuite env.step'] / ms['fast step']:.2f}x (target >= 3x)",
+        f"task.step robosuite/fast  {ms['task.step, robosuite engine']:.3f} / {ms['task.step, fast engine']:.3f} ms/step  "
+        f"speed-up {ms['task.step, robosuite engine'] / ms['task.step, fast engine']:.2f}x (with the state-consistent observation)",
+        f"physics floor             {ms['physics floor']:.3f} ms/step (mj_step x {n}, no Python); fast step = "
+        f"{ms['fast step'] / ms['physics floor']:.2f}x the floor",
+        f"per substep: physics {us_sub['physics (step1+step2)']:.1f} us, controller {us_sub['controller']:.1f} us; "
+        f"per env step: observation {ms['observation'] * 1000:.0f} us",
+    ])
+    fast.close()
+    slow.close()
+
+
+def test_end_to_end_cell_fast_vs_robosuite_engine(benchmark, tmp_path):
+    """ms per env step of a whole online cell on Lift, evaluations included (td3, 1 update per
+    step, batch 256, eval every 5 episodes x 5 test episodes), robosuite engine vs fast engine."""
+    from harness.training import train
+
+    torch.set_num_threads(1)
+    os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
+    steps = 2000
+    base = (f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\n"
+            "eval_every: 5\neval_episodes: 5\nrecord: false\n")
+    cfg = tmp_path / "warm.yaml"
+    cfg.write_text(base)
+    train(tmp_path / "warm", str(cfg))  # dataset, numba, imports
+    wall = {}
+    for engine in ("robosuite", "fast"):
+        cfg = tmp_path / f"{engine}.yaml"
+        cfg.write_text(base + f"task: {{engine: {engine}}}\n")
+        t0 = time.perf_counter()
+        train(tmp_path / engine, str(cfg))
+        wall[engine] = (time.perf_counter() - t0) * 1000 / steps
+    benchmark.pedantic(lambda: None, rounds=1)
+    report(f"end to end: online TD3 cell on Lift, {steps} env steps + evaluations (5 x 5 episodes), 1 thread", [
+        f"robosuite engine  {wall['robosuite']:.2f} ms per training env step (evaluations included)",
+        f"fast engine       {wall['fast']:.2f} ms per training env step",
+        f"speed-up          {wall['robosuite'] / wall['fast']:.2f}x (target >= 2x)",
+    ])
