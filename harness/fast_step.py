@@ -16,7 +16,7 @@ with lite_physics False robosuite runs `mj_forward` twice and then `mj_step`, wh
 and velocity stages give the same numbers (the equivalence tests in tests/test_fast_step.py
 check qpos, qvel, ctrl and observations against robosuite's own step).
 
-What is covered exactly, and checked by `unsupported_reason`: one Panda arm on a fixed base,
+What is covered exactly, and checked by `harness.tasks.fast_step_unsupported`: one Panda arm on a fixed base,
 the BASIC composite controller with an OSC_POSE arm (fixed impedance, delta input, world
 frame, no interpolation, uncoupled position/orientation, no position/orientation limits) and
 a GRIP gripper, observables sampled at one rate without delay. Anything else returns a reason
@@ -33,50 +33,11 @@ import mujoco
 import numba
 import numpy as np
 
-# The exact robosuite controller config the fast step covers (values it does not read, such as
-# kp_limits for a fixed impedance, may be anything).
-STEP1, STEP2 = mujoco.mj_step1, mujoco.mj_step2
-_OSC_REQUIRED = {
-    "type": "OSC_POSE",
-    "impedance_mode": "fixed",
-    "input_type": "delta",
-    "input_ref_frame": "world",
-    "interpolation": None,
-    "uncouple_pos_ori": True,
-    "position_limits": None,
-    "orientation_limits": None,
-}
+from harness.tasks import import_robosuite
 
-
-def unsupported_reason(env_kwargs: dict) -> str | None:
-    """Why the fast step cannot run these robosuite kwargs exactly (None = it can)."""
-    robots = env_kwargs.get("robots", "Panda")
-    robots = [robots] if isinstance(robots, str) else list(robots)
-    if robots != ["Panda"]:
-        return f"robots {robots} (covered: one Panda)"
-    cc = env_kwargs.get("controller_configs")
-    if not isinstance(cc, dict) or cc.get("type") != "BASIC":
-        return "composite controller is not BASIC"
-    parts = cc.get("body_parts", {})
-    if set(parts) != {"right"}:
-        return f"body parts {sorted(parts)} (covered: right arm)"
-    arm = parts["right"]
-    for key, want in _OSC_REQUIRED.items():
-        have = arm.get(key, None if key in ("interpolation", "position_limits", "orientation_limits") else "<unset>")
-        if have != want:
-            return f"arm controller {key}={have!r} (covered: {want!r})"
-    if (arm.get("gripper") or {}).get("type") != "GRIP":
-        return f"gripper controller {(arm.get('gripper') or {}).get('type')!r} (covered: 'GRIP')"
-    return None
-
-
-def _import_control_utils():
-    from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error
-
-    return opspace_matrices, nullspace_torques, orientation_error
-
-
-_opspace_matrices, _nullspace_torques, _orientation_error = _import_control_utils()
+import_robosuite()  # before robosuite's own modules, so its start-up warnings stay quiet
+# robosuite's own compiled OSC helpers: called from our kernel, they run the same code.
+from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error  # noqa: E402
 
 
 @numba.njit(cache=True)
@@ -103,15 +64,15 @@ def osc_torques(site_pos, site_mat, jacp, jacr, qpos, qvel, mass_full, qfrc_bias
     ref_pos_vel = np.dot(jacp, qvel)
     ref_ori_vel = np.dot(jacr, qvel)
 
-    ori_error = _orientation_error(goal_ori, ref_ori)
+    ori_error = orientation_error(goal_ori, ref_ori)
     position_error = goal_pos - ref_pos
     # The base of a fixed robot does not move: robosuite's base velocity terms are exact zeros.
     desired_force = position_error * kp[0:3] + (-ref_pos_vel) * kd[0:3]
     desired_torque = ori_error * kp[3:6] + (-ref_ori_vel) * kd[3:6]
-    _lambda_full, lambda_pos, lambda_ori, nullspace = _opspace_matrices(mass, j_full, j_pos, j_ori)
+    _lambda_full, lambda_pos, lambda_ori, nullspace = opspace_matrices(mass, j_full, j_pos, j_ori)
     wrench = np.concatenate((np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)))
     torques = np.dot(j_full.T, wrench) + qfrc_bias[qvel_idx]
-    torques = torques + _nullspace_torques(mass, nullspace, initial_joint, joint_pos, joint_vel)
+    torques = torques + nullspace_torques(mass, nullspace, initial_joint, joint_pos, joint_vel)
     return np.minimum(np.maximum(torques, ctrl_low), ctrl_high)
 
 
@@ -204,14 +165,14 @@ class FastStep:
 
         kp, kd, initial_joint = arm.kp, arm.kd, np.asarray(arm.initial_joint, dtype=np.float64)
         for i in range(self.n_substeps):
-            STEP1(m, d)
+            mujoco.mj_step1(m, d)
             if i == 0:
                 if not arm.new_update:
                     # Right after a reset robosuite's controller runs its first substep on the
                     # kinematics it cached at reset, not on the state now: take its own path.
                     self.robot.control(action, policy_step=True)
                     grip_ctrl = self.ctrl[self.grip_act].copy()
-                    STEP2(m, d)
+                    mujoco.mj_step2(m, d)
                     t, sampled = self._tick(t, sampled, period, dt)
                     continue
                 # robosuite's set_goal, from the pose now; the gripper's format_action keeps state.
@@ -231,7 +192,7 @@ class FastStep:
                 arm.goal_ori, kp, kd, initial_joint, self.arm_low, self.arm_high,
             )
             self.ctrl[self.grip_act] = grip_ctrl
-            STEP2(m, d)
+            mujoco.mj_step2(m, d)
             t, sampled = self._tick(t, sampled, period, dt)
         self.clock.write_back(t, sampled)
         env.cur_time += env.control_timestep

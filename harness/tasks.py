@@ -149,15 +149,49 @@ def robosuite_kwargs(config: TaskConfig, env_args: dict) -> dict:
     return kwargs
 
 
+# The robosuite arm controller settings the fast step covers (settings it does not read, such
+# as kp_limits for a fixed impedance, may be anything).
+_OSC_REQUIRED = {
+    "type": "OSC_POSE",
+    "impedance_mode": "fixed",
+    "input_type": "delta",
+    "input_ref_frame": "world",
+    "interpolation": None,
+    "uncouple_pos_ori": True,
+    "position_limits": None,
+    "orientation_limits": None,
+}
+
+
+def fast_step_unsupported(env_kwargs: dict) -> str | None:
+    """Why the fast step cannot run these robosuite kwargs exactly (None = it can)."""
+    robots = env_kwargs.get("robots", "Panda")
+    robots = [robots] if isinstance(robots, str) else list(robots)
+    if robots != ["Panda"]:
+        return f"robots {robots} (covered: one Panda)"
+    cc = env_kwargs.get("controller_configs")
+    if not isinstance(cc, dict) or cc.get("type") != "BASIC":
+        return "composite controller is not BASIC"
+    parts = cc.get("body_parts", {})
+    if set(parts) != {"right"}:
+        return f"body parts {sorted(parts)} (covered: right arm)"
+    arm = parts["right"]
+    for key, want in _OSC_REQUIRED.items():
+        have = arm.get(key, None if key in ("interpolation", "position_limits", "orientation_limits") else "<unset>")
+        if have != want:
+            return f"arm controller {key}={have!r} (covered: {want!r})"
+    if (arm.get("gripper") or {}).get("type") != "GRIP":
+        return f"gripper controller {(arm.get('gripper') or {}).get('type')!r} (covered: 'GRIP')"
+    return None
+
+
 def resolve_engine(config: TaskConfig, env_args: dict | None = None) -> TaskConfig:
     """`engine: fast` stays only where the fast step covers the env exactly; otherwise the
     config says `robosuite`, with a one-line notice (in the cell's train.log)."""
     if config.engine != "fast" or config.name not in ROBOSUITE_TASKS:
         return config
-    from harness.fast_step import unsupported_reason
-
     env_args = env_args if env_args is not None else default_env_args(env_name_for(config.name))
-    reason = unsupported_reason(robosuite_kwargs(config, env_args))
+    reason = fast_step_unsupported(robosuite_kwargs(config, env_args))
     if reason is None:
         return config
     print(f"task: the fast step does not cover {reason}; using robosuite's own step", flush=True)

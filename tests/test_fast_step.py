@@ -12,8 +12,13 @@ import numpy as np
 import pytest
 
 from harness.demos import make_dataset
-from harness.fast_step import unsupported_reason
-from harness.tasks import OSC_POSE_WORLD, TaskConfig, default_env_args, make_task
+from harness.tasks import (
+    OSC_POSE_WORLD,
+    TaskConfig,
+    default_env_args,
+    fast_step_unsupported,
+    make_task,
+)
 
 TOL = 1e-9
 
@@ -161,12 +166,12 @@ def test_episodes_across_soft_resets_match_to_round_off():
 
 def test_unsupported_controllers_fall_back_to_robosuite(capsys):
     kwargs = default_env_args("Lift")["env_kwargs"]
-    assert unsupported_reason(kwargs) is None
+    assert fast_step_unsupported(kwargs) is None
     base = OSC_POSE_WORLD["body_parts"]["right"]
     for key, value in [("input_ref_frame", "base"), ("interpolation", "linear"), ("impedance_mode", "variable"), ("type", "OSC_POSITION")]:
         cc = {**OSC_POSE_WORLD, "body_parts": {"right": {**base, key: value}}}
-        assert key in unsupported_reason({**kwargs, "controller_configs": cc})
-    assert "robots" in unsupported_reason({**kwargs, "robots": ["Sawyer"]})
+        assert key in fast_step_unsupported({**kwargs, "controller_configs": cc})
+    assert "robots" in fast_step_unsupported({**kwargs, "robots": ["Sawyer"]})
     env_args = default_env_args("Lift")
     env_args["env_kwargs"]["controller_configs"]["body_parts"]["right"]["input_ref_frame"] = "base"
     task = make_task(TaskConfig(name="lift"), env_args)

@@ -378,3 +378,32 @@ def test_end_to_end_cell_fast_vs_robosuite_engine(benchmark, tmp_path):
         f"fast engine       {wall['fast']:.2f} ms per training env step",
         f"speed-up          {wall['robosuite'] / wall['fast']:.2f}x (target >= 2x)",
     ])
+
+
+@pytest.mark.parametrize("dataset", ["lift-mg", "can-mg"])
+def test_thesis_cell_cost_per_env_step(benchmark, tmp_path, dataset):
+    """What a cell of suites/thesis.yaml costs per training env step here, fast engine, one
+    core: thesis settings (horizon 200, hold 20, 5 test episodes after every 5th episode, MLP
+    256x256, batch 100, 1 update per step), 2000 online env steps with the demos in the buffer
+    (pretraining, 20k updates, is costed apart: about its share of learner time)."""
+    from harness.demos import make_dataset
+    from harness.training import train
+
+    torch.set_num_threads(1)
+    os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
+    make_dataset(dataset, 10, 0)
+    steps = 2000
+    lines = []
+    for algorithm in ("td3", "btd3", "ubtd3"):
+        cfg = tmp_path / f"{algorithm}.yaml"
+        cfg.write_text(f"algorithm: {algorithm}\ndataset: {dataset}\ndataset_demos: 10\ntask: {{horizon: 200, hold_steps: 20}}\n"
+                       f"budget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 5\neval_episodes: 5\nrecord: false\n")
+        t0 = time.perf_counter()
+        train(tmp_path / algorithm, str(cfg))
+        total = time.perf_counter() - t0
+        st = json.loads((tmp_path / algorithm / "status.json").read_text())
+        per_step = total * 1000 / steps
+        lines.append(f"{algorithm:<6} {per_step:.2f} ms per training env step (evaluations included; env {st['time_env_s']:.0f} s, "
+                     f"learner {st['time_learner_s']:.0f} s of {total:.0f} s) -> 500k env steps = {per_step * 500:.0f} s = {per_step * 500 / 3600:.1f} h")
+    benchmark.pedantic(lambda: None, rounds=1)
+    report(f"thesis cell cost on {dataset}, fast engine, 1 core", lines)
