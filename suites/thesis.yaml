@@ -3,8 +3,10 @@
 # (machine-generated), seeds 0, 15, 22, 96, full-size datasets. Episodes of 200 steps end once
 # success holds for 20 steps; 5 test episodes after every 5th training episode.
 # Budgets: the thesis trained Lift-mg for ~1000 episodes, Lift-mh for ~2500 and Can for longer;
-# 500k env steps (2500 episodes of 200 steps) per cell covers all three. This is days of CPU:
-# run it on a cluster (`--executor ray`) or with many workers.
+# 500k env steps (2500 episodes of 200 steps) per cell covers all three. Measured cost with the
+# fast step (`make bench`, test_thesis_cell_cost_per_env_step, one core): 12-16 ms per training
+# env step with the evaluations, ~1.6-2.2 h per cell, ~70 core-hours for the 36 cells (robosuite's
+# own step: ~31 ms, ~4.4 h per cell). Run it on a cluster (`--executor ray`) or with many workers.
 name: thesis
 description: TD3 vs BTD3 vs UBTD3 (thesis ch. 7) on lift-mg, lift-mh and can-mg, 4 seeds, full-size generated datasets.
 base:
