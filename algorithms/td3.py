@@ -239,9 +239,9 @@ class TD3:
         self.box_obs = (self.normalize(t(obs_min)), self.normalize(t(obs_max)))
         self.box_act = (t(act_min), t(act_max))
 
-    def _random_pairs(self, n: int, generator) -> tuple[torch.Tensor, torch.Tensor]:
-        s_hat = sample_box(*self.box_obs, self.cfg.k_state, n, generator)
-        a_hat = sample_box(*self.box_act, self.cfg.k_action, n, generator)
+    def _random_pairs(self, n: int, generator, k_state: float, k_action: float) -> tuple[torch.Tensor, torch.Tensor]:
+        s_hat = sample_box(*self.box_obs, k_state, n, generator)
+        a_hat = sample_box(*self.box_act, k_action, n, generator)
         return s_hat, a_hat
 
     # -- interface ----------------------------------------------------------------------------
@@ -269,7 +269,7 @@ class TD3:
             )
             a_tilde = (self.actor_targ(next_obs) + eps).clamp(-1.0, 1.0)
             if cfg.random_pairs:  # UBTD3: random pairs share the target critics' forward pass
-                s_hat, a_hat = self._random_pairs(self._n_random, self.gen)
+                s_hat, a_hat = self._random_pairs(self._n_random, self.gen, cfg.k_state, cfg.k_action)
                 q_targ = self.critic_targ(torch.cat([next_obs, s_hat]), torch.cat([a_tilde, a_hat]))
                 q_targ, q_hat_targ = q_targ[:, :n], q_targ[:, n:]
                 y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)  # UBTD3
@@ -316,9 +316,10 @@ class TD3:
 
     @torch.no_grad()
     def diagnostics(self) -> dict[str, torch.Tensor]:
-        """Q on fresh random box pairs, for every algorithm (thesis Fig. 7-3); its own RNG, so
-        measuring never changes training."""
-        s_hat, a_hat = self._random_pairs(self.cfg.diag_pairs, self.diag_gen)
+        """Q on fresh random pairs from the demonstration box itself (K = 1 whatever the cell's
+        k_state/k_action, so a K sweep is measured on one box), for every algorithm (thesis Fig.
+        7-3); its own RNG, so measuring never changes training."""
+        s_hat, a_hat = self._random_pairs(self.cfg.diag_pairs, self.diag_gen, 1.0, 1.0)
         q = self.critic(s_hat, a_hat)
         out = {}
         for i in range(q.shape[0]):

@@ -28,7 +28,8 @@ METRICS: dict[str, str] = {
     "target_max": "max of the TD target before clipping",
     "target_clip_frac": "fraction of the batch's TD targets changed by BTD3's clipping (0 for td3)",
     "random_loss": "UBTD3 only: sum over critics of MSE(y^, Q_i(s^, a^)) on the random pairs",
-    # On random pairs drawn uniformly from the demonstrations' box (every algorithm, Fig. 7-3).
+    # On random pairs drawn uniformly from the demonstrations' box itself (K = 1, whatever the
+    # cell's k_state/k_action, so every cell is measured on the same box; every algorithm, Fig. 7-3).
     "rand_q1_min": "min of critic 1's Q on diag_pairs fresh random box pairs",
     "rand_q1_max": "max of critic 1's Q on random box pairs",
     "rand_q1_mean": "mean of critic 1's Q on random box pairs",

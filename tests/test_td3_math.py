@@ -158,3 +158,12 @@ def test_ubtd3_pulls_random_pair_values_down_where_td3_does_not():
             agent.update(data)
         results[name] = agent.diagnostics()["rand_q1_mean"].item()
     assert results["ubtd3"] < 0.25 < results["td3"], results
+
+
+def test_random_pair_diagnostics_use_the_k1_box_whatever_the_cells_k():
+    """A k_state/k_action sweep must be compared on one box: the diagnostics ignore the cell's K."""
+    box = (np.zeros(3), np.ones(3), -np.ones(2), np.ones(2))
+    wide = TD3(TD3Config(**{**PRESETS["ubtd3"], "k_state": 3.0, "k_action": 0.5}), 3, 2, box=box, seed=5)
+    unit = TD3(TD3Config(**PRESETS["ubtd3"]), 3, 2, box=box, seed=5)
+    unit.load_state_dict(wide.state_dict())
+    assert {k: v.item() for k, v in wide.diagnostics().items()} == {k: v.item() for k, v in unit.diagnostics().items()}
