@@ -37,11 +37,11 @@ METRICS: dict[str, str] = {
     "rand_q2_max": "as rand_q1_max, critic 2",
     "rand_q2_mean": "as rand_q1_mean, critic 2",
     # Training episodes (phase online, logged at each episode's end).
-    "train_return": "return of the training episode (exploration noise on)",
+    "train_return": "return of the training episode (exploration noise on); counted as eval_return",
     "train_success": "1 if the training episode ended by holding success for hold_steps",
     "train_length": "steps in the training episode",
     # Evaluation (phase eval: after pretraining and every eval_every training episodes).
-    "eval_return": "mean return over eval_episodes deterministic episodes (max = hold_steps; Fig. 7-4)",
+    "eval_return": "mean return over eval_episodes deterministic episodes (Fig. 7-4): the number of success steps, so hold_steps for an episode that lifts and holds at once; an interrupted hold (success, a drop, success again) counts every success step and can exceed hold_steps, up to horizon",
     "eval_success": "fraction of evaluation episodes that held success for hold_steps",
     "eval_length": "mean evaluation episode length",
     "bias_mean": "mean over evaluation steps of Q1(s_t, pi(s_t)) - G_t, G_t the realised discounted return (terminal on success, 0 past a truncation)",
