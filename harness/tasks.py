@@ -24,7 +24,10 @@ import numpy as np
 
 from harness.errors import HarnessError
 
-# Robomimic's low-dim observation set, used by the thesis and most papers on these tasks.
+# Robomimic's low-dim observation set, used by most papers on these tasks. Not the thesis' set:
+# its section 6-2 lists end-effector orientation (and linear velocity on Can), object position and
+# orientation, and the object-to-end-effector distance and orientation difference, with no
+# end-effector position or gripper opening.
 DEFAULT_OBS_KEYS = ("object", "robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
 ROBOSUITE_TASKS = {"lift": "Lift", "can": "PickPlaceCan"}
 ENGINES = ("fast", "robosuite")
