@@ -38,6 +38,8 @@ from harness.replay import ReplayBuffer
 from harness.tasks import TaskConfig, make_task, resolve_engine, task_name_for_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
+RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of their own
+SPINUP_START_STEPS, SPINUP_UPDATE_AFTER = 10_000, 1_000  # Spinning Up's TD3 defaults
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,17 @@ class TrainConfig:
     """Evaluate after every this many training episodes (the thesis: 5)."""
     eval_episodes: int = 5
     """Deterministic test episodes per evaluation (the thesis: 5)."""
+    eval_fresh_starts: bool = False
+    """False: every evaluation replays the same eval_episodes start states (a paired comparison
+    across checkpoints). True: each evaluation draws new ones from one continuing stream, as
+    Spinning Up's test env (on which the thesis' code is built) does."""
+    start_steps: int | None = None
+    """Online env steps taken with uniform random actions before the policy acts (Spinning Up's
+    start_steps). None = 0 for a cell with demonstrations (it goes online with its pretrained
+    policy, as the thesis does) and Spinning Up's 10000 for an online-only cell; resolved."""
+    update_after: int | None = None
+    """No gradient steps before this many online env steps (Spinning Up's update_after). None =
+    0 with demonstrations, Spinning Up's 1000 online only; resolved."""
     updates_per_step: int = 1
     """Gradient steps per online env step."""
     log_every: int = 100
@@ -94,6 +107,9 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.updates_per_step < 0:
             raise ValueError("updates_per_step must be >= 0")
+        for name in ("start_steps", "update_after"):
+            if getattr(self, name) is not None and getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
     def learner_config(self, where: str = "config") -> TD3Config:
         base = to_mapping(TD3Config(**PRESETS[self.algorithm]))
@@ -126,7 +142,12 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
 
         env_args = dataset_env_args(cfg.dataset)
         task = replace(task, name=task_name_for_env(env_args["env_name"]))
-    return replace(cfg, task=resolve_engine(task, env_args), learner=to_mapping(cfg.learner_config()))
+    online_only = cfg.dataset is None
+    warm_up = {
+        "start_steps": cfg.start_steps if cfg.start_steps is not None else (SPINUP_START_STEPS if online_only else 0),
+        "update_after": cfg.update_after if cfg.update_after is not None else (SPINUP_UPDATE_AFTER if online_only else 0),
+    }
+    return replace(cfg, task=resolve_engine(task, env_args), learner=to_mapping(cfg.learner_config()), **warm_up)
 
 
 class Trainer:
@@ -137,7 +158,7 @@ class Trainer:
         torch.set_num_threads(cfg.threads)
         env_args = demos.env_args if demos is not None else None
         self.task = make_task(cfg.task, env_args)
-        self.eval_task = make_task(cfg.task, env_args)  # same start states at every evaluation
+        self.eval_task = make_task(cfg.task, env_args)
         obs_dim, act_dim = self.task.obs_dim, self.task.act_dim
         lc = cfg.learner_config()
         if demos is not None:
@@ -166,7 +187,7 @@ class Trainer:
             from harness.recording import CellRecorder
 
             self.recorder = CellRecorder(run_dir)
-        self.c = {"grad_step": 0, "env_step": 0, "episode": 0, "pretrain_done": False, "elapsed": 0.0}
+        self.c = {"grad_step": 0, "env_step": 0, "episode": 0, "evaluations": 0, "pretrain_done": False, "elapsed": 0.0}
         self.t_env = self.t_learn = 0.0
         self.stop_signal: str | None = None
         self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
@@ -192,6 +213,7 @@ class Trainer:
             "agent": self.agent.state_dict(),
             "buffer": self.buffer.state_dict(),
             "task_rng": self.task.rng_state(),
+            "eval_task_rng": self.eval_task.rng_state(),
             "torch_rng": torch.get_rng_state(),
             "metrics_offset": self.metrics.offset(),
         }
@@ -206,6 +228,9 @@ class Trainer:
         self.buffer.load_state_dict(state["buffer"])
         self.c = dict(state["counters"])
         self._pending_task_rng = state["task_rng"]
+        if self.cfg.eval_fresh_starts and self.c.get("evaluations", 0) > 0:
+            self.eval_task.reset(seed=self.cfg.seed + EVAL_SEED_OFFSET)  # the model is rebuilt as in the first run
+            self.eval_task.set_rng_state(state["eval_task_rng"])
         torch.set_rng_state(state["torch_rng"])
         self.metrics.truncate(int(state["metrics_offset"]))
         if self.recorder:
@@ -255,7 +280,9 @@ class Trainer:
         cfg, gamma = self.cfg, self.agent.cfg.gamma
         returns, held, lengths, biases, paths = [], [], [], [], []
         for i in range(cfg.eval_episodes):
-            obs, info = self.eval_task.reset(seed=cfg.seed + EVAL_SEED_OFFSET if i == 0 else None)
+            # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest continue it.
+            seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.get("evaluations", 0) == 0)
+            obs, info = self.eval_task.reset(seed=cfg.seed + EVAL_SEED_OFFSET if seeded else None)
             rows_o, rows_a, rews, terms = [], [], [], []
             path = {"eef_pos": [info.get("eef_pos")], "object_pos": [info.get("object_pos")]}
             while True:
@@ -287,6 +314,7 @@ class Trainer:
             "bias_mean": float(bias.mean()),
             "bias_std": float(bias.std()),
         }
+        self.c["evaluations"] = self.c.get("evaluations", 0) + 1
         self._write("eval", row)
         if self.recorder:
             self.recorder.trajectories(self.c["grad_step"], self.c["env_step"], paths)
@@ -340,7 +368,10 @@ class Trainer:
             if self._wall_exceeded():
                 return "budget_exceeded", "wall_seconds"
             t0 = time.perf_counter()
-            a = self.agent.act(obs, explore=True)
+            if self.c["env_step"] < cfg.start_steps:  # a function of the step index: resumes exactly
+                a = np.random.default_rng([cfg.seed, RANDOM_ACTION_SEED, self.c["env_step"]]).uniform(-1.0, 1.0, self.task.act_dim)
+            else:
+                a = self.agent.act(obs, explore=True)
             next_obs, r, term, _trunc, info = self.task.step(a)
             self.buffer.add(obs, a, r, next_obs, float(term))
             t1 = time.perf_counter()
@@ -348,7 +379,7 @@ class Trainer:
             self.c["env_step"] += 1
             ep_return += r
             ep_len += 1
-            for _ in range(cfg.updates_per_step):
+            for _ in range(cfg.updates_per_step if self.c["env_step"] > cfg.update_after else 0):
                 reason = self._update("online")
                 if reason:
                     return "diverged", reason
@@ -404,11 +435,19 @@ class Trainer:
             self.eval_task.close()
 
 
+def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
+    """A run folder written before a setting existed ran as the code did then: robosuite's own
+    step, no warm-up. Its resume keeps that, rather than taking today's defaults."""
+    if "engine" not in (raw.get("task") or {}):
+        cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
+    return replace(cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0))
+
+
 def prepare_run_dir(config_path: str | None, run_dir: Path) -> TrainConfig:
     """Write the resolved config (a new run) or read it back (a resume)."""
     stored = run_dir / store.CONFIG
     if stored.exists():
-        cfg = load_config(stored)
+        cfg = _settings_of_older_runs(load_config(stored), read_yaml(stored))
         if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(cfg):
             raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
         return cfg

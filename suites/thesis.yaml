@@ -14,6 +14,7 @@ base:
   budget: {pretrain_steps: 20000, env_steps: 500000}
   eval_every: 5
   eval_episodes: 5
+  eval_fresh_starts: true   # the thesis' code is Spinning Up's: its test env draws new start states
   log_every: 200
 matrix:
   algorithm: [td3, btd3, ubtd3]

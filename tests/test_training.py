@@ -12,6 +12,7 @@ import yaml
 
 from harness import store
 from harness.errors import HarnessError
+from harness.tasks import TaskConfig
 from harness.training import train
 
 
@@ -121,9 +122,9 @@ def _wait_for(predicate, timeout=120):
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
-def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig):
-    cfg = str(tiny_config("ubtd3"))
+@pytest.mark.parametrize("sig, extra", [(signal.SIGTERM, ""), (signal.SIGKILL, "eval_fresh_starts: true\n")])
+def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig, extra):
+    cfg = str(tiny_config("ubtd3", extra=extra))
     straight = tmp_path / "straight"
     assert train(straight, cfg) == "done"
 
@@ -139,3 +140,46 @@ def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig
     assert resumed.returncode == 0, out
     assert rows(cut) == rows(straight)
     assert store.read_status(cut)["status"] == "done" and store.read_status(cut)["resumed"] is True
+
+
+def _pendulum(tmp_path, name, extra=""):
+    cfg = tmp_path / f"{name}.yaml"
+    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16, 16]}\n"
+                   "budget: {env_steps: 200}\neval_every: 1\neval_episodes: 2\nrecord: false\n" + extra)
+    return cfg
+
+
+def test_warm_up_defaults_resolve_by_whether_there_are_demos():
+    from harness.training import TrainConfig, resolve
+
+    online = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1")))
+    assert (online.start_steps, online.update_after) == (10_000, 1_000)  # Spinning Up's
+    pretrained = resolve(TrainConfig(dataset="lift-ph"))
+    assert (pretrained.start_steps, pretrained.update_after) == (0, 0)  # online with the pretrained policy
+    mine = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1"), start_steps=5, update_after=7))
+    assert (mine.start_steps, mine.update_after) == (5, 7)
+
+
+def test_start_steps_act_uniformly_and_update_after_holds_updates_back(tmp_path):
+    runs = {}
+    for hidden in (16, 32):  # random actions do not depend on the network
+        cfg = _pendulum(tmp_path, f"h{hidden}", f"start_steps: 100\nupdate_after: 30\n").read_text()
+        (tmp_path / f"h{hidden}.yaml").write_text(cfg.replace("hidden: [16, 16]", f"hidden: [{hidden}, {hidden}]"))
+        run = tmp_path / f"run{hidden}"
+        assert train(run, str(tmp_path / f"h{hidden}.yaml")) == "done"
+        runs[hidden] = [v for _, v in metric(run, "train_return")]
+        assert store.read_status(run)["grad_step"] == 200 - 30
+    assert runs[16][:2] == runs[32][:2]  # episodes 1-2 (steps 1-100): uniform actions only
+    assert runs[16][2:] != runs[32][2:]  # then each policy acts
+
+
+def test_fresh_eval_starts_draw_new_start_states(tmp_path):
+    evals = {}
+    for fresh in (False, True):
+        run = tmp_path / f"fresh{fresh}"
+        cfg = _pendulum(tmp_path, f"f{fresh}", f"updates_per_step: 0\nstart_steps: 0\neval_fresh_starts: {str(fresh).lower()}\n")
+        assert train(run, str(cfg)) == "done"
+        evals[fresh] = [v for _, v in metric(run, "eval_return")]
+    assert len(set(evals[False])) == 1  # a fixed policy on the same start states: one value
+    assert len(set(evals[True])) == len(evals[True])  # new start states every evaluation
+    assert evals[True][0] == evals[False][0]  # the first evaluation starts the same stream
