@@ -163,7 +163,7 @@ def test_warm_up_defaults_resolve_by_whether_there_are_demos():
 def test_start_steps_act_uniformly_and_update_after_holds_updates_back(tmp_path):
     runs = {}
     for hidden in (16, 32):  # random actions do not depend on the network
-        cfg = _pendulum(tmp_path, f"h{hidden}", f"start_steps: 100\nupdate_after: 30\n").read_text()
+        cfg = _pendulum(tmp_path, f"h{hidden}", "start_steps: 100\nupdate_after: 30\n").read_text()
         (tmp_path / f"h{hidden}.yaml").write_text(cfg.replace("hidden: [16, 16]", f"hidden: [{hidden}, {hidden}]"))
         run = tmp_path / f"run{hidden}"
         assert train(run, str(tmp_path / f"h{hidden}.yaml")) == "done"
