@@ -183,3 +183,21 @@ def test_fresh_eval_starts_draw_new_start_states(tmp_path):
     assert len(set(evals[False])) == 1  # a fixed policy on the same start states: one value
     assert len(set(evals[True])) == len(evals[True])  # new start states every evaluation
     assert evals[True][0] == evals[False][0]  # the first evaluation starts the same stream
+
+
+def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_path):
+    from harness.config import read_yaml, write_yaml
+    from harness.training import TrainConfig, prepare_run_dir, resolve
+
+    run = tmp_path / "old"
+    run.mkdir()
+    old = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1")))
+    write_yaml(run / store.CONFIG, old)
+    raw = read_yaml(run / store.CONFIG)
+    for key in ("start_steps", "update_after"):
+        raw.pop(key)
+    raw["task"].pop("engine")
+    (run / store.CONFIG).write_text(yaml.safe_dump(raw))
+    cfg = prepare_run_dir(None, run)
+    assert (cfg.start_steps, cfg.update_after, cfg.task.engine) == (0, 0, "robosuite")
+    assert old.start_steps == 10_000  # what a new run of the same config gets
