@@ -1,7 +1,7 @@
 # Does the thesis' fastest variant start to learn lift-mg online at our size? BTD3 pretrained on
 # 200 machine-generated lift demos (the probe suite's dataset, cached), then 150k env steps
 # (>= 750 training episodes; the thesis: all three learn lift-mg by ~1000 episodes), 2 seeds.
-# ~30 minutes on 2 cores with the fast step (one cell per core).
+# Measured: 2,710 s per cell, ~45 minutes on 2 cores (one cell per core, other jobs running).
 name: online-lift-mg-long
 description: BTD3 on lift-mg (200 demos), 20k pretraining + 150k online env steps, 2 seeds.
 base:

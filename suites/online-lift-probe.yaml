@@ -1,4 +1,4 @@
-# A first look at the online phase on Lift, sized for ~50 minutes on 2 cores with the fast step
+# A first look at the online phase on Lift: measured 35 minutes on 2 cores with the fast step
 # (dataset generation included): TD3, BTD3 and UBTD3 pretrained on lift-ph (proficient, full
 # size: 200 demos) and lift-mg (machine-generated, 200 of the public 1500), then 25k online env steps
 # each (125+ training episodes, 5 test episodes after every 5th), 2 of the thesis' seeds.
