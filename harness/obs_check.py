@@ -16,7 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from harness.datasets import _open, read_obs_keys
+from harness.datasets import _open, demo_sort_key, read_obs_keys
 from harness.errors import HarnessError
 from harness.tasks import TaskConfig, make_task, task_name_for_env
 
@@ -29,8 +29,10 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
             raise HarnessError(f"{path}: no data.env_args (not a robomimic dataset)")
         env_args = json.loads(f["data"].attrs["env_args"])
     stored_keys = read_obs_keys(path)
+    # Every observable the env has, switched on or not, and the modality concatenations of them.
     probe = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"])), env_args)
-    produced = {"object" if k == "object-state" else k for k in probe.env._get_observations(force_update=True)}
+    observables = probe.env._observables
+    produced = set(observables) | {"object" if o.modality == "object" else f"{o.modality}-state" for o in observables.values()}
     probe.close()
     keys = tuple(k for k in stored_keys if k in produced)
     missing = [k for k in stored_keys if k not in produced]
@@ -41,18 +43,18 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
     samples = 0
     try:
         with h5py.File(path, "r") as f:
-            names = sorted(f["data"], key=lambda n: int(n.split("_")[-1]))[:max_demos]
+            names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[:max_demos]
             for name in names:
                 demo = f["data"][name]
                 states = demo["states"][()]
                 for group, offset in (("obs", 0), ("next_obs", 1)):
                     if group not in demo:
                         continue
-                    stored = {k: demo[group][k][()] for k in keys}
+                    stored = {k: demo[group][k][()] for k in keys if k in demo[group]}
                     for i in range(len(states) - offset):
                         task.set_sim_state(states[i + offset])
                         now = task._last_obs_dict
-                        for k in keys:
+                        for k in stored:
                             rk = "object-state" if k == "object" else k
                             diff = np.abs(np.asarray(now[rk], np.float64).ravel() - stored[k][i].ravel())
                             worst[k] = np.maximum(worst.get(k, diff), diff)

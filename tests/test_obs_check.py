@@ -23,8 +23,12 @@ def test_check_finds_a_stale_feature_and_names_its_dims(tmp_path, capsys):
     shutil.copy(make_dataset("can-ph", 2, 0), path)
     with h5py.File(path, "r+") as f:
         f["data/demo_0/obs/object"][5, 1] += 0.01  # a lagging Can_to_robot0_eef_pos.y
-    worst, _, _ = check_observations(path)
+        for demo in f["data"]:  # a key the task's default obs set switches off, stored as zeros
+            n = len(f["data"][demo]["actions"])
+            f["data"][demo]["obs"].create_dataset("robot0_joint_pos", data=np.zeros((n, 7)))
+    worst, missing, _ = check_observations(path)
     assert worst["object"][1] == pytest.approx(0.01, rel=1e-3)
+    assert not missing and worst["robot0_joint_pos"].max() > 0.1  # checked, and found wrong
     assert worst["robot0_eef_pos"].max() <= 1e-6
     assert main(["demos", "check", str(path)]) == 1
     out = capsys.readouterr().out
