@@ -1,5 +1,5 @@
-"""Figures in the thesis' style: one facet per dataset, one colour per algorithm, mean over seeds
-with a +-1 sd band; per-seed versions for the appendix. Deterministic bytes: Agg backend, fixed
+"""Figures in the thesis' style: one facet per dataset, one colour per variant (an algorithm's
+own colour for its first), mean over seeds with a +-1 sd band; per-seed versions for the appendix. Deterministic bytes: Agg backend, fixed
 hash salt, no dates or software tags in the files, fixed orders and colours."""
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 ALGORITHM_ORDER = ("td3", "btd3", "ubtd3", "td3bc")
 DATASET_ORDER = ("lift-ph", "lift-mh", "lift-mg", "can-ph", "can-mh", "can-mg")
@@ -54,22 +55,26 @@ FIGURES = (
 XLABELS = {"grad_step": "gradient steps", "env_step": "env steps", "episode": "training episodes (0 = after pretraining)"}
 
 
-def _algorithms(df: pd.DataFrame) -> list[str]:
-    present = list(dict.fromkeys(df["algorithm"]))
-    return [a for a in ALGORITHM_ORDER if a in present] + sorted(a for a in present if a not in ALGORITHM_ORDER)
+def series_colors(metrics: pd.DataFrame) -> dict[str, str]:
+    """label -> colour, in legend order: an algorithm's own colour for its first variant, the
+    extra palette for every further variant and for unknown algorithms (never two alike)."""
+    pairs = metrics[["algorithm", "label"]].drop_duplicates()
+    rank = {a: i for i, a in enumerate(ALGORITHM_ORDER)}
+    pairs = sorted(zip(pairs["algorithm"], pairs["label"]), key=lambda p: (rank.get(p[0], len(rank)), p[0], p[1] != p[0], p[1]))
+    colors, extra, used = {}, iter(EXTRA_COLORS * 10), set()
+    for alg, label in pairs:
+        own = COLORS.get(alg)
+        colors[label] = own if own and own not in used else next(extra)
+        used.add(colors[label])
+    return colors
 
 
-def _color(alg: str, algorithms: list[str]) -> str:
-    if alg in COLORS:
-        return COLORS[alg]
-    extra = [a for a in algorithms if a not in COLORS]
-    return EXTRA_COLORS[extra.index(alg) % len(EXTRA_COLORS)]
-
-
-def _symlog_if_wide(ax, values: np.ndarray) -> None:
+def _symlog_if_wide(ax, values: np.ndarray, ylabel: str) -> None:
+    """Values beyond +-20 (a diverging critic) go on a symlog axis, and the axis label says so."""
     finite = values[np.isfinite(values)]
     if finite.size and np.abs(finite).max() > 20:
         ax.set_yscale("symlog", linthresh=1.0)
+        ax.set_ylabel(ylabel + " (symlog scale)")
 
 
 def _save(fig, out: Path, name: str) -> list[str]:
@@ -89,19 +94,18 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
         return None
     present = list(dict.fromkeys(df["dataset"]))
     datasets = [d for d in DATASET_ORDER if d in present] + sorted(d for d in present if d not in DATASET_ORDER)
-    algorithms = _algorithms(df)
+    colors = series_colors(metrics)
     with plt.rc_context(RC):
         fig, axes = plt.subplots(1, len(datasets), figsize=(4.6 * len(datasets), 3.4), squeeze=False, layout="constrained")
         for ax, ds in zip(axes[0], datasets):
             sub = df[df["dataset"] == ds]
-            for alg in algorithms:
-                color = _color(alg, algorithms)
+            for series, color in colors.items():
                 for k, metric in enumerate(fig_spec.metrics):
-                    part = sub[(sub["algorithm"] == alg) & (sub["metric"] == metric)]
+                    part = sub[(sub["label"] == series) & (sub["metric"] == metric)]
                     if part.empty:
                         continue
                     style = "-" if k == 0 else "--"
-                    label = alg if k == 0 else None
+                    label = series if k == 0 else None
                     if per_seed:
                         for j, (_seed, s) in enumerate(part.groupby("seed", sort=True)):
                             s = s.sort_values(fig_spec.x)
@@ -117,13 +121,24 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
                 ax.axvline(pretrain_steps, color="0.3", lw=0.8, ls=":", zorder=0, label="end of pretraining")
             if fig_spec.hline is not None:
                 ax.axhline(fig_spec.hline, color="0.3", lw=0.8, zorder=0)
-            if fig_spec.name == "fig_7_4_test_return" and hold_steps:
+            if fig_spec.metrics == ("eval_return",) and hold_steps:
                 ax.axhline(hold_steps, color="0.3", lw=0.8, ls=":", zorder=0, label=f"max ({hold_steps:g})")
-            _symlog_if_wide(ax, sub["value"].to_numpy())
             ax.set_title(ds)
             ax.set_xlabel(XLABELS[fig_spec.x])
             ax.set_ylabel(fig_spec.ylabel)
-        handles, labels = axes[0][0].get_legend_handles_labels()
+            if fig_spec.metrics == ("eval_success",):
+                ax.set_ylim(-0.03, 1.03)
+            else:
+                _symlog_if_wide(ax, sub["value"].to_numpy(), fig_spec.ylabel)
+            if fig_spec.x == "episode":
+                ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        handles, labels = {}, []
+        for ax in axes[0]:  # every facet's entries once: a variant may run on one dataset only
+            for h, lab in zip(*ax.get_legend_handles_labels()):
+                if lab not in handles:
+                    handles[lab] = h
+                    labels.append(lab)
+        handles = [handles[lab] for lab in labels]
         fig.suptitle(("Per seed: " if per_seed else "") + fig_spec.title + ("" if per_seed else " (mean over seeds, band = ±1 sd)"))
         fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
         return _save(fig, out, fig_spec.name)

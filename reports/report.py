@@ -21,16 +21,32 @@ from reports.runstore import read_suite_run
 from reports.tables import markdown_table, per_cell, pretraining, summary
 
 FLOAT = "%.6g"
+STATUS_VIEW = ["label", "dataset", "cells", "scored", "done", "diverged", "budget_exceeded", "failed", "in_progress"]
 SUMMARY_VIEW = [
-    "algorithm", "dataset", "cells", "done", "diverged", "budget_exceeded", "failed", "in_progress",
-    "final_success_mean", "final_success_sd", "final_success_iqm", "final_success_iqm_ci_low", "final_success_iqm_ci_high",
-    "final_return_mean", "final_return_sd", "best_return_mean", "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median",
+    "label", "dataset", "final_success_text", "final_success_iqm_ci", "final_return_text", "best_return_text",
+    "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median",
 ]
+HEADERS = {
+    "final_success_text": "final success (mean ± sd)", "final_success_iqm_ci": "final success IQM [95% CI]",
+    "final_return_text": "final return (mean ± sd)", "best_return_text": "best return (mean ± sd)",
+    "env_steps_to_80_median": "env steps to 80% (median)", "env_steps_to_100_median": "env steps to 100% (median)",
+}
+GLOSSARY = {
+    "label": "the variant: algorithm, then [the config keys that set it apart from the suite's other cells of that algorithm and dataset]; seeds are the only thing averaged over",
+    "dataset": "a generated dataset's name, or task:file (with as many folders as tell two files apart)",
+    "cells / scored": "cells of the variant / cells with at least one evaluation (the others have no score and are left out of every aggregate: see status)",
+    "final success": "fraction of the last evaluation's test episodes that held success for hold_steps steps",
+    "IQM [95% CI]": "interquartile mean over seeds, 95% stratified-bootstrap CI (2000 resamples, seed 0); n/a with 1 seed",
+    "final / best return": "mean test return at the last / best evaluation (steps with reward 1: at most the hold plus interrupted holds)",
+    "reached_80 / reached_100": "cells whose test success reached 80% / 100% at some evaluation, of all cells",
+    "env steps to 80% / 100%": "median over the cells that reached it of the first env step at which they did",
+    "done / diverged / budget_exceeded / failed / in_progress": "how cells ended (harness/store.py); in_progress = pending, running or interrupted",
+}
 PRETRAIN_VIEW = [
-    "algorithm", "dataset", "cells", "grad_steps", "batch_q_min_mean", "batch_q_min_sd", "batch_q_max_mean", "batch_q_max_sd",
+    "label", "dataset", "cells", "grad_steps", "batch_q_min_mean", "batch_q_min_sd", "batch_q_max_mean", "batch_q_max_sd",
     "batch_q_mean_final_mean", "random_q_min_final_mean", "random_q_mean_final_mean", "random_q_max_final_mean", "random_q_max_final_sd",
 ]
-CELL_VIEW = ["cell", "status", "final_success", "best_success", "final_return", "best_return", "env_steps", "env_steps_to_100"]
+CELL_VIEW = ["cell", "label", "dataset", "seed", "status", "final_success", "best_success", "final_return", "best_return", "env_steps", "env_steps_to_100"]
 
 
 def _describe(run, cells: pd.DataFrame) -> list[str]:
@@ -42,7 +58,7 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
     lines = [
         f"Suite **{m.get('suite')}**: {m.get('description') or '(no description)'}",
         f"{len(cells)} cells ({', '.join(f'{n} {s}' for s, n in statuses.items())}); "
-        f"algorithms {', '.join(dict.fromkeys(cells['algorithm']))}; datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
+        f"variants {', '.join(dict.fromkeys(cells['label']))}; datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
         f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",
         "Budgets per cell: " + "; ".join(budgets) + ".",
         f"Code: git {m.get('git_commit') or 'unknown'}; host {m.get('host')}; versions: {versions}.",
@@ -52,7 +68,12 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
     return lines
 
 
-def _html_table(df: pd.DataFrame, columns: list[str]) -> str:
+def _view(df: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
+    return df[columns].rename(columns=HEADERS)
+
+
+def _html_table(df: pd.DataFrame, columns: list[str] | None = None) -> str:
+    columns = list(df.columns) if columns is None else columns
     def fmt(v):
         if isinstance(v, (float, np.floating)):
             return "–" if np.isnan(v) else format(float(v), ".3g")
@@ -61,6 +82,16 @@ def _html_table(df: pd.DataFrame, columns: list[str]) -> str:
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
     body = "".join("<tr>" + "".join(f"<td>{fmt(r[c])}</td>" for c in columns) + "</tr>" for _, r in df[columns].iterrows())
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _tables_md(summ: pd.DataFrame) -> list[str]:
+    views = [_view(summ, SUMMARY_VIEW), _view(summ, STATUS_VIEW)]
+    return [markdown_table(v, list(v.columns)) + "\n" for v in views] + ["Columns:", ""] + [f"- **{k}**: {v}" for k, v in GLOSSARY.items()]
+
+
+def _tables_html(summ: pd.DataFrame) -> list[str]:
+    glossary = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in GLOSSARY.items())
+    return [_html_table(_view(summ, SUMMARY_VIEW)), _html_table(_view(summ, STATUS_VIEW)), f"<details><summary>Columns</summary><dl>{glossary}</dl></details>"]
 
 
 def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
@@ -90,7 +121,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
 
     desc = _describe(run, run.cells)
     md = ["# Report: " + str(run.manifest.get("suite")), "", *[f"{d}  " for d in desc], "",
-          "## Summary per algorithm x dataset", "", markdown_table(summ, SUMMARY_VIEW), "",
+          "## Summary per variant x dataset", "", *_tables_md(summ), "",
           "## Cells", "", markdown_table(cells, CELL_VIEW), ""]
     if not pre.empty:
         md += ["## Pretraining (demonstrations only)", "",
@@ -98,7 +129,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
                markdown_table(pre, PRETRAIN_VIEW), ""]
     md += ["## Figures", ""]
     parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
-             "<h2>Summary per algorithm x dataset</h2>", _html_table(summ, SUMMARY_VIEW), "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
+             "<h2>Summary per variant x dataset</h2>", *_tables_html(summ), "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
     if not pre.empty:
         parts += ["<h2>Pretraining (demonstrations only)</h2>", _html_table(pre, PRETRAIN_VIEW)]
     parts.append("<h2>Figures</h2>")

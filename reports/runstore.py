@@ -11,6 +11,7 @@ import yaml
 
 from harness import store
 from harness.errors import HarnessError
+from reports.variants import dataset_labels, series_label, variant_labels
 
 MANIFEST = "manifest.json"
 
@@ -19,13 +20,11 @@ MANIFEST = "manifest.json"
 class SuiteRun:
     dir: Path
     manifest: dict
-    cells: pd.DataFrame  # one row per cell: cell, algorithm, dataset, seed, status, stop_reason, ...
-    metrics: pd.DataFrame  # tidy: cell, algorithm, dataset, seed, status, phase, grad_step, env_step, episode, metric, value
+    cells: pd.DataFrame  # one row per cell: cell, algorithm, variant, label, dataset, seed, status, ...
+    metrics: pd.DataFrame  # tidy: cell, algorithm, variant, label, dataset, seed, status, phase, grad_step, env_step, episode, metric, value
 
 
-def _dataset_label(config: dict) -> str:
-    d = config.get("dataset")
-    return "online" if d is None else Path(str(d)).stem
+GROUP = ["algorithm", "variant", "dataset"]  # what every aggregate keeps apart (reports/variants.py)
 
 
 def read_suite_run(suite_dir: str | Path) -> SuiteRun:
@@ -34,18 +33,24 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
         raise HarnessError(f"{suite_dir}: not a run store (no {MANIFEST}); give RUNS/<suite> as written by `harness run`")
     manifest = json.loads((suite_dir / MANIFEST).read_text())
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
+    configs = {}
+    for cell in order:
+        try:
+            configs[cell] = yaml.safe_load((suite_dir / cell / store.CONFIG).read_text())
+        except FileNotFoundError:
+            configs[cell] = manifest["cells"][cell]["config"]
+    datasets = dataset_labels(configs)
+    variants = variant_labels(configs, datasets)
     cell_rows, frames = [], []
     for cell in order:
-        d = suite_dir / cell
-        try:
-            config = yaml.safe_load((d / store.CONFIG).read_text())
-        except FileNotFoundError:
-            config = manifest["cells"][cell]["config"]
+        d, config = suite_dir / cell, configs[cell]
         st = store.read_status(d)
         row = {
             "cell": cell,
             "algorithm": config["algorithm"],
-            "dataset": _dataset_label(config),
+            "variant": variants[cell],
+            "label": series_label(config["algorithm"], variants[cell]),
+            "dataset": datasets[cell],
             "seed": int(config["seed"]),
             "status": st.get("status", "pending"),
             "stop_reason": st.get("stop_reason"),
@@ -57,10 +62,10 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
         path = d / store.METRICS
         if path.is_file() and path.stat().st_size > 0:
             m = pd.read_csv(path, dtype={"phase": str, "metric": str, "grad_step": "int64", "env_step": "int64", "episode": "int64", "value": "float64"})
-            m = m.assign(cell=cell, algorithm=row["algorithm"], dataset=row["dataset"], seed=row["seed"], status=row["status"])
+            m = m.assign(**{k: row[k] for k in ("cell", "algorithm", "variant", "label", "dataset", "seed", "status")})
             frames.append(m)
     if not frames or sum(len(f) for f in frames) == 0:
         raise HarnessError(f"{suite_dir}: no metrics yet (no cell has logged anything); run `harness run` first, or wait")
-    cols = ["cell", "algorithm", "dataset", "seed", "status", "phase", "grad_step", "env_step", "episode", "metric", "value"]
+    cols = ["cell", "algorithm", "variant", "label", "dataset", "seed", "status", "phase", "grad_step", "env_step", "episode", "metric", "value"]
     metrics = pd.concat(frames, ignore_index=True)[cols]
     return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics)

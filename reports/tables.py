@@ -1,10 +1,11 @@
-"""The summary table per algorithm x dataset, aggregated over seeds."""
+"""The summary tables per variant x dataset (reports/variants.py), aggregated over seeds only."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
+from reports.runstore import GROUP
 from reports.stats import aggregate
 
 STATUS_COLUMNS = ("done", "diverged", "budget_exceeded", "failed")
@@ -25,7 +26,7 @@ def per_cell(run) -> pd.DataFrame:
         ret = ev[ev["metric"] == "eval_return"].sort_values(["grad_step", "env_step"])
         rows.append(
             {
-                **{k: cell[k] for k in ("cell", "algorithm", "dataset", "seed", "status")},
+                **{k: cell[k] for k in ("cell", "algorithm", "variant", "label", "dataset", "seed", "status")},
                 "final_success": float(succ["value"].iloc[-1]) if len(succ) else np.nan,
                 "best_success": float(succ["value"].max()) if len(succ) else np.nan,
                 "final_return": float(ret["value"].iloc[-1]) if len(ret) else np.nan,
@@ -40,8 +41,9 @@ def per_cell(run) -> pd.DataFrame:
 
 def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     rows = []
-    for (alg, ds), g in cells.groupby(["algorithm", "dataset"], sort=False):
-        row = {"algorithm": alg, "dataset": ds, "cells": len(g)}
+    for (alg, variant, ds), g in cells.groupby(GROUP, sort=False):
+        row = {"algorithm": alg, "variant": variant, "label": g["label"].iloc[0], "dataset": ds, "cells": len(g),
+               "scored": f"{int(g['final_success'].notna().sum())}/{len(g)}"}
         for s in STATUS_COLUMNS:
             row[s] = int((g["status"] == s).sum())
         row["in_progress"] = int((~g["status"].isin(STATUS_COLUMNS)).sum())
@@ -49,12 +51,29 @@ def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
             agg = aggregate(g[col].to_numpy(), seed=seed)
             for k in ("mean", "sd", "iqm", "iqm_ci_low", "iqm_ci_high"):
                 row[f"{col}_{k}"] = agg[k]
+            row[f"{col}_text"] = _mean_sd(agg)
+            row[f"{col}_iqm_ci"] = _ci_text(agg)
         for level in ("80", "100"):
             reached = g[f"env_steps_to_{level}"].dropna()
             row[f"reached_{level}"] = f"{len(reached)}/{len(g)}"
             row[f"env_steps_to_{level}_median"] = float(reached.median()) if len(reached) else np.nan
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _mean_sd(agg: dict) -> str:
+    if agg["n"] == 0:
+        return "–"
+    return f"{agg['mean']:.3g}" + ("" if agg["n"] < 2 else f" ± {agg['sd']:.2g}")
+
+
+def _ci_text(agg: dict) -> str:
+    """The IQM and its CI, or why there is none: one seed gives a degenerate interval."""
+    if agg["n"] == 0:
+        return "–"
+    if agg["n"] < 2:
+        return f"{agg['iqm']:.3g}, CI n/a (1 seed)"
+    return f"{agg['iqm']:.3g} [{agg['iqm_ci_low']:.3g}, {agg['iqm_ci_high']:.3g}]"
 
 
 def markdown_table(df: pd.DataFrame, columns: list[str], floatfmt: str = ".3g") -> str:
@@ -82,7 +101,7 @@ def pretraining(run) -> pd.DataFrame:
         last = g[g["grad_step"] == g["grad_step"].max()].set_index("metric")["value"]
         q = g[g["metric"].isin(["q1_min", "q2_min", "q1_max", "q2_max"])]
         per.append({
-            "cell": cell, "algorithm": g["algorithm"].iloc[0], "dataset": g["dataset"].iloc[0],
+            "cell": cell, **{k: g[k].iloc[0] for k in ("algorithm", "variant", "label", "dataset")},
             "grad_steps": int(g["grad_step"].max()),
             "batch_q_min": float(q[q["metric"].str.endswith("min")]["value"].min()),
             "batch_q_max": float(q[q["metric"].str.endswith("max")]["value"].max()),
@@ -93,8 +112,8 @@ def pretraining(run) -> pd.DataFrame:
         })
     per = pd.DataFrame(per)
     rows = []
-    for (alg, ds), g in per.groupby(["algorithm", "dataset"], sort=False):
-        row = {"algorithm": alg, "dataset": ds, "cells": len(g), "grad_steps": int(g["grad_steps"].max())}
+    for (alg, variant, ds), g in per.groupby(GROUP, sort=False):
+        row = {"algorithm": alg, "variant": variant, "label": g["label"].iloc[0], "dataset": ds, "cells": len(g), "grad_steps": int(g["grad_steps"].max())}
         for col in ("batch_q_min", "batch_q_max", "batch_q_mean_final", "random_q_min_final", "random_q_mean_final", "random_q_max_final"):
             row[f"{col}_mean"] = float(g[col].mean())
             row[f"{col}_sd"] = float(g[col].std(ddof=1)) if len(g) > 1 else np.nan

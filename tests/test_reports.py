@@ -179,7 +179,7 @@ def test_per_cell_steps_to_success():
     from reports.tables import per_cell
 
     class Run:
-        cells = pd.DataFrame([{"cell": "c", "algorithm": "td3", "dataset": "lift-ph", "seed": 0, "status": "done", "env_step": 900}])
+        cells = pd.DataFrame([{"cell": "c", "algorithm": "td3", "variant": "", "label": "td3", "dataset": "lift-ph", "seed": 0, "status": "done", "env_step": 900}])
         metrics = pd.DataFrame(
             [{"cell": "c", "phase": "eval", "grad_step": g, "env_step": e, "metric": "eval_success", "value": v}
              for g, e, v in ((0, 0, 0.0), (10, 200, 0.8), (20, 400, 0.6), (30, 600, 1.0), (40, 800, 1.0))]

@@ -1,0 +1,100 @@
+"""What makes two cells seeds of one run: a cell's identity is its resolved config less its seed.
+
+Reports average over seeds and nothing else. Two cells whose resolved configs differ anywhere
+but `seed` are different variants, and every table row, figure line and aggregate keeps them
+apart. The labels are for reading; the grouping itself is on the whole config:
+
+- dataset: a generated dataset's name (lift-mg); a file's stem where that stem names one file in
+  the suite, else the task and as much of the path as tells the files apart (every public
+  robomimic file is called low_dim_v15.hdf5: two different files never share a label);
+- variant: within one algorithm x dataset, the config keys that differ between its cells
+  (`pretrain_steps=0`, `k_state=2.0`), empty where there is one variant.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import PurePath
+from typing import Any
+
+SEED = "seed"
+
+
+def flatten(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """{'budget': {'env_steps': 5}} -> {'budget.env_steps': 5}."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def _value_text(value: Any) -> str:
+    if isinstance(value, list):
+        return "x".join(str(v) for v in value)
+    return str(value)
+
+
+def _short_names(keys: list[str]) -> dict[str, str]:
+    """Last dotted part of each key, the full key where two would read the same."""
+    last = [k.split(".")[-1] for k in keys]
+    return {k: (s if last.count(s) == 1 else k) for k, s in zip(keys, last)}
+
+
+def dataset_labels(configs: dict[str, dict]) -> dict[str, str]:
+    """cell -> dataset label, unique per distinct dataset (name or file path) in the suite."""
+    specs = {cell: cfg.get("dataset") for cell, cfg in configs.items()}
+    tasks: dict[str, str] = {}
+    for cell, spec in specs.items():
+        if spec is not None and _is_file(str(spec)):
+            tasks.setdefault(str(spec), str((configs[cell].get("task") or {}).get("name") or "file"))
+    names = {str(s) for s in specs.values() if s is not None and not _is_file(str(s))}
+
+    def label(path: str, depth: int) -> str:
+        parts = PurePath(path).parts
+        return tasks[path] + ":" + "/".join([*parts[max(0, len(parts) - 1 - depth) : -1], PurePath(path).stem])
+
+    file_label = {}
+    for f in tasks:
+        deepest = len(PurePath(f).parts) - 1
+        depth = next((d for d in range(deepest + 1) if all(label(g, d) != label(f, d) for g in tasks if g != f)), deepest)
+        file_label[f] = label(f, depth)
+        if file_label[f] in names:
+            file_label[f] += "#" + hashlib.sha1(f.encode()).hexdigest()[:6]
+    return {cell: "online" if spec is None else file_label.get(str(spec), str(spec)) for cell, spec in specs.items()}
+
+
+def _is_file(spec: str) -> bool:
+    return "/" in spec or spec.endswith((".hdf5", ".h5"))
+
+
+def identity(config: dict) -> str:
+    """The grouping key: the whole resolved config, less its seed."""
+    flat = flatten(config)
+    flat.pop(SEED, None)
+    return json.dumps(flat, sort_keys=True, default=str)
+
+
+def variant_labels(configs: dict[str, dict], datasets: dict[str, str]) -> dict[str, str]:
+    """cell -> the keys that set its variant apart within its algorithm x dataset ('' if none)."""
+    flats = {cell: flatten(cfg) for cell, cfg in configs.items()}
+    groups: dict[tuple[str, str], list[str]] = {}
+    for cell, cfg in configs.items():
+        groups.setdefault((str(cfg.get("algorithm")), datasets[cell]), []).append(cell)
+    out: dict[str, str] = {}
+    for cells in groups.values():
+        keys = sorted({k for c in cells for k in flats[c]})
+        varying = [k for k in keys if k not in (SEED, "dataset") and len({json.dumps(flats[c].get(k), default=str) for c in cells}) > 1]
+        short = _short_names(varying)
+        for c in cells:
+            out[c] = ",".join(f"{short[k]}={_value_text(flats[c].get(k))}" for k in varying)
+    return out
+
+
+def series_label(algorithm: str, variant: str) -> str:
+    """How a variant reads in legends and tables: `td3`, `td3[pretrain_steps=0]`."""
+    return f"{algorithm}[{variant}]" if variant else algorithm

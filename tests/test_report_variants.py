@@ -1,0 +1,106 @@
+"""Reports keep variants apart: seeds are the only thing averaged over (reports/variants.py)."""
+
+import shutil
+
+import pandas as pd
+import pytest
+
+from harness import store
+from harness.config import to_mapping, write_yaml
+from harness.demos import resolve_dataset
+from harness.runner import _write_manifest
+from harness.suites import load_suite
+from reports.report import write_report
+from reports.variants import dataset_labels, variant_labels
+
+SUITE = """\
+name: variants
+base:
+  task: {{horizon: 30, hold_steps: 5}}
+  budget: {{pretrain_steps: 100, env_steps: 90}}
+matrix:
+  algorithm: [td3, ubtd3]
+  dataset: ["{a}", "{b}"]
+  seed: [0, 1]
+  ubtd3.k_state: [1.0, 2.0]
+"""
+
+
+def _fake_run(suite, root):
+    """A run store as the runner leaves it, with made-up metrics: each cell's test success is a
+    code of its variant (file a/b, algorithm, k_state), identical across its seeds."""
+    suite_dir = root / suite.name
+    suite_dir.mkdir(parents=True)
+    _write_manifest(suite, suite_dir)
+    expected = {}
+    for cell in suite.cells:
+        d = suite_dir / cell.id
+        d.mkdir()
+        write_yaml(d / store.CONFIG, to_mapping(cell.config))
+        store.write_status(d, status="done", env_step=90, grad_step=190)
+        code = (0.5 if "/b/" in cell.config.dataset else 0.0) + (0.25 if cell.config.algorithm == "ubtd3" else 0.0)
+        code += 0.125 if cell.config.learner["k_state"] == 2.0 else 0.0
+        expected[cell.id] = code
+        rows = ["phase,grad_step,env_step,episode,metric,value"]
+        for ep, frac in ((0, 0.0), (3, 1.0)):
+            rows.append(f"eval,{100 + ep * 30},{ep * 30},{ep},eval_success,{code * frac}")
+            rows.append(f"eval,{100 + ep * 30},{ep * 30},{ep},eval_return,{10 * code * frac}")
+        (d / store.METRICS).write_text("\n".join(rows) + "\n")
+    return suite_dir, expected
+
+
+@pytest.fixture(scope="module")
+def two_files_same_name(tmp_path_factory):
+    root = tmp_path_factory.mktemp("variants")
+    for folder, name in (("a", "lift-ph"), ("b", "can-ph")):
+        (root / folder).mkdir()
+        shutil.copy(resolve_dataset(name, 2), root / folder / "low_dim_v15.hdf5")
+    (root / "s.yaml").write_text(SUITE.format(a=root / "a" / "low_dim_v15.hdf5", b=root / "b" / "low_dim_v15.hdf5"))
+    return root, load_suite(root / "s.yaml")
+
+
+def test_two_files_of_one_name_and_a_k_state_sweep_never_merge(two_files_same_name, tmp_path):
+    root, suite = two_files_same_name
+    assert len(suite.cells) == 2 * 3 * 2  # td3 once per file and seed, ubtd3 per k_state
+    suite_dir, expected = _fake_run(suite, tmp_path / "runs")
+    out = write_report(suite_dir, tmp_path / "report")
+    cells = pd.read_csv(out / "cells.csv", keep_default_na=False)
+    summary = pd.read_csv(out / "summary.csv", keep_default_na=False)
+    assert len(summary) == 6 and (summary["cells"] == 2).all()  # 3 variants x 2 files, 2 seeds each
+    assert summary["dataset"].nunique() == 2 and summary["dataset"].isin(["lift:low_dim_v15", "can:low_dim_v15"]).all()
+    assert set(summary["label"]) == {"td3", "ubtd3[k_state=1.0]", "ubtd3[k_state=2.0]"}
+    for _, row in summary.iterrows():  # each row is its own two seeds, nothing else
+        members = cells[(cells["label"] == row["label"]) & (cells["dataset"] == row["dataset"])]
+        assert len(members) == 2 and sorted(members["seed"]) == [0, 1]
+        assert {expected[c] for c in members["cell"]} == {row["final_success_mean"]}
+        assert row["final_success_sd"] == 0.0
+    html = (out / "index.html").read_text()
+    assert "ubtd3[k_state=2.0]" in html and "low_dim_v15" in html
+
+
+def test_a_dataset_label_names_one_file():
+    configs = {
+        "x": {"dataset": "/data/lift/ph/low_dim_v15.hdf5", "task": {"name": "lift"}},
+        "y": {"dataset": "/data/lift/mh/low_dim_v15.hdf5", "task": {"name": "lift"}},
+        "z": {"dataset": "/data/can/ph/low_dim_v15.hdf5", "task": {"name": "pickplacecan"}},
+        "g": {"dataset": "lift-mg", "task": {"name": "lift"}},
+        "o": {"dataset": None, "task": {"name": "lift"}},
+        "s": {"dataset": "/elsewhere/own.hdf5", "task": {"name": "lift"}},
+    }
+    labels = dataset_labels(configs)
+    assert labels == {
+        "x": "lift:ph/low_dim_v15", "y": "lift:mh/low_dim_v15", "z": "pickplacecan:low_dim_v15",
+        "g": "lift-mg", "o": "online", "s": "lift:own",
+    }
+
+
+def test_variant_labels_name_what_differs_and_nothing_else():
+    base = {"algorithm": "td3", "dataset": "lift-mg", "seed": 0, "budget": {"pretrain_steps": 1000, "env_steps": 5}, "learner": {"k_state": 1.0}}
+    configs = {
+        "a0": base,
+        "a1": {**base, "seed": 1},
+        "b0": {**base, "budget": {"pretrain_steps": 0, "env_steps": 5}},
+        "u0": {**base, "algorithm": "ubtd3", "learner": {"k_state": 2.0}},
+    }
+    labels = variant_labels(configs, dataset_labels(configs))
+    assert labels == {"a0": "pretrain_steps=1000", "a1": "pretrain_steps=1000", "b0": "pretrain_steps=0", "u0": ""}
