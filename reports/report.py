@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -94,14 +95,57 @@ def _tables_html(summ: pd.DataFrame) -> list[str]:
     return [_html_table(_view(summ, SUMMARY_VIEW)), _html_table(_view(summ, STATUS_VIEW)), f"<details><summary>Columns</summary><dl>{glossary}</dl></details>"]
 
 
+MARK = ".harness-report"  # in every folder the report writer made: the only folders it replaces
+
+
+def _check_out(out: Path, run) -> None:
+    """Refuse, in one line, any --out whose replacement could lose something the writer did not make."""
+    target, suite = out.resolve(), run.dir.resolve()
+    cells = {(suite / c).resolve() for c in run.cells["cell"]}
+    if target == suite or target in cells or any(p in cells for p in target.parents):
+        raise HarnessError(f"{out}: is the suite's run folder or one of its cells; give --out a new folder (default: {run.dir / 'report'})")
+    if target in suite.parents or target == Path.home().resolve() or target == Path.cwd().resolve():
+        raise HarnessError(f"{out}: holds the run store (or is your home or current folder); give --out a new folder")
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise HarnessError(f"{out}: exists and is not a folder; give another --out")
+    if out.is_dir() and any(out.iterdir()) and not (out / MARK).is_file():
+        raise HarnessError(f"{out}: not empty and not a report folder (no {MARK}); give a new or empty folder, or remove it yourself")
+
+
+def _swap_in(staging: Path, out: Path) -> None:
+    """Replace `out` by `staging` with renames only: killed at any moment, one whole report
+    (old or new) is at `out`, or the old one is at `<out>.old` beside it."""
+    old = out.with_name(out.name + ".old")
+    _remove_ours(old)
+    if out.exists():
+        out.rename(old)
+    staging.rename(out)
+    _remove_ours(old)
+
+
+def _remove_ours(path: Path) -> None:
+    if path.is_symlink() or (path.exists() and not (path / MARK).is_file()):
+        raise HarnessError(f"{path}: in the way of the report and not made by it; move it, then rerun")
+    if path.exists():
+        shutil.rmtree(path)
+
+
 def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     run = read_suite_run(suite_dir)
-    out = Path(out) if out is not None else run.dir / "report"
-    if out.exists() and not out.is_dir():
-        raise HarnessError(f"{out}: exists and is not a folder; give another --out")
-    if out.exists():
-        shutil.rmtree(out)
-    (out / "figures").mkdir(parents=True)
+    default = out is None
+    out = Path(os.path.abspath(run.dir / "report" if out is None else out))
+    old = out.with_name(out.name + ".old")
+    if not out.exists() and (old / MARK).is_file():
+        old.rename(out)  # killed between the two renames of _swap_in: the previous report comes back
+    if default and out.is_dir() and not (out / MARK).exists() and {"index.html", "report.md"} <= {p.name for p in out.iterdir()}:
+        (out / MARK).write_text("made by an earlier harness version\n")  # the default report folder is ours
+    _check_out(out, run)
+    final = out
+    out = final.with_name(final.name + ".new")
+    _remove_ours(out)  # a half-made report of a killed run
+    out.mkdir(parents=True)
+    (out / MARK).write_text(f"report of suite {run.manifest.get('suite')} at {run.dir}; `harness report` replaces this folder\n")
+    (out / "figures").mkdir()
 
     tidy = run.metrics.sort_values(["cell", "phase", "grad_step", "env_step", "metric"], kind="stable").reset_index(drop=True)
     tidy.to_csv(out / "metrics.csv", index=False, float_format=FLOAT)
@@ -145,7 +189,8 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
              "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}img{max-width:100%}figure{margin:2em 0}")
     page = f"<!doctype html><html><head><meta charset='utf-8'><title>Report: {html.escape(str(run.manifest.get('suite')))}</title><style>{style}</style></head><body>{''.join(parts)}</body></html>"
     (out / "index.html").write_text(page)
-    return out
+    _swap_in(out, final)
+    return final
 
 
 def report_cli(args) -> int:

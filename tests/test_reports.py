@@ -190,3 +190,36 @@ def test_per_cell_steps_to_success():
     assert (row["env_steps_to_80"], row["env_steps_to_100"]) == (200.0, 600.0)
     assert (row["final_success"], row["best_success"], row["final_return"]) == (1.0, 1.0, 5.0)
     assert np.isnan(per_cell(type("R", (), {"cells": Run.cells, "metrics": Run.metrics[Run.metrics["value"] < 0.7]})).iloc[0]["env_steps_to_80"])
+
+
+@pytest.mark.parametrize("where", ["suite", "cell", "parent", "cwd", "foreign"])
+def test_report_never_writes_over_what_it_did_not_make(suite_run, tmp_path, where, monkeypatch):
+    from harness.cli import main
+
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("days of work")
+    monkeypatch.chdir(foreign if where == "cwd" else tmp_path)
+    out = {"suite": suite_run, "cell": suite_run / "td3__seed0", "parent": suite_run.parent, "cwd": Path("."), "foreign": foreign}[where]
+    before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    with pytest.raises(HarnessError, match="give --out a new folder|not a report folder"):
+        write_report(suite_run, out)
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == before
+    assert (foreign / "thesis.tex").read_text() == "days of work"
+    assert main(["report", str(suite_run), "--out", str(out)]) == 2  # one line, no traceback
+
+
+def test_a_killed_report_leaves_the_previous_one_whole(suite_run, tmp_path):
+    out = write_report(suite_run, tmp_path / "report")
+    reference = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    cmd = [sys.executable, "-m", "harness.cli", "report", str(suite_run), "--out", str(out)]
+    for delay in (0.5, 1.5, 2.5, 3.5, 5.0):
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        proc.kill()
+        proc.wait()
+        if not out.exists():  # killed between the swap's two renames: the next run restores it
+            write_report(suite_run, out)
+        got = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+        assert got == reference, delay
+    assert write_report(suite_run, out) == out and not (tmp_path / "report.new").exists() and not (tmp_path / "report.old").exists()
