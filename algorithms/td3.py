@@ -79,6 +79,14 @@ class TD3Config:
             raise ValueError(f"target_bounds must be [low, high] with low <= high, got {self.target_bounds}")
         if self.k_state <= 0 or self.k_action <= 0:
             raise ValueError("k_state and k_action must be > 0")
+        if not self.hidden or min(self.hidden) < 1:
+            raise ValueError(f"hidden must list layer widths >= 1, got {list(self.hidden)}")
+        if self.pi_lr <= 0 or self.q_lr <= 0:
+            raise ValueError(f"pi_lr and q_lr must be > 0, got {self.pi_lr} and {self.q_lr}")
+        if min(self.act_noise, self.target_noise, self.noise_clip, self.random_weight) < 0 or self.n_random < 0 or self.diag_pairs < 1:
+            raise ValueError("act_noise, target_noise, noise_clip, random_weight and n_random must be >= 0, diag_pairs >= 1")
+        if self.bc_alpha is not None and self.bc_alpha <= 0:
+            raise ValueError(f"bc_alpha must be > 0 (or null for no BC term), got {self.bc_alpha}")
 
 
 # A paper's change is a small config delta.

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 PLANNED = ("env_steps", "grad_steps")
 LIMITS = ("wall_seconds", "memory_mb")
+MAX_MEMORY_MB = 16 * 1024 * 1024  # beyond any machine; setrlimit overflows far above it
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,8 @@ class Budget:
             v = getattr(self, name)
             if v is not None and v <= 0:
                 raise ValueError(f"{name} must be > 0 (or null for no bound), got {v}")
+        if self.memory_mb is not None and self.memory_mb > MAX_MEMORY_MB:
+            raise ValueError(f"memory_mb must be <= {MAX_MEMORY_MB} (16 TB), got {self.memory_mb}")
         if self.env_steps is None and self.grad_steps is None and self.wall_seconds is None:
             raise ValueError("a budget needs at least one of env_steps, grad_steps, wall_seconds")
 

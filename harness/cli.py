@@ -19,6 +19,16 @@ def _lazy(module: str, function: str):
     return handler
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harness",
@@ -30,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     demos_sub = demos.add_subparsers(dest="demos_command", required=True, metavar="ACTION")
     make = demos_sub.add_parser("make", help="generate a dataset with scripted demonstrators")
     make.add_argument("name", help="lift-ph, lift-mh, lift-mg, can-ph, can-mh or can-mg")
-    make.add_argument("--demos", type=int, default=None, help="number of episodes (default: the public dataset's size)")
+    make.add_argument("--demos", type=_positive_int, default=None, help="number of episodes (default: the public dataset's size)")
     make.add_argument("--seed", type=int, default=0, help="generator seed (same seed, same data)")
     make.add_argument("--out", default=None, help="output file (default: the dataset cache)")
     make.set_defaults(handler=_lazy("harness.demos", "make_dataset_cli"))
@@ -40,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(handler=_lazy("harness.datasets", "dataset_info_cli"))
     check = demos_sub.add_parser("check", help="recompute a file's observations from its states and compare, key by key")
     check.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
-    check.add_argument("--demos", type=int, default=None, help="only the first N demos (default: all)")
+    check.add_argument("--demos", type=_positive_int, default=None, help="only the first N demos (default: all)")
     check.add_argument("--tolerance", type=float, default=1e-6, help="largest difference that passes (default 1e-6)")
     check.set_defaults(handler=_lazy("harness.obs_check", "check_cli"))
 
@@ -54,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("suite", help="suite YAML (see suites/)")
     run.add_argument("--runs-dir", default="runs", help="run store root (default: runs/); cells go to RUNS/<suite name>/")
     run.add_argument("--dry-run", action="store_true", help="print the cells and their budgets, run nothing")
-    run.add_argument("--workers", type=int, default=None, help="local executor: cells at a time (default: the suite's, else the number of cores)")
+    run.add_argument("--workers", type=_positive_int, default=None, help="local executor: cells at a time (default: the suite's, else the number of cores)")
     run.add_argument("--executor", choices=("local", "ray"), default=None, help="where cells run (default: the suite's, else local)")
     run.add_argument("--address", default=None, help="ray executor: cluster address (auto or HOST:PORT)")
     run.add_argument("--retry-failed", action="store_true", help="rerun cells that failed (finished ones are always skipped)")
@@ -89,6 +99,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except BrokenPipeError:  # output piped into `head` and the like
         return 0
+    except OSError as err:
+        if err.filename is None:
+            raise
+        # An unwritable or vanished path, met where no check named it first: still one line.
+        print(f"harness: error: {err.filename}: {err.strerror or err}; check the path and its permissions", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("harness: interrupted", file=sys.stderr)
         return 130

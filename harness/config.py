@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import types
 import typing
 from collections.abc import Mapping
@@ -82,11 +83,13 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is int:
         if isinstance(value, int) and not isinstance(value, bool):
             return value
-        if isinstance(value, float) and value.is_integer():
+        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
             return int(value)
         raise HarnessError(f"{where}: expected a whole number, got {value!r}")
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not math.isfinite(value):  # .nan would switch a bound off silently (nan > x is False)
+                raise HarnessError(f"{where}: expected a finite number, got {value!r} (use null where the key allows no bound)")
             return float(value)
         raise HarnessError(f"{where}: expected a number, got {value!r}")
     if tp is str:
@@ -147,9 +150,31 @@ def read_text(path: str | Path, what: str = "file") -> str:
         raise HarnessError(f"{path}: cannot read ({err.__class__.__name__})") from None
 
 
+MAX_YAML_NODES = 100_000  # a config is a few hundred; an alias bomb is billions
+
+
+def _expanded_size(node: yaml.Node, memo: dict[int, int]) -> int:
+    """Nodes in the document with every alias expanded (memoised: shared nodes are counted
+    per use without being walked again, so a bomb is measured in microseconds)."""
+    if id(node) in memo:
+        return memo[id(node)]
+    memo[id(node)] = 1  # a recursive alias counts once
+    if isinstance(node, yaml.MappingNode):
+        size = 1 + sum(_expanded_size(k, memo) + _expanded_size(v, memo) for k, v in node.value)
+    elif isinstance(node, yaml.SequenceNode):
+        size = 1 + sum(_expanded_size(v, memo) for v in node.value)
+    else:
+        size = 1
+    memo[id(node)] = size
+    return size
+
+
 def parse_yaml(text: str, path: str | Path) -> Any:
-    """Parse YAML safely (no tags, no code); a syntax error is one line with its line number."""
+    """Parse YAML safely (no tags, no code, no alias bombs); an error is one line with its line number."""
     try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        if node is not None and _expanded_size(node, {}) > MAX_YAML_NODES:
+            raise HarnessError(f"{path}: more than {MAX_YAML_NODES:,} values once its aliases (*name) are expanded; write the values out")
         return yaml.safe_load(text)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)

@@ -14,6 +14,7 @@ public files disagree on what their `dones` mean.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -26,6 +27,7 @@ import numpy as np
 from harness.errors import HarnessError
 
 COMPLETE_ATTR = "harness_complete"  # written last by our writer: a file without it is half-written
+DIGEST_ATTR = "harness_sha256"  # our writer's digest of everything else in the file
 _REQUIRED = ("actions", "rewards", "dones")
 
 
@@ -111,10 +113,37 @@ def _read(path: Path, ds: h5py.Dataset) -> np.ndarray:
         raise HarnessError(f"{path}: {ds.name} is corrupted and cannot be read ({err})") from None
 
 
+def content_digest(path: Path, f: h5py.File) -> str:
+    """sha256 over every group and dataset name, attribute and value in the file (in sorted
+    order), less the digest and completion flag: any flipped byte that h5py reads back
+    differently, in data, names or env settings, changes it."""
+    h = hashlib.sha256()
+
+    def walk(node, name: str) -> None:
+        for k in sorted(node.attrs):
+            if k not in (DIGEST_ATTR, COMPLETE_ATTR):
+                h.update(f"{name}@{k}={node.attrs[k]!r}\n".encode())
+        if isinstance(node, h5py.Dataset):
+            arr = _read(path, node)
+            h.update(f"{name}:{arr.dtype.str}:{arr.shape}\n".encode())
+            h.update(repr(arr.tolist()).encode() if arr.dtype.kind == "O" else np.ascontiguousarray(arr).tobytes())
+            return
+        for k in sorted(node):
+            walk(node[k], f"{name}/{k}")
+
+    walk(f, "")
+    return h.hexdigest()
+
+
 def _check_finite(path: Path, name: str, arr: np.ndarray) -> None:
     if arr.dtype.kind == "f" and not np.isfinite(arr).all():
         bad = int((~np.isfinite(arr)).sum())
         raise HarnessError(f"{path}: {name} holds {bad} NaN/inf values; the dataset is unusable as is")
+
+
+# What h5py raises on a file whose structure a flipped byte broke (a bad B-tree, a heap offset
+# out of range, a name that no longer decodes): each becomes one line naming the file.
+_MALFORMED = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, UnicodeDecodeError)
 
 
 def load_demonstrations(
@@ -124,18 +153,31 @@ def load_demonstrations(
 ) -> Demonstrations:
     """Read and validate a robomimic low-dim file; every dataset is read in full."""
     path = Path(path)
+    try:
+        return _load(path, tuple(obs_keys), filter_key)
+    except HarnessError:
+        raise
+    except _MALFORMED as err:
+        raise HarnessError(f"{path}: corrupted or not a robomimic file ({err.__class__.__name__}: {str(err)[:200]}); if we generated it, delete it and generate it again") from None
+
+
+def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demonstrations:
     with _open(path) as f:
         if "data" not in f:
             raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
         data = f["data"]
         if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
             raise HarnessError(f"{path}: incomplete (its writer was stopped); delete it and generate it again")
+        if DIGEST_ATTR in data.attrs and content_digest(path, f) != data.attrs[DIGEST_ATTR]:
+            raise HarnessError(f"{path}: corrupted (its content no longer matches the digest it was written with); delete it and generate it again")
         if "env_args" not in data.attrs:
             raise HarnessError(f"{path}: missing attribute data.env_args (robomimic env metadata)")
         try:
             env_args = json.loads(data.attrs["env_args"])
         except (TypeError, ValueError):
             raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
+        if not isinstance(env_args, dict) or not isinstance(env_args.get("env_name"), str) or not isinstance(env_args.get("env_kwargs", {}), dict):
+            raise HarnessError(f"{path}: data.env_args must be a JSON object with env_name (text) and env_kwargs (an object), as robomimic writes")
         names = sorted((k for k in data if k.startswith("demo_")), key=demo_sort_key)
         if filter_key is not None:
             mask = f.get(f"mask/{filter_key}")
@@ -156,6 +198,9 @@ def load_demonstrations(
             for key in (*_REQUIRED, "obs", "next_obs"):
                 if key not in demo:
                     raise HarnessError(f"{path}: data/{name} is missing '{key}'")
+                if isinstance(demo[key], h5py.Group) != (key in ("obs", "next_obs")):
+                    kind = "a group of per-key arrays" if key in ("obs", "next_obs") else "an array"
+                    raise HarnessError(f"{path}: data/{name}/{key} must be {kind}")
             for group in ("obs", "next_obs"):
                 missing = [k for k in obs_keys if k not in demo[group]]
                 if missing:
@@ -176,12 +221,23 @@ def load_demonstrations(
                     if key in _REQUIRED:
                         _check_finite(path, item.name, arr)
             actions = demo["actions"][()]
+            if actions.ndim != 2 or actions.dtype.kind not in "fiu":
+                raise HarnessError(f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, got {actions.dtype} of shape {actions.shape}")
+            if demo["rewards"].dtype.kind not in "fiub":
+                raise HarnessError(f"{path}: data/{name}/rewards must be numbers, got {demo['rewards'].dtype}")
             rewards = demo["rewards"][()].astype(np.float32).reshape(-1)
             n = actions.shape[0]
             if n == 0:
                 continue
             if rewards.shape[0] != n:
                 raise HarnessError(f"{path}: data/{name} has {n} actions but {rewards.shape[0]} rewards")
+            if rewards.min() < 0 or rewards.max() > 1:
+                raise HarnessError(f"{path}: data/{name}/rewards lie outside [0, 1] (the sparse task reward is 0 or 1)")
+            for group in ("obs", "next_obs"):
+                for k in obs_keys:
+                    item = demo[group][k]
+                    if item.dtype.kind not in "fiub" or item.ndim < 1 or item.shape[0] != n:
+                        raise HarnessError(f"{path}: data/{name}/{group}/{k} must be {n} rows of numbers (one per action), got {item.dtype} of shape {item.shape}")
             if np.abs(actions).max() > 1.0 + 1e-6:
                 raise HarnessError(
                     f"{path}: data/{name}/actions has values outside [-1, 1] (max |a| = {np.abs(actions).max():.3g}); "
@@ -277,7 +333,9 @@ def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, att
             g.create_dataset("states", data=np.asarray(ep.states, dtype=np.float64), **opts)
             total += n
         data.attrs["total"] = total
-        data.attrs[COMPLETE_ATTR] = True
+    with h5py.File(tmp, "r+") as f:
+        f["data"].attrs[DIGEST_ATTR] = content_digest(tmp, f)
+        f["data"].attrs[COMPLETE_ATTR] = True
         f.flush()
     with open(tmp, "rb+") as fh:
         os.fsync(fh.fileno())

@@ -7,6 +7,7 @@ ships it to the cluster as a task."""
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
 import subprocess
@@ -36,17 +37,29 @@ class CellResult:
     returncode: int | None
     killed_for: str | None  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C
     seconds: float
+    error: str | None = None  # the cell could not be started at all (its folder unwritable, ...)
 
 
-def _limit_memory(memory_mb: int | None) -> Callable[[], None] | None:
-    if not memory_mb:
-        return None
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _child_setup(memory_mb: int | None) -> Callable[[], None]:
+    """Runs in the cell's process before exec: it gets SIGTERM (checkpoint and stop) when the
+    runner dies, however it dies (a SIGKILL, a closed terminal), so no cell outlives its runner
+    and writes on unwatched; and the memory backstop."""
+    runner = os.getpid()
+    libc = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None
 
     def preexec() -> None:
-        import resource
+        if libc is not None:
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+            if os.getppid() != runner:  # the runner died before the line above
+                os._exit(3)
+        if memory_mb:
+            import resource
 
-        limit = (int(memory_mb) + VIRTUAL_HEADROOM_MB) * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+            limit = (int(memory_mb) + VIRTUAL_HEADROOM_MB) * 1024 * 1024
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
     return preexec
 
@@ -72,11 +85,15 @@ def run_cell_process(
     """Run one cell to its end; returns how it ended (the cell writes its own status)."""
     t0 = time.monotonic()
     cmd = [sys.executable, "-m", "harness.cli", "train", "--out", cell_dir]
-    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable"}
-    with open(Path(cell_dir) / store.LOG, "ab") as log:
+    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable", "HARNESS_CELL_STARTED": repr(time.time())}
+    try:
+        log = open(Path(cell_dir) / store.LOG, "ab")  # noqa: SIM115 (closed below)
+    except OSError as err:
+        return CellResult(cell_dir, None, None, time.monotonic() - t0, error=f"cannot open {store.LOG}: {err.strerror}")
+    with log:
         proc = subprocess.Popen(
             cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            start_new_session=True, preexec_fn=_limit_memory(memory_mb), env=full_env,
+            start_new_session=True, preexec_fn=_child_setup(memory_mb), env=full_env,
         )
         deadline = None if wall_seconds is None else t0 + wall_seconds + WALL_SLACK_SECONDS
         killed_for = None
@@ -110,6 +127,8 @@ def _stop_group(proc: subprocess.Popen, grace_seconds: float) -> None:
 def settle_status(result: CellResult, memory_mb: int | None) -> dict:
     """The cell's final status from what it wrote and how its process ended."""
     cell_dir = Path(result.cell_dir)
+    if result.error:
+        return store.write_status(cell_dir, status="failed", error=result.error)
     status = store.read_status(cell_dir)
     if status.get("status") in store.FINISHED + ("interrupted", "failed"):
         if result.killed_for in ("wall_seconds", "memory_mb") and status["status"] == "interrupted":

@@ -4,7 +4,6 @@ isolate failures, resume what was interrupted; and `harness status`."""
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 import platform
@@ -57,22 +56,34 @@ def _git_commit() -> str | None:
 def suite_lock(suite_dir: Path):
     """One `harness run` per suite folder; the kernel drops the lock when its holder dies."""
     suite_dir.mkdir(parents=True, exist_ok=True)
-    fh = open(suite_dir / LOCK, "a+")  # noqa: SIM115 (held for the whole run)
-    try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        fh.seek(0)
-        holder = fh.read().strip() or "another process"
-        fh.close()
-        raise HarnessError(f"{suite_dir} is in use by another `harness run` ({holder}); wait for it to finish or stop it") from None
-    fh.seek(0)
-    fh.truncate()
-    fh.write(f"pid {os.getpid()} on {socket.gethostname()} since {_now()}")
-    fh.flush()
-    try:
+    with store.folder_lock(suite_dir, LOCK, "another `harness run`"):
         yield
-    finally:
-        fh.close()
+
+
+def _check_runs_dir(runs_dir: Path, suite_dir: Path) -> None:
+    """The suite's folder lies directly in --runs-dir, which can be made and written."""
+    if suite_dir.resolve().parent != runs_dir.resolve():
+        raise HarnessError(f"suite folder {suite_dir} would lie outside --runs-dir {runs_dir}; rename the suite")
+    try:
+        suite_dir.mkdir(parents=True, exist_ok=True)
+        probe = suite_dir / ".write-probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise HarnessError(f"{suite_dir}: cannot write the run store there ({err.strerror}); give --runs-dir a folder you can write") from None
+
+
+def _wait_for_release(cell_dir: Path, seconds: float) -> str | None:
+    """None once no process holds the cell (a cell of a runner that just died finishes its
+    episode and checkpoints first), else who still holds it after `seconds`."""
+    deadline = time.monotonic() + seconds
+    holder = store.cell_in_use(cell_dir)
+    if holder:
+        print(f"harness: waiting up to {seconds:.0f}s for {cell_dir.name} to stop: {holder}", file=sys.stderr)
+    while holder and time.monotonic() < deadline:
+        time.sleep(0.5)
+        holder = store.cell_in_use(cell_dir)
+    return holder
 
 
 def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
@@ -234,6 +245,12 @@ def run_suite(args) -> int:
                 f"wall {b.wall_seconds}s, memory {b.memory_mb} MB"
             )
         return 0
+    # Before anything is written: a missing Ray, or no cluster, leaves the store as it was.
+    if kind == "ray":
+        executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds)
+    else:
+        executor = LocalExecutor(workers, executor_cfg.grace_seconds)
+    _check_runs_dir(Path(args.runs_dir), suite_dir)
     with suite_lock(suite_dir):
         _check_store(suite, suite_dir, args.force_new)
         _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
@@ -247,6 +264,10 @@ def run_suite(args) -> int:
             if status in store.FINISHED or (status == "failed" and not args.retry_failed):
                 skipped += 1
                 continue
+            holder = _wait_for_release(d, executor_cfg.grace_seconds + 5)
+            if holder:  # a hand-run `harness train`, most likely
+                print(f"harness: skipping {cell.id}: {holder}; rerun `harness run` once it has stopped", file=sys.stderr)
+                continue
             if status == "pending":
                 store.write_status(d, status="pending")
             b = cell.config.budget
@@ -256,30 +277,31 @@ def run_suite(args) -> int:
         view = ProgressView(suite_dir, [c.id for c in suite.cells], len(suite.cells), skipped)
         if todo and kind == "local":
             prepare_datasets(suite, suite_dir, workers)
-        if kind == "ray":
-            executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds)
-        else:
-            executor = LocalExecutor(workers, executor_cfg.grace_seconds)
 
         def on_start(job: Job) -> None:
-            store.write_status(job.cell_dir, status="running")
             view.start(Path(job.cell_dir).name)
+            try:
+                store.write_status(job.cell_dir, status="running")
+            except OSError as err:  # the cell itself will fail on it; the other cells go on
+                print(f"harness: {job.cell_dir}: cannot write its status ({err.strerror})", file=sys.stderr)
 
         def on_done(job: Job, result) -> None:
-            st = settle_status(result, job.memory_mb)
-            view.done(Path(job.cell_dir).name, st["status"])
+            try:
+                status = settle_status(result, job.memory_mb)["status"]
+            except OSError as err:
+                status = f"unrecorded ({err.strerror}: {err.filename})"
+            view.done(Path(job.cell_dir).name, status)
 
         def on_sigint(_sig, _frame) -> None:
             print("\nharness: stopping; cells checkpoint and a later `harness run` continues them", file=sys.stderr)
             executor.stop.set()
 
-        old = signal.signal(signal.SIGINT, on_sigint)
-        old_term = signal.signal(signal.SIGTERM, on_sigint)
+        handlers = {s: signal.signal(s, on_sigint) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}  # SIGHUP: a closed terminal
         try:
             executor.map(todo, on_start, on_done, lambda: view.tick(workers))
         finally:
-            signal.signal(signal.SIGINT, old)
-            signal.signal(signal.SIGTERM, old_term)
+            for s, old in handlers.items():
+                signal.signal(s, old)
         _write_manifest(suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3))
     statuses = [store.read_status(suite_dir / c.id).get("status") for c in suite.cells]
     summary = ", ".join(f"{s} {statuses.count(s)}" for s in store.STATUSES if statuses.count(s))

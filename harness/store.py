@@ -11,9 +11,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
+import socket
+import time
+from collections.abc import Iterator
 from pathlib import Path
+
+from harness.errors import HarnessError
 
 STATUSES = ("pending", "running", "done", "failed", "diverged", "budget_exceeded", "interrupted")
 FINISHED = ("done", "diverged", "budget_exceeded")  # a rerun of the suite skips these
@@ -24,6 +31,44 @@ METRICS = "metrics.csv"
 CHECKPOINT = "checkpoint.pt"
 LOG = "train.log"
 RECORDING = "recording.rrd"
+CELL_LOCK = ".cell.lock"  # held by the one `harness train` writing the cell
+
+
+class FolderInUse(HarnessError):
+    """Another live process holds the folder's lock."""
+
+
+@contextlib.contextmanager
+def folder_lock(folder: Path, name: str, what: str) -> Iterator[None]:
+    """An exclusive lock on `folder`/`name` for as long as the block runs; the kernel drops it
+    when the holder dies, however it dies, so a stale lock never blocks anyone."""
+    fh = open(folder / name, "a+")  # noqa: SIM115 (held for the whole block)
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        fh.close()
+        raise FolderInUse(f"{folder} is in use by {what} ({holder}); wait for it to finish or stop it") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"pid {os.getpid()} on {socket.gethostname()} since {time.strftime('%Y-%m-%d %H:%M:%S')}")
+    fh.flush()
+    try:
+        yield
+    finally:
+        fh.close()
+
+
+def cell_in_use(cell_dir: Path) -> str | None:
+    """Who holds the cell's lock now, or None (a probe: takes and drops the lock)."""
+    if not (cell_dir / CELL_LOCK).exists():
+        return None
+    try:
+        with folder_lock(cell_dir, CELL_LOCK, "a `harness train`"):
+            return None
+    except FolderInUse as err:
+        return str(err)
 
 
 def write_json(path: Path, data: dict) -> None:

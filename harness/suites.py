@@ -51,6 +51,12 @@ class ExecutorConfig:
     grace_seconds: float = 30.0
     """After SIGTERM, how long a cell may take to checkpoint before SIGKILL."""
 
+    def __post_init__(self) -> None:
+        if self.workers < 0:
+            raise ValueError(f"workers must be >= 1 (or 0 for the number of cores), got {self.workers}")
+        if self.cpus_per_cell <= 0 or self.grace_seconds < 0:
+            raise ValueError("cpus_per_cell must be > 0 and grace_seconds >= 0")
+
 
 @dataclass(frozen=True)
 class SuiteFile:
@@ -85,18 +91,23 @@ class Suite:
 # ---------------------------------------------------------------------------------------------
 # YAML with line numbers.
 # ---------------------------------------------------------------------------------------------
-def _line_map(node, path=(), out=None) -> dict[tuple, int]:
-    """(key, path, ...) -> 1-based line, for every mapping key and list item in the document."""
+def _line_map(node, path=(), out=None, seen=None) -> dict[tuple, int]:
+    """(key, path, ...) -> 1-based line, for every mapping key and list item in the document
+    (a node reached again through an alias is not walked again)."""
     out = {} if out is None else out
+    seen = set() if seen is None else seen
+    if id(node) in seen:
+        return out
+    seen.add(id(node))
     if isinstance(node, yaml.MappingNode):
         for k, v in node.value:
             key = path + (str(k.value),)
             out[key] = k.start_mark.line + 1
-            _line_map(v, key, out)
+            _line_map(v, key, out, seen)
     elif isinstance(node, yaml.SequenceNode):
         for i, v in enumerate(node.value):
             out[path + (i,)] = v.start_mark.line + 1
-            _line_map(v, path + (i,), out)
+            _line_map(v, path + (i,), out, seen)
     return out
 
 
@@ -181,8 +192,8 @@ def _cell_id(keys: dict[str, Any], varying: list[str]) -> str:
             parts.append(f"seed{v}")
         else:
             parts.append(f"{k.split('.')[-1]}={v}")
-    text = "__".join(parts) or "cell"
-    return re.sub(r"[^A-Za-z0-9_.=+\-]", "-", text)
+    text = re.sub(r"[^A-Za-z0-9_.=+\-]", "-", "__".join(parts))
+    return re.sub(r"^\.+", lambda m: "-" * len(m.group()), text) or "cell"  # never '.', '..' or hidden
 
 
 # ---------------------------------------------------------------------------------------------
@@ -201,8 +212,8 @@ def load_suite(path: str | Path) -> Suite:
     except HarnessError as err:
         raise loc.wrap((), err) from None
     name = sf.name or path.stem
-    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
-        raise loc.error(("name",), f"name '{name}' must be letters, digits, '.', '_' or '-' (it names a folder)")
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", name):
+        raise loc.error(("name",), f"name '{name}' must start with a letter or digit, then letters, digits, '.', '_' or '-' (it names a folder under --runs-dir)")
 
     for key, values in sf.matrix.items():
         reason = _valid_key(key)
@@ -225,7 +236,7 @@ def load_suite(path: str | Path) -> Suite:
         raise loc.error(("base", "budget"), "base.budget must be a mapping") from None
 
     matrix_keys = list(sf.matrix)
-    combos = [dict(zip(matrix_keys, vals)) for vals in itertools.product(*sf.matrix.values())] if matrix_keys else [{}]
+    combos = [dict(zip(matrix_keys, vals)) for vals in itertools.product(*sf.matrix.values())] if matrix_keys else ([] if sf.include else [{}])
     combos = [c for c in combos if not any(all(c.get(k) == v for k, v in rule.items()) for rule in sf.exclude)]
     combos += [dict(rule) for rule in sf.include]
     if not combos or (not matrix_keys and not sf.include):

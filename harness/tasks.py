@@ -230,7 +230,10 @@ class RobosuiteTask:
         # Lift's cube size is drawn when the model is built, so building uses that stream too.
         self._rng = np.random.RandomState(0)
         with self._own_global_rng():
-            self.env = robosuite.make(self.env_name, **kwargs)
+            try:
+                self.env = robosuite.make(self.env_name, **kwargs)
+            except TypeError as err:  # an env keyword this robosuite does not know (a newer file's)
+                raise HarnessError(f"robosuite {self.env_name} cannot be built from the dataset's env_args.env_kwargs with task.env_kwargs over them ({err}); remove the key with task.env_kwargs or use a matching robosuite") from None
         self.env_kwargs = kwargs
         self.obs_keys = tuple(config.obs_keys)
         self._robosuite_keys = self._resolve_keys(self.obs_keys)

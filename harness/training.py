@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import signal
 import sys
 import time
@@ -110,10 +111,34 @@ class TrainConfig:
         for name in ("start_steps", "update_after"):
             if getattr(self, name) is not None and getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("seed", "dataset_seed"):
+            if not 0 <= getattr(self, name) < 2**32:
+                raise ValueError(f"{name} must be in [0, 2^32), got {getattr(self, name)}")
+        if self.q_bound <= 0:
+            raise ValueError(f"q_bound must be > 0, got {self.q_bound}")
+        check_device(self.device)
 
     def learner_config(self, where: str = "config") -> TD3Config:
         base = to_mapping(TD3Config(**PRESETS[self.algorithm]))
         return from_mapping(TD3Config, {**base, **self.learner}, where=f"{where}.learner")
+
+
+STARTED_ENV = "HARNESS_CELL_STARTED"  # the runner's time.time() when it started this process
+
+
+def _startup_seconds() -> float:
+    """Seconds since the runner started this process (imports, dataset, env build), so that a
+    cell's wall budget and the runner's outside limit count the same time."""
+    try:
+        return max(0.0, time.time() - float(os.environ[STARTED_ENV]))
+    except (KeyError, ValueError):
+        return 0.0
+
+
+def check_device(device: str) -> None:
+    """cpu, cuda or cuda:N; a missing GPU is found before any run folder is made (see train)."""
+    if not re.fullmatch(r"cpu|cuda(:\d+)?", device):
+        raise ValueError(f"device must be cpu, cuda or cuda:N, got '{device}'")
 
 
 def load_config(path: str | Path) -> TrainConfig:
@@ -191,7 +216,7 @@ class Trainer:
         self.t_env = self.t_learn = 0.0
         self.stop_signal: str | None = None
         self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
-        self._t0 = time.monotonic()
+        self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
         self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
 
@@ -276,10 +301,12 @@ class Trainer:
         self._status("running", phase=phase)
 
     # -- evaluation -----------------------------------------------------------------------------
-    def evaluate(self) -> dict[str, float]:
+    def evaluate(self) -> dict[str, float] | None:
         cfg, gamma = self.cfg, self.agent.cfg.gamma
         returns, held, lengths, biases, paths = [], [], [], [], []
         for i in range(cfg.eval_episodes):
+            if self._wall_exceeded():
+                return None  # no partial evaluation is logged; the phase loop stops the cell next
             # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest continue it.
             seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.get("evaluations", 0) == 0)
             obs, info = self.eval_task.reset(seed=cfg.seed + EVAL_SEED_OFFSET if seeded else None)
@@ -443,8 +470,9 @@ def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
     return replace(cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0))
 
 
-def prepare_run_dir(config_path: str | None, run_dir: Path) -> TrainConfig:
-    """Write the resolved config (a new run) or read it back (a resume)."""
+def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
+    """The resolved config: read back (a resume) or resolved from CONFIG (a new run; nothing is
+    written yet, so a bad config, device or dataset leaves no half-made run folder)."""
     stored = run_dir / store.CONFIG
     if stored.exists():
         cfg = _settings_of_older_runs(load_config(stored), read_yaml(stored))
@@ -453,33 +481,42 @@ def prepare_run_dir(config_path: str | None, run_dir: Path) -> TrainConfig:
         return cfg
     if config_path is None:
         raise HarnessError(f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one")
-    cfg = resolve(load_config(config_path))
-    run_dir.mkdir(parents=True, exist_ok=True)
-    write_yaml(stored, cfg)
-    return cfg
+    return resolve(load_config(config_path))
 
 
 def train(run_dir: str | Path, config_path: str | None = None, device: str | None = None) -> str:
-    """Run (or resume) the cell in `run_dir`; returns its final status."""
+    """Run (or resume) the cell in `run_dir`, holding its lock; returns its final status."""
     run_dir = Path(run_dir)
-    cfg = prepare_run_dir(config_path, run_dir)
+    cfg = read_run_config(config_path, run_dir)
     if device is not None:
+        try:
+            check_device(device)
+        except ValueError as err:
+            raise HarnessError(f"--device: {err}") from None
         cfg = dataclasses.replace(cfg, device=device)
     if cfg.device.startswith("cuda") and not torch.cuda.is_available():
         raise HarnessError(f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu")
-    previous = store.read_status(run_dir)
-    if previous.get("status") in store.FINISHED:
-        print(f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); nothing to do")
-        return previous["status"]
     demos_path = resolve_dataset_path(cfg)
     demos = load_demonstrations(demos_path, cfg.task.obs_keys, cfg.filter_key) if demos_path else None
-    return Trainer(cfg, run_dir, demos).run()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
+        if not (run_dir / store.CONFIG).exists():
+            write_yaml(run_dir / store.CONFIG, cfg)
+        elif replace(read_run_config(None, run_dir), device=cfg.device) != cfg:  # another run began here meanwhile
+            raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
+        previous = store.read_status(run_dir)
+        if previous.get("status") in store.FINISHED:
+            print(f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); nothing to do")
+            return previous["status"]
+        return Trainer(cfg, run_dir, demos).run()
 
 
 def train_cli(args) -> int:
     run_dir = Path(args.out)
     try:
         status = train(run_dir, args.config, args.device)
+    except store.FolderInUse:
+        raise  # another process owns the cell: its status is not ours to write
     except HarnessError as err:
         if (run_dir / store.CONFIG).exists():
             store.write_status(run_dir, status="failed", error=str(err))

@@ -4,7 +4,7 @@ hash salt, no dates or software tags in the files, fixed orders and colours."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import matplotlib
@@ -42,25 +42,59 @@ class Figure:
     ylabel: str
     unit_band: bool = False  # draw the [0, 1] band
     hline: float | None = None
+    band: str = "sd"  # sd: mean +-1 sd over seeds (the thesis' Q figures); ci95: Student-t 95% CI of the mean
 
 
 FIGURES = (
     Figure("fig_7_1_batch_q_minmax", "Q min (dashed) and max (solid) on replay batches", ("q1_max", "q1_min"), "grad_step", ("pretrain", "online"), "critic 1: Q(s, a)", unit_band=True),
     Figure("fig_7_2_batch_q_mean", "Mean Q on replay batches", ("q1_mean",), "grad_step", ("pretrain", "online"), "critic 1: mean Q(s, a)", unit_band=True),
     Figure("fig_7_3_random_q_pretrain", "Q on random box pairs during pretraining: max (solid), min (dashed)", ("rand_q1_max", "rand_q1_min"), "grad_step", ("pretrain",), "critic 1: Q on random pairs", unit_band=True),
-    Figure("fig_7_4_test_return", "Average test return", ("eval_return",), "episode", ("eval",), "mean return of test episodes"),
-    Figure("fig_test_success", "Test success rate", ("eval_success",), "episode", ("eval",), "fraction of test episodes held for hold_steps"),
+    Figure("fig_7_4_test_return", "Average test return", ("eval_return",), "episode", ("eval",), "mean return of test episodes", band="ci95"),
+    Figure("fig_7_4_test_return_env_steps", "Average test return against online env steps", ("eval_return",), "env_step", ("eval",), "mean return of test episodes", band="ci95"),
+    Figure("fig_test_success", "Test success rate", ("eval_success",), "episode", ("eval",), "fraction of test episodes held for hold_steps", band="ci95"),
+    Figure("fig_test_success_env_steps", "Test success rate against online env steps", ("eval_success",), "env_step", ("eval",), "fraction of test episodes held for hold_steps", band="ci95"),
     Figure("fig_bias", "Estimation bias on test episodes", ("bias_mean",), "episode", ("eval",), "mean of Q1(s, pi(s)) - G", hline=0.0),
 )
-XLABELS = {"grad_step": "gradient steps", "env_step": "env steps", "episode": "training episodes (0 = after pretraining)"}
+XLABELS = {"grad_step": "gradient steps", "env_step": "online env steps", "episode": "training episodes (0 = after pretraining)"}
+# Student-t 0.975 quantiles by degrees of freedom (seeds - 1); 1.96 beyond the table.
+T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
+        12: 2.179, 15: 2.131, 20: 2.086, 30: 2.042}
+BAND_TEXT = {"sd": "band = ±1 sd", "ci95": "band = 95% CI of the mean (Student t)"}
+
+
+def t975(df: int) -> float:
+    return T975.get(df) or next((T975[k] for k in sorted(T975) if k >= df), 1.96)
+
+
+def over_seeds(part: pd.DataFrame, x: str, band: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """x, mean, low, high over seeds, only where every seed has a value: a seed that learns has
+    shorter episodes and so more of them, and a mean over the seeds still going would rise by
+    survivorship alone. Evaluations fall at different env steps in different seeds, so on env
+    steps each seed's curve is held from one evaluation to the next."""
+    if x == "env_step":
+        curves = [s.sort_values("env_step") for _, s in part.groupby("seed", sort=True)]
+        end = min(c["env_step"].iloc[-1] for c in curves)
+        start = max(c["env_step"].iloc[0] for c in curves)
+        xs = np.unique(np.concatenate([c["env_step"].to_numpy() for c in curves]))
+        xs = xs[(xs >= start) & (xs <= end)]
+        vals = np.stack([c["value"].to_numpy()[np.searchsorted(c["env_step"].to_numpy(), xs, side="right") - 1] for c in curves])
+    else:
+        wide = part.pivot_table(index=x, columns="seed", values="value", aggfunc="last").sort_index().dropna()
+        xs, vals = wide.index.to_numpy(), wide.to_numpy().T
+    n = vals.shape[0]
+    mean = vals.mean(axis=0)
+    sd = vals.std(axis=0, ddof=1) if n > 1 else np.zeros_like(mean)
+    half = sd if band == "sd" else (t975(n - 1) if n > 1 else 0.0) * sd / np.sqrt(n)
+    return xs, mean, mean - half, mean + half
 
 
 def series_colors(metrics: pd.DataFrame) -> dict[str, str]:
-    """label -> colour, in legend order: an algorithm's own colour for its first variant, the
+    """label -> colour, in legend order: an algorithm's own colour for its first variant in the
+    suite's cell order, the
     extra palette for every further variant and for unknown algorithms (never two alike)."""
-    pairs = metrics[["algorithm", "label"]].drop_duplicates()
+    pairs = metrics[["algorithm", "label"]].drop_duplicates()  # in the suite's cell order
     rank = {a: i for i, a in enumerate(ALGORITHM_ORDER)}
-    pairs = sorted(zip(pairs["algorithm"], pairs["label"]), key=lambda p: (rank.get(p[0], len(rank)), p[0], p[1] != p[0], p[1]))
+    pairs = sorted(zip(pairs["algorithm"], pairs["label"]), key=lambda p: (rank.get(p[0], len(rank)), p[0]))  # stable
     colors, extra, used = {}, iter(EXTRA_COLORS * 10), set()
     for alg, label in pairs:
         own = COLORS.get(alg)
@@ -111,10 +145,9 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
                             s = s.sort_values(fig_spec.x)
                             ax.plot(s[fig_spec.x], s["value"], style, color=color, lw=0.8, alpha=0.8, label=label if j == 0 else None)
                     else:
-                        g = part.groupby(fig_spec.x, sort=True)["value"]
-                        mean, sd = g.mean(), g.std(ddof=1).fillna(0.0)
-                        ax.plot(mean.index, mean.values, style, color=color, lw=1.5, label=label)
-                        ax.fill_between(mean.index, (mean - sd).values, (mean + sd).values, color=color, alpha=0.18, lw=0)
+                        xs, mean, lo, hi = over_seeds(part, fig_spec.x, fig_spec.band)
+                        ax.plot(xs, mean, style, color=color, lw=1.5, label=label)
+                        ax.fill_between(xs, lo, hi, color=color, alpha=0.18, lw=0)
             if fig_spec.unit_band:
                 ax.axhspan(0.0, 1.0, color="0.85", alpha=0.5, zorder=0, label="[0, 1]")
             if pretrain_steps and fig_spec.x == "grad_step" and "online" in fig_spec.phase and sub["grad_step"].max() > pretrain_steps:
@@ -139,7 +172,7 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
                     handles[lab] = h
                     labels.append(lab)
         handles = [handles[lab] for lab in labels]
-        fig.suptitle(("Per seed: " if per_seed else "") + fig_spec.title + ("" if per_seed else " (mean over seeds, band = ±1 sd)"))
+        fig.suptitle(("Per seed: " if per_seed else "") + fig_spec.title + ("" if per_seed else f" (mean over seeds, {BAND_TEXT[fig_spec.band]})"))
         fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
         return _save(fig, out, fig_spec.name)
 
@@ -152,7 +185,7 @@ def draw_all(metrics: pd.DataFrame, out: Path, hold_steps: float | None, pretrai
         if files:
             written.append(("main", spec, files))
     for i, spec in enumerate(FIGURES, start=1):
-        appendix = Figure(f"appendix_A{i}_{spec.name.split('_', 1)[1]}", spec.title, spec.metrics, spec.x, spec.phase, spec.ylabel, spec.unit_band, spec.hline)
+        appendix = replace(spec, name=f"appendix_A{i}_{spec.name.split('_', 1)[1]}")
         files = draw(metrics, appendix, out, per_seed=True, hold_steps=hold_steps, pretrain_steps=pretrain_steps)
         if files:
             written.append((f"A-{i}", appendix, files))

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import os
 import shutil
 from pathlib import Path
@@ -18,19 +17,21 @@ import pandas as pd
 
 from harness.errors import HarnessError
 from reports.figures import draw_all
+from reports.findings import findings
 from reports.runstore import read_suite_run
 from reports.tables import markdown_table, per_cell, pretraining, summary
 
 FLOAT = "%.6g"
 STATUS_VIEW = ["label", "dataset", "cells", "scored", "done", "diverged", "budget_exceeded", "failed", "in_progress"]
-SUMMARY_VIEW = [
-    "label", "dataset", "final_success_text", "final_success_iqm_ci", "final_return_text", "best_return_text",
-    "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median",
-]
+RESULT_VIEW = ["label", "dataset", "final_success_text", "final_success_iqm_ci", "final_return_text", "best_return_text"]
+SPEED_VIEW = ["label", "dataset", "reached_50", "env_steps_to_50_median", "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median"]
+SUMMARY_VIEWS = (RESULT_VIEW, SPEED_VIEW, STATUS_VIEW)
 HEADERS = {
+    "batch_q_min_text": "batch Q min", "batch_q_max_text": "batch Q max", "batch_q_mean_final_text": "batch Q mean, final",
+    "random_q_min_final_text": "random Q min, final", "random_q_mean_final_text": "random Q mean, final", "random_q_max_final_text": "random Q max, final",
     "final_success_text": "final success (mean ± sd)", "final_success_iqm_ci": "final success IQM [95% CI]",
     "final_return_text": "final return (mean ± sd)", "best_return_text": "best return (mean ± sd)",
-    "env_steps_to_80_median": "env steps to 80% (median)", "env_steps_to_100_median": "env steps to 100% (median)",
+    "env_steps_to_50_median": "env steps to 50% (median)", "env_steps_to_80_median": "env steps to 80% (median)", "env_steps_to_100_median": "env steps to 100% (median)",
 }
 GLOSSARY = {
     "label": "the variant: algorithm, then [the config keys that set it apart from the suite's other cells of that algorithm and dataset]; seeds are the only thing averaged over",
@@ -39,21 +40,23 @@ GLOSSARY = {
     "final success": "fraction of the last evaluation's test episodes that held success for hold_steps steps",
     "IQM [95% CI]": "interquartile mean over seeds, 95% stratified-bootstrap CI (2000 resamples, seed 0); n/a with 1 seed",
     "final / best return": "mean test return at the last / best evaluation (steps with reward 1: at most the hold plus interrupted holds)",
-    "reached_80 / reached_100": "cells whose test success reached 80% / 100% at some evaluation, of all cells",
-    "env steps to 80% / 100%": "median over the cells that reached it of the first env step at which they did",
+    "reached_50 / 80 / 100": "cells whose test success reached 50% / 80% / 100% at some evaluation, of all cells",
+    "env steps to 50% / 80% / 100%": "median over the cells that reached it of the first online env step at which they did",
     "done / diverged / budget_exceeded / failed / in_progress": "how cells ended (harness/store.py); in_progress = pending, running or interrupted",
 }
 PRETRAIN_VIEW = [
-    "label", "dataset", "cells", "grad_steps", "batch_q_min_mean", "batch_q_min_sd", "batch_q_max_mean", "batch_q_max_sd",
-    "batch_q_mean_final_mean", "random_q_min_final_mean", "random_q_mean_final_mean", "random_q_max_final_mean", "random_q_max_final_sd",
+    "label", "dataset", "cells", "grad_steps", "batch_q_min_text", "batch_q_max_text", "batch_q_mean_final_text",
+    "random_q_min_final_text", "random_q_mean_final_text", "random_q_max_final_text",
 ]
+PRETRAIN_NOTE = ("Batch Q min/max over all pretraining log points (both critics); final = the last pretraining log point; "
+                 "random = critic 1 on fresh random pairs from the demonstrations' box (K = 1 for every cell). Mean ± sd over seeds.")
 CELL_VIEW = ["cell", "label", "dataset", "seed", "status", "final_success", "best_success", "final_return", "best_return", "env_steps", "env_steps_to_100"]
 
 
 def _describe(run, cells: pd.DataFrame) -> list[str]:
     m = run.manifest
     configs = [c["config"] for c in m.get("cells", {}).values()]
-    budgets = sorted({json.dumps(c.get("budget", {}), sort_keys=True) for c in configs})
+    budgets = _budget_line([c.get("budget", {}) for c in configs])
     versions = ", ".join(f"{k} {v}" for k, v in sorted(m.get("versions", {}).items()))
     statuses = cells["status"].value_counts().sort_index()
     lines = [
@@ -61,16 +64,30 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
         f"{len(cells)} cells ({', '.join(f'{n} {s}' for s, n in statuses.items())}); "
         f"variants {', '.join(dict.fromkeys(cells['label']))}; datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
         f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",
-        "Budgets per cell: " + "; ".join(budgets) + ".",
+        "Budget per cell: " + budgets + ".",
         f"Code: git {m.get('git_commit') or 'unknown'}; host {m.get('host')}; versions: {versions}.",
         "Aggregates over seeds: mean and sd (ddof 1); IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
-        "Figures: mean over seeds with a ±1 sd band; the grey band is the [0, 1] range of true Q-values under the sparse reward.",
+        "Figures: mean over seeds, only where every seed has reached, with a ±1 sd band (Q values) or a 95% CI of the mean (test success and return); the grey band is the [0, 1] range of true Q-values under the sparse reward.",
     ]
     return lines
 
 
 def _view(df: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
     return df[columns].rename(columns=HEADERS)
+
+
+BUDGET_TEXT = {"pretrain_steps": "{} pretraining steps", "env_steps": "{} online env steps", "grad_steps": "{} gradient steps in all",
+               "wall_seconds": "wall limit {} s", "memory_mb": "memory limit {} MB"}
+
+
+def _budget_line(budgets: list[dict]) -> str:
+    """'10000 pretraining steps; 20000 online env steps; wall limit 1500 s', 'a or b' where cells differ."""
+    parts = []
+    for key, text in BUDGET_TEXT.items():
+        values = sorted({b.get(key) for b in budgets if b.get(key) is not None})
+        if values:
+            parts.append(text.format(" or ".join(f"{v:g}" for v in values)))
+    return "; ".join(parts) or "none"
 
 
 def _html_table(df: pd.DataFrame, columns: list[str] | None = None) -> str:
@@ -86,13 +103,13 @@ def _html_table(df: pd.DataFrame, columns: list[str] | None = None) -> str:
 
 
 def _tables_md(summ: pd.DataFrame) -> list[str]:
-    views = [_view(summ, SUMMARY_VIEW), _view(summ, STATUS_VIEW)]
+    views = [_view(summ, v) for v in SUMMARY_VIEWS]
     return [markdown_table(v, list(v.columns)) + "\n" for v in views] + ["Columns:", ""] + [f"- **{k}**: {v}" for k, v in GLOSSARY.items()]
 
 
 def _tables_html(summ: pd.DataFrame) -> list[str]:
     glossary = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in GLOSSARY.items())
-    return [_html_table(_view(summ, SUMMARY_VIEW)), _html_table(_view(summ, STATUS_VIEW)), f"<details><summary>Columns</summary><dl>{glossary}</dl></details>"]
+    return [*(_html_table(_view(summ, v)) for v in SUMMARY_VIEWS), f"<details><summary>Columns</summary><dl>{glossary}</dl></details>"]
 
 
 MARK = ".harness-report"  # in every folder the report writer made: the only folders it replaces
@@ -164,18 +181,20 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     figures = draw_all(run.metrics, out / "figures", hold, pres.pop() if len(pres) == 1 else None)
 
     desc = _describe(run, run.cells)
-    md = ["# Report: " + str(run.manifest.get("suite")), "", *[f"{d}  " for d in desc], "",
+    found = findings(summ, cells)
+    md = ["# Report: " + str(run.manifest.get("suite")), "", "## Findings", "", *[f"- {f}" for f in found], "", *[f"{d}  " for d in desc], "",
           "## Summary per variant x dataset", "", *_tables_md(summ), "",
           "## Cells", "", markdown_table(cells, CELL_VIEW), ""]
     if not pre.empty:
         md += ["## Pretraining (demonstrations only)", "",
-               "Batch Q min/max over all pretraining log points (both critics); final = the last pretraining log point; random = critic 1 on fresh random box pairs. Mean (and sd) over seeds.", "",
-               markdown_table(pre, PRETRAIN_VIEW), ""]
+               PRETRAIN_NOTE, "",
+               markdown_table(_view(pre, PRETRAIN_VIEW), list(_view(pre, PRETRAIN_VIEW).columns)), ""]
     md += ["## Figures", ""]
-    parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+    parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", "<h2>Findings</h2>",
+             "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
              "<h2>Summary per variant x dataset</h2>", *_tables_html(summ), "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
     if not pre.empty:
-        parts += ["<h2>Pretraining (demonstrations only)</h2>", _html_table(pre, PRETRAIN_VIEW)]
+        parts += ["<h2>Pretraining (demonstrations only)</h2>", f"<p>{html.escape(PRETRAIN_NOTE)}</p>", _html_table(_view(pre, PRETRAIN_VIEW))]
     parts.append("<h2>Figures</h2>")
     for label, spec, files in figures:
         png = next(f for f in files if f.endswith(".png"))

@@ -17,7 +17,7 @@ def _first_step_reaching(evals: pd.DataFrame, level: float) -> float:
 
 
 def per_cell(run) -> pd.DataFrame:
-    """One row per cell: final and best success/return, env steps to 80% / 100% success."""
+    """One row per cell: final and best success/return, env steps to 50% / 80% / 100% success."""
     m = run.metrics
     rows = []
     for _, cell in run.cells.iterrows():
@@ -31,6 +31,7 @@ def per_cell(run) -> pd.DataFrame:
                 "best_success": float(succ["value"].max()) if len(succ) else np.nan,
                 "final_return": float(ret["value"].iloc[-1]) if len(ret) else np.nan,
                 "best_return": float(ret["value"].max()) if len(ret) else np.nan,
+                "env_steps_to_50": _first_step_reaching(succ, 0.5),
                 "env_steps_to_80": _first_step_reaching(succ, 0.8),
                 "env_steps_to_100": _first_step_reaching(succ, 1.0),
                 "env_steps": cell["env_step"],
@@ -53,7 +54,7 @@ def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
                 row[f"{col}_{k}"] = agg[k]
             row[f"{col}_text"] = _mean_sd(agg)
             row[f"{col}_iqm_ci"] = _ci_text(agg)
-        for level in ("80", "100"):
+        for level in ("50", "80", "100"):
             reached = g[f"env_steps_to_{level}"].dropna()
             row[f"reached_{level}"] = f"{len(reached)}/{len(g)}"
             row[f"env_steps_to_{level}_median"] = float(reached.median()) if len(reached) else np.nan
@@ -117,5 +118,6 @@ def pretraining(run) -> pd.DataFrame:
         for col in ("batch_q_min", "batch_q_max", "batch_q_mean_final", "random_q_min_final", "random_q_mean_final", "random_q_max_final"):
             row[f"{col}_mean"] = float(g[col].mean())
             row[f"{col}_sd"] = float(g[col].std(ddof=1)) if len(g) > 1 else np.nan
+            row[f"{col}_text"] = _mean_sd({"n": len(g), "mean": row[f"{col}_mean"], "sd": row[f"{col}_sd"]})
         rows.append(row)
     return pd.DataFrame(rows)

@@ -141,6 +141,11 @@ def test_demos_sort_numerically(tmp_path):
     assert load_demonstrations(path, KEYS).demo_names[-2:] == ("demo_9", "demo_10")
 
 
+def _replace(f, name, value):
+    del f[name]
+    f[name] = value
+
+
 def _mutate(tmp_path, fn):
     path = tmp_path / "bad.hdf5"
     _minimal_public_like(path)
@@ -160,6 +165,12 @@ def _mutate(tmp_path, fn):
         (lambda f: f["data/demo_0/rewards"].__setitem__(0, np.inf), r"NaN/inf"),
         (lambda f: [f["data"].__delitem__(f"demo_{i}") for i in range(3)], r"holds no demonstrations"),
         (lambda f: f.__delitem__("data"), r"missing group 'data'"),
+        (lambda f: _replace(f, "data/demo_0/obs/object", np.zeros((1, 10))), r"obs/object must be 5 rows of numbers"),
+        (lambda f: _replace(f, "data/demo_0/actions", np.zeros(3)), r"actions must be a \(T, action_dim\) array of numbers"),
+        (lambda f: _replace(f, "data/demo_0/actions", np.array([[b"a"] * 7] * 5)), r"actions must be a \(T, action_dim\) array of numbers"),
+        (lambda f: (f["data/demo_0"].__delitem__("actions"), f["data/demo_0"].create_group("actions")), r"demo_0/actions must be an array"),
+        (lambda f: f["data"].attrs.__setitem__("env_args", "[1, 2]"), r"env_args must be a JSON object"),
+        (lambda f: f["data/demo_1/rewards"].__setitem__(0, 5.0), r"rewards lie outside \[0, 1\]"),
     ],
 )
 def test_bad_files_are_one_clear_line_and_touch_nothing(tmp_path, mutation, message):
@@ -196,6 +207,49 @@ def test_flipped_byte_is_caught_by_checksum(lift_ph, tmp_path):
     path.write_bytes(bytes(raw))
     with pytest.raises(HarnessError, match="demo_1/actions is corrupted"):
         load_demonstrations(path, KEYS)
+
+
+def _flip_sweep(path: Path, tmp_path: Path, flips: int) -> dict[str, int]:
+    """Flip single bytes (x ^= 0xFF) at `flips` evenly spaced offsets of the file; each must be
+    caught as one line or leave the transitions, demo names and env settings exactly as written."""
+    original = load_demonstrations(path, KEYS)
+    raw = path.read_bytes()
+    outcomes = {"digest": 0, "chunk checksum": 0, "malformed": 0, "other line": 0, "unchanged": 0}
+    flipped_path = tmp_path / "flip.hdf5"
+    for offset in range(0, len(raw), max(1, len(raw) // flips)):
+        flipped = bytearray(raw)
+        flipped[offset] ^= 0xFF
+        flipped_path.write_bytes(bytes(flipped))
+        try:
+            got = load_demonstrations(flipped_path, KEYS)
+        except HarnessError as err:
+            msg = str(err)
+            assert "\n" not in msg and str(flipped_path) in msg
+            kind = "digest" if "digest" in msg else "chunk checksum" if "is corrupted and cannot be read" in msg else "malformed" if "corrupted or not" in msg else "other line"
+            outcomes[kind] += 1
+            continue
+        assert got.env_args == original.env_args, offset
+        for name in ("obs", "actions", "rewards", "next_obs", "dones"):
+            assert np.array_equal(getattr(got.transitions, name), getattr(original.transitions, name)), (offset, name)
+        assert got.demo_names == original.demo_names and np.array_equal(got.demo_lengths, original.demo_lengths)
+        outcomes["unchanged"] += 1
+    return outcomes
+
+
+def test_no_byte_flip_changes_what_training_reads_unseen(lift_ph, tmp_path):
+    from harness.datasets import DIGEST_ATTR
+
+    with h5py.File(lift_ph[0]) as f:
+        assert len(f["data"].attrs[DIGEST_ATTR]) == 64
+    outcomes = _flip_sweep(lift_ph[0], tmp_path, 250)
+    assert outcomes["digest"] > 0 and outcomes["chunk checksum"] > 0, outcomes
+
+
+@pytest.mark.slow
+def test_byte_flip_sweep_of_1151_offsets(lift_ph, tmp_path):
+    outcomes = _flip_sweep(lift_ph[0], tmp_path, 1151)
+    print(f"byte flips over {lift_ph[0].stat().st_size} bytes: {outcomes}")
+    assert outcomes["digest"] > 0
 
 
 def test_half_written_generated_file_is_rejected(lift_ph, tmp_path):

@@ -65,7 +65,7 @@ matrix:
         (("env_steps: 20", "env_step: 20"), r"unknown key 'env_step' \(did you mean 'env_steps'\?\)"),
         (("name: t", "name: t\ninclude: [{algorithm: td3, seed: 0}]"), r":2: duplicate cells: \{algorithm: td3, seed: 0\} is the same run as"),
         (("name: t", "name: t\nexclude: [{seed: 0}]"), r"the suite has no cells"),
-        (("name: t", "name: 'a/b'"), r":1: name 'a/b' must be"),
+        (("name: t", "name: 'a/b'"), r":1: name 'a/b' must start"),
         (("  seed: [0]", "  seed: [0\n"), r"not valid YAML"),
         (("name: t", "name: !!python/object/apply:os.system ['echo pwned']"), r"not valid YAML"),
     ],

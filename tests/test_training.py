@@ -187,7 +187,7 @@ def test_fresh_eval_starts_draw_new_start_states(tmp_path):
 
 def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_path):
     from harness.config import read_yaml, write_yaml
-    from harness.training import TrainConfig, prepare_run_dir, resolve
+    from harness.training import TrainConfig, read_run_config, resolve
 
     run = tmp_path / "old"
     run.mkdir()
@@ -198,6 +198,6 @@ def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_p
         raw.pop(key)
     raw["task"].pop("engine")
     (run / store.CONFIG).write_text(yaml.safe_dump(raw))
-    cfg = prepare_run_dir(None, run)
+    cfg = read_run_config(None, run)
     assert (cfg.start_steps, cfg.update_after, cfg.task.engine) == (0, 0, "robosuite")
     assert old.start_steps == 10_000  # what a new run of the same config gets

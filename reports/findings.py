@@ -1,0 +1,50 @@
+"""The report's first section: what the tables say, computed from them (never hand-written)."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+
+def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
+    """One line per dataset (the best final test success by IQM, and whether its 95% CI stands
+    clear of every other variant's), then divergences and cells that have not finished."""
+    lines = []
+    for ds, g in summary.groupby("dataset", sort=False):
+        scored = g[g["final_success_iqm"].notna()].sort_values("final_success_iqm", ascending=False, kind="stable")
+        if scored.empty:
+            lines.append(f"{ds}: no variant has been evaluated yet.")
+            continue
+        best = scored.iloc[0]
+        rest = scored.iloc[1:]
+        text = f"{ds}: highest final test success (IQM over seeds) is {best['label']} at {best['final_success_iqm']:.2f}"
+        if best["final_success_iqm"] == 0:
+            text = f"{ds}: no variant succeeds at its last evaluation (final test success 0 for all {len(scored)})"
+        elif rest.empty:
+            text += " (the only variant)"
+        elif min(int(str(s).split("/")[0]) for s in scored["scored"]) < 2:
+            text += "; too few seeds for a CI"
+        else:
+            clear = rest[rest["final_success_iqm_ci_high"] < best["final_success_iqm_ci_low"]]
+            ties = [r["label"] for _, r in rest.iterrows() if r["label"] not in set(clear["label"])]
+            text += "; its 95% CI is clear of every other variant's" if not ties else f"; its 95% CI overlaps {', '.join(ties)}'s"
+        reached = g[g["reached_50"].map(lambda s: int(str(s).split("/")[0]) > 0)]
+        text += "."
+        if not reached.empty:
+            firsts = ", ".join(f"{r['label']} {r['reached_50']} cells (median {r['env_steps_to_50_median']:.0f} env steps)" for _, r in reached.iterrows())
+            text += f" Reached 50% test success at some evaluation: {firsts}."
+        else:
+            text += " No cell reached 50% test success at any evaluation."
+        lines.append(text)
+    diverged = cells[cells["status"] == "diverged"]
+    if len(diverged):
+        lines.append(f"Diverged (critic beyond q_bound or not finite): {len(diverged)} of {len(cells)} cells: {', '.join(diverged['cell'])}.")
+    unfinished = cells[~cells["status"].isin(["done", "diverged", "budget_exceeded"])]
+    if len(unfinished):
+        counts = unfinished["status"].value_counts()
+        lines.append(f"Not finished: {len(unfinished)} of {len(cells)} cells ({', '.join(f'{n} {s}' for s, n in counts.items())}); their numbers are partial.")
+    missing = cells[cells["final_success"].isna() & cells["status"].isin(["done", "diverged", "budget_exceeded", "failed"])]
+    if len(missing):
+        lines.append(f"Ended without any evaluation, so left out of the aggregates (see cells): {', '.join(missing['cell'])}.")
+    return lines or ["No cells."]
+
+

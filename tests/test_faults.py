@@ -1,0 +1,216 @@
+"""The hostile-user fault sweep: every bad input is one line (file, key, fix), a non-zero exit, no
+traceback, and nothing that existed before is changed or lost."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from test_runner import harness, metrics, suite_file
+
+from harness import store
+from harness.cli import main
+from harness.demos import resolve_dataset
+from harness.suites import load_suite
+
+BASE = """\
+name: f
+base:
+  algorithm: td3
+  dataset: null
+  task: {name: Pendulum-v1, horizon: 50}
+  learner: {hidden: [32, 32]}
+  budget: {env_steps: 100}
+  record: false
+matrix:
+  seed: [0]
+"""
+
+
+def snapshot(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def one_line_error(code: int, out: str, *needles: str) -> None:
+    lines = [ln for ln in out.strip().splitlines() if ln.strip()]
+    assert code == 2 and "Traceback" not in out, out
+    assert len(lines) == 1 and lines[0].startswith("harness: error: "), out
+    for n in needles:
+        assert n in lines[0], (n, out)
+
+
+@pytest.mark.parametrize(
+    ("edit", "needle"),
+    [
+        ("executor: {workers: -4}", "workers must be >= 1"),
+        ("budget: {memory_mb: 1.0e+15}", "memory_mb must be <="),
+        ("budget: {wall_seconds: .nan}", "finite number"),
+        ("budget: {wall_seconds: .inf}", "finite number"),
+        ("base: {q_bound: .nan}", "finite number"),
+        ("matrix: {seed: [-1]}", "seed must be in [0, 2^32)"),
+        ("matrix: {seed: [1099511627776]}", "seed must be in [0, 2^32)"),
+        ("base: {learner: {pi_lr: -0.001}}", "pi_lr and q_lr must be > 0"),
+        ("base: {learner: {q_lr: .nan}}", "finite number"),
+        ("base: {learner: {hidden: [0]}}", "hidden must list layer widths >= 1"),
+        ("base: {learner: {hidden: []}}", "hidden must list layer widths >= 1"),
+        ("base: {device: tpu}", "device must be cpu, cuda or cuda:N"),
+        ("name: '..'", "must start with a letter or digit"),
+        ("name: .hidden", "must start with a letter or digit"),
+    ],
+)
+def test_values_that_would_break_later_are_refused_up_front(tmp_path, capsys, edit, needle):
+    key, value = edit.split(": ", 1)
+    text = BASE
+    if key == "base":
+        import yaml
+
+        extra = yaml.safe_load(value)
+        doc = yaml.safe_load(BASE)
+        for k, v in extra.items():
+            doc["base"][k] = {**doc["base"].get(k, {}), **v} if isinstance(v, dict) else v
+        text = yaml.safe_dump(doc)
+    elif key == "name":
+        text = BASE.replace("name: f", edit)
+    elif key == "matrix":
+        text = BASE.replace("matrix:\n  seed: [0]\n", edit + "\n")
+    else:
+        text = BASE + edit + "\n"
+    (tmp_path / "s.yaml").write_text(text)
+    code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--dry-run"])
+    one_line_error(code, capsys.readouterr().err, needle, str(tmp_path / "s.yaml"))
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "two"])
+def test_bad_worker_counts_on_the_command_line(tmp_path, workers):
+    (tmp_path / "s.yaml").write_text(BASE)
+    code, out = harness("run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--workers", workers)
+    assert code == 2 and "--workers" in out and "Traceback" not in out, out
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path, capsys):
+    bomb = 'name: f\nbase: {}\na: &a ["x","x","x","x","x","x","x","x","x"]\n'
+    for i in range(1, 10):
+        bomb += f"{chr(97 + i)}: &{chr(97 + i)} [*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)}]\n"
+    (tmp_path / "bomb.yaml").write_text(bomb)
+    assert len(bomb) < 600
+    t0 = time.monotonic()
+    code = main(["run", str(tmp_path / "bomb.yaml"), "--dry-run"])
+    one_line_error(code, capsys.readouterr().err, "aliases", "bomb.yaml")
+    assert time.monotonic() - t0 < 5  # a correctness bound (billions of nodes otherwise), not a speed target
+
+
+def test_a_suite_of_include_rules_only_runs_just_those(tmp_path):
+    (tmp_path / "s.yaml").write_text(BASE.replace("matrix:\n  seed: [0]\n", "include:\n  - {seed: 3}\n  - {seed: 4}\n"))
+    assert [c.config.seed for c in load_suite(tmp_path / "s.yaml").cells] == [3, 4]
+
+
+def test_dot_names_never_become_folders_outside_the_store(tmp_path, capsys):
+    data = tmp_path / "...hdf5"
+    shutil.copy(resolve_dataset("lift-ph", 2), data)
+    text = BASE.replace("dataset: null", f"dataset: '{data}'").replace("task: {name: Pendulum-v1, horizon: 50}", "task: {horizon: 20}")
+    text = text.replace("matrix:\n  seed: [0]", f"matrix:\n  seed: [0]\n  dataset: ['{data}', lift-ph]")
+    (tmp_path / "s.yaml").write_text(text)
+    ids = [c.id for c in load_suite(tmp_path / "s.yaml").cells]
+    assert all(not i.startswith(".") for i in ids) and len(set(ids)) == 2, ids
+    (tmp_path / "..yaml").write_text(BASE.replace("name: f\n", ""))  # the name defaults to the stem '.'
+    code = main(["run", str(tmp_path / "..yaml"), "--dry-run"])
+    one_line_error(code, capsys.readouterr().err, "must start with a letter or digit")
+
+
+def test_ray_missing_leaves_the_store_untouched(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError, as without the extra
+    (tmp_path / "s.yaml").write_text(BASE)
+    code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--executor", "ray"])
+    one_line_error(code, capsys.readouterr().err, "needs Ray")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_an_unwritable_runs_dir_is_one_line(tmp_path, capsys):
+    (tmp_path / "s.yaml").write_text(BASE)
+    (tmp_path / "afile").write_text("not a folder")  # root ignores permission bits: a file in the path fails for everyone
+    code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "afile" / "runs")])
+    one_line_error(code, capsys.readouterr().err, "cannot write the run store")
+    assert (tmp_path / "afile").read_text() == "not a folder"
+
+
+def test_bad_device_on_the_command_line_leaves_no_run_folder(tmp_path, tiny_config):
+    code, out = harness("train", str(tiny_config()), "--out", str(tmp_path / "run"), "--device", "gpu")
+    assert code == 2 and "--device" in out and "Traceback" not in out, out
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_running_cell_refuses_a_second_writer(tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
+                   "budget: {env_steps: 5000}\nrecord: false\n")
+    run = tmp_path / "run"
+    first = harness("train", str(cfg), "--out", str(run), wait=False)
+    t0 = time.time()
+    while not (run / store.METRICS).exists() or (run / store.METRICS).stat().st_size == 0:
+        assert time.time() - t0 < 120 and first.poll() is None
+        time.sleep(0.05)
+    code, out = harness("train", "--out", str(run))
+    assert code == 2 and "in use by another `harness train`" in out and "Traceback" not in out, out
+    assert store.read_status(run)["status"] == "running"  # the refused process wrote nothing
+    first.wait(timeout=300)
+    assert first.returncode == 0 and store.read_status(run)["status"] == "done"
+
+
+def test_cells_stop_with_a_killed_runner_and_a_rerun_resumes_them_exactly(tmp_path):
+    """SIGKILL of `harness run` (or a closed terminal) leaves no cell writing unwatched: each
+    gets SIGTERM from the kernel, checkpoints and stops; a rerun resumes each once, to the
+    metrics of an uninterrupted run."""
+    suite = suite_file(tmp_path, seeds="[0, 1]", env_steps=3000)
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
+    code, out = harness("run", str(suite), "--runs-dir", str(straight), "--workers", "2")
+    assert code == 0, out
+    proc = harness("run", str(suite), "--runs-dir", str(killed), "--workers", "2", wait=False)
+    cells = [killed / "p" / "seed0", killed / "p" / "seed1"]
+    t0 = time.time()
+    while not all((c / store.CHECKPOINT).exists() for c in cells):
+        assert time.time() - t0 < 120
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    t0 = time.time()
+    while any(store.cell_in_use(c) for c in cells):  # they stop by themselves, nobody kills them
+        assert time.time() - t0 < 60, [store.cell_in_use(c) for c in cells]
+        time.sleep(0.2)
+    for c in cells:
+        assert store.read_status(c)["status"] == "interrupted", store.read_status(c)
+    code, out = harness("run", str(suite), "--runs-dir", str(killed), "--workers", "2")
+    assert code == 0, out
+    for c in cells:
+        st = store.read_status(c)
+        assert st["status"] == "done" and st["resumed"], st
+        assert metrics(c) == metrics(straight / "p" / c.name)
+
+
+def test_a_rerun_waits_for_a_cell_still_stopping_and_skips_one_held_by_hand(tmp_path):
+    suite = suite_file(tmp_path, seeds="[0]", env_steps=20000)
+    runs = tmp_path / "runs"
+    cell = runs / "p" / "seed0"
+    cell.mkdir(parents=True)
+    holder = subprocess.Popen([sys.executable, "-c", f"from harness import store\nimport time, pathlib\nwith store.folder_lock(pathlib.Path('{cell}'), store.CELL_LOCK, 'x'):\n    print('held', flush=True); time.sleep(120)"], stdout=subprocess.PIPE)
+    assert holder.stdout.readline().strip() == b"held"
+    try:
+        code, out = harness("run", str(suite), "--runs-dir", str(runs), timeout=120)
+        assert "skipping seed0" in out and "Traceback" not in out, out
+        assert store.read_status(cell)["status"] == "pending"  # untouched: never started, never marked running
+    finally:
+        holder.kill()
+        holder.wait()
+    assert os.path.exists(cell / store.CONFIG)
+
+
+def test_the_wall_budget_counts_the_cells_start_up(tmp_path, tiny_config):
+    """The runner's clock starts when it starts the process; the cell's must too."""
+    cfg = tiny_config(extra="budget: {pretrain_steps: 200, env_steps: 200, wall_seconds: 600}\n")
+    code, out = harness("train", str(cfg), "--out", str(tmp_path / "run"), env={"HARNESS_CELL_STARTED": repr(time.time() - 700)})
+    st = store.read_status(tmp_path / "run")
+    assert (st["status"], st["stop_reason"], st["grad_step"]) == ("budget_exceeded", "wall_seconds", 0), (st, out)
