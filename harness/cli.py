@@ -73,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     status = sub.add_parser("status", help="show every cell of a suite run: status, progress, last evaluation")
     status.add_argument("suite_dir", help="RUNS/<suite> (or one cell's folder)")
-    status.set_defaults(handler=_lazy("harness.runner", "status_cli"))
+    status.set_defaults(handler=_lazy("harness.status", "status_cli"))
 
     report = sub.add_parser("report", help="tables, figures, index.html and report.md from a suite's run store")
     report.add_argument("suite_dir", help="RUNS/<suite>")

@@ -40,7 +40,8 @@ METRICS: dict[str, str] = {
     "train_return": "return of the training episode (exploration noise on); counted as eval_return",
     "train_success": "1 if the training episode ended by holding success for hold_steps",
     "train_length": "steps in the training episode",
-    # Evaluation (phase eval: after pretraining and every eval_every training episodes).
+    # Evaluation (phase eval: after pretraining, every eval_every training episodes and/or every
+    # eval_every_steps online env steps).
     "eval_return": "mean return over eval_episodes deterministic episodes (Fig. 7-4): the number of success steps, so hold_steps for an episode that lifts and holds at once; an interrupted hold (success, a drop, success again) counts every success step and can exceed hold_steps, up to horizon",
     "eval_success": "fraction of evaluation episodes that held success for hold_steps",
     "eval_length": "mean evaluation episode length",

@@ -21,9 +21,9 @@ from harness import store
 from harness.config import read_yaml, to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.executors import Job, LocalExecutor, RayExecutor, settle_status
+from harness.status import cell_progress
 from harness.suites import Suite, load_suite
 
-MANIFEST = "manifest.json"
 LOCK = ".lock"
 PACKAGES = ("torch", "numpy", "robosuite", "mujoco", "h5py", "pandas", "rerun-sdk", "gymnasium", "ray")
 
@@ -93,7 +93,7 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
         cfg_path = suite_dir / cell.id / store.CONFIG
         if cfg_path.exists() and read_yaml(cfg_path) != to_mapping(cell.config):
             mismatched.append(cell.id)
-    manifest = suite_dir / MANIFEST
+    manifest = suite_dir / store.MANIFEST
     stale = []
     if manifest.exists():
         old = json.loads(manifest.read_text()).get("cells", {})
@@ -114,7 +114,7 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
 
 
 def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
-    path = suite_dir / MANIFEST
+    path = suite_dir / store.MANIFEST
     old = json.loads(path.read_text()) if path.exists() else {}
     manifest = {
         "suite": suite.name,
@@ -131,24 +131,6 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
         **extra,
     }
     store.write_json(path, manifest)
-
-
-def _progress(cell_dir: Path) -> tuple[str, float | None]:
-    """'env 1200/5000' style progress of a cell and its fraction done."""
-    st = store.read_status(cell_dir)
-    try:
-        b = read_yaml(cell_dir / store.CONFIG)["budget"]
-    except (HarnessError, KeyError, TypeError):
-        return st.get("status", "pending"), None
-    g, e = st.get("grad_step", 0), st.get("env_step", 0)
-    pre = b.get("pretrain_steps") or 0
-    if g < pre and not e:
-        return f"pretrain {g}/{pre}", 0.5 * g / pre if b.get("env_steps") else g / pre
-    if b.get("env_steps"):
-        return f"env {e}/{b['env_steps']}", (0.5 if pre else 0.0) + (0.5 if pre else 1.0) * e / b["env_steps"]
-    if b.get("grad_steps"):
-        return f"grad {g}/{b['grad_steps']}", g / b["grad_steps"]
-    return f"env {e}", None
 
 
 class ProgressView:
@@ -191,7 +173,7 @@ class ProgressView:
         self._last = now
         counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none finished yet"
         head = f"{self.finished}/{self.total} cells finished ({counts}); running {len(self.running)}; ETA {self._eta(workers)}"
-        rows = [f"  {c}: {_progress(self.dir / c)[0]}, {now - t:.0f}s" for c, t in self.running.items()]
+        rows = [f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s" for c, t in self.running.items()]
         if self.tty:
             sys.stderr.write("\x1b[F\x1b[K" * self._lines + "\n".join([head, *rows]) + "\n")
             self._lines = 1 + len(rows)
@@ -309,28 +291,3 @@ def run_suite(args) -> int:
     if executor.stop.is_set():
         return 130
     return 0 if all(s in store.FINISHED for s in statuses) else 1
-
-
-def status_cli(args) -> int:
-    suite_dir = Path(args.suite_dir)
-    if not (suite_dir / MANIFEST).exists():
-        if (suite_dir / store.CONFIG).exists():  # one cell
-            cells = [suite_dir.name]
-            suite_dir = suite_dir.parent
-        else:
-            raise HarnessError(f"{suite_dir}: not a suite run folder (no {MANIFEST}); give RUNS/<suite>")
-    else:
-        manifest = json.loads((suite_dir / MANIFEST).read_text())
-        cells = manifest.get("cell_order") or list(manifest["cells"])
-    width = max(len(c) for c in cells)
-    print(f"{'cell':<{width}}  {'status':<15} {'progress':<20} {'wall':>8}  last evaluation")
-    for c in cells:
-        d = suite_dir / c
-        st = store.read_status(d)
-        prog = _progress(d)[0] if d.exists() else "-"
-        ev = st.get("last_eval") or {}
-        last = f"return {ev['eval_return']:.2f}, success {ev['eval_success']:.0%}" if ev else "-"
-        reason = f" ({st['stop_reason']})" if st.get("stop_reason") and st.get("status") != "done" else ""
-        wall = f"{st['wall_seconds']:.0f}s" if "wall_seconds" in st else "-"
-        print(f"{c:<{width}}  {st.get('status', 'pending') + reason:<15} {prog:<20} {wall:>8}  {last}")
-    return 0

@@ -25,6 +25,7 @@ from harness.errors import HarnessError
 STATUSES = ("pending", "running", "done", "failed", "diverged", "budget_exceeded", "interrupted")
 FINISHED = ("done", "diverged", "budget_exceeded")  # a rerun of the suite skips these
 
+MANIFEST = "manifest.json"
 CONFIG = "config.yaml"
 STATUS = "status.json"
 METRICS = "metrics.csv"

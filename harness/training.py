@@ -66,8 +66,13 @@ class TrainConfig:
     """Overrides on the preset's TD3Config (e.g. {k_state: 2.0}); resolved in full in the run folder."""
     budget: Budget = field(default_factory=Budget)
     """Pretraining length and the bounds that stop the cell."""
-    eval_every: int = 5
-    """Evaluate after every this many training episodes (the thesis: 5)."""
+    eval_every: int | None = 5
+    """Evaluate after every this many training episodes (the thesis' text: "after every 5th
+    trial"). None = only by eval_every_steps."""
+    eval_every_steps: int | None = None
+    """Also evaluate every this many online env steps, mid-episode if need be (the thesis' code,
+    Spinning Up's epoch: "1000 samples", which is 5 trials only while episodes run to the
+    horizon). None = by episodes only."""
     eval_episodes: int = 5
     """Deterministic test episodes per evaluation (the thesis: 5)."""
     eval_fresh_starts: bool = False
@@ -103,11 +108,16 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.algorithm not in PRESETS:
             raise ValueError(f"algorithm '{self.algorithm}' is not one of {', '.join(PRESETS)}{nearest(self.algorithm, PRESETS)}")
-        for name in ("eval_every", "eval_episodes", "log_every", "checkpoint_every", "pretrain_checkpoint_every", "replay_capacity", "threads"):
+        for name in ("eval_episodes", "log_every", "checkpoint_every", "pretrain_checkpoint_every", "replay_capacity", "threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.updates_per_step < 0:
             raise ValueError("updates_per_step must be >= 0")
+        if self.eval_every is None and self.eval_every_steps is None:
+            raise ValueError("give eval_every (episodes) or eval_every_steps (env steps), or both")
+        for name in ("eval_every", "eval_every_steps"):
+            if getattr(self, name) is not None and getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1 (or null), got {getattr(self, name)}")
         for name in ("start_steps", "update_after"):
             if getattr(self, name) is not None and getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -123,6 +133,7 @@ class TrainConfig:
         return from_mapping(TD3Config, {**base, **self.learner}, where=f"{where}.learner")
 
 
+PROGRESS_SECONDS = float(os.environ.get("HARNESS_PROGRESS_SECONDS", "30"))  # a progress line at most this often
 STARTED_ENV = "HARNESS_CELL_STARTED"  # the runner's time.time() when it started this process
 
 
@@ -219,6 +230,8 @@ class Trainer:
         self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
         self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
+        self._last_progress: tuple[float, int, bool | None] = (time.monotonic(), 0, None)
+        self._last_eval: tuple[float, float] | None = None
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _elapsed(self) -> float:
@@ -263,7 +276,28 @@ class Trainer:
         self._elapsed0 = float(self.c["elapsed"])
         return True
 
+    def _progress(self, phase: str | None) -> None:
+        """One plain line on stdout (train.log under the runner) every PROGRESS_SECONDS."""
+        now, c, b = time.monotonic(), self.c, self.cfg.budget
+        steps = c["env_step"] if c["pretrain_done"] else c["grad_step"]
+        last_t, last_steps, last_phase = self._last_progress
+        if last_phase != c["pretrain_done"]:  # a start, a resume or the switch to online: a new baseline
+            self._last_progress = (now, steps, c["pretrain_done"])
+            return
+        if now - last_t < PROGRESS_SECONDS:
+            return
+        unit = "env steps/s" if c["pretrain_done"] else "grad steps/s"
+        ev = self._last_eval
+        line = (f"[{phase or 'start'}] grad {c['grad_step']}/{b.pretrain_steps} pretraining | env {c['env_step']}/{b.env_steps or '-'} | "
+                f"episode {c['episode']} | {(steps - last_steps) / max(now - last_t, 1e-9):.0f} {unit} | "
+                f"last eval: {'-' if ev is None else f'return {ev[0]:.2f}, success {ev[1]:.0%}'} | {self._elapsed():.0f} s")
+        print(line, flush=True)
+        self._last_progress = (now, steps, c["pretrain_done"])
+
     def _status(self, status: str, **extra) -> None:
+        if "last_eval" in extra:
+            self._last_eval = (extra["last_eval"]["eval_return"], extra["last_eval"]["eval_success"])
+        self._progress(extra.get("phase"))
         store.write_status(
             self.dir,
             status=status,
@@ -412,6 +446,8 @@ class Trainer:
                     return "diverged", reason
             self.t_learn += time.perf_counter() - t1
             obs = next_obs
+            if cfg.eval_every_steps and self.c["env_step"] % cfg.eval_every_steps == 0:
+                self.evaluate()  # its own env: the training episode goes on where it was
             if not info["episode_over"]:
                 continue
             self.c["episode"] += 1
@@ -426,7 +462,7 @@ class Trainer:
             )
             if self.box_from_replay:
                 self.agent.set_box(*self.buffer.box())
-            if self.c["episode"] % cfg.eval_every == 0:
+            if cfg.eval_every and self.c["episode"] % cfg.eval_every == 0:
                 self.evaluate()
             if self.stop_signal:
                 self._checkpoint()

@@ -190,3 +190,59 @@ def draw_all(metrics: pd.DataFrame, out: Path, hold_steps: float | None, pretrai
         if files:
             written.append((f"A-{i}", appendix, files))
     return written
+
+
+def draw_across_datasets(cells: pd.DataFrame, metrics: pd.DataFrame, out: Path) -> list[tuple[str, list[str]]]:
+    """Performance profiles of final test success and the IQM of test success against env
+    steps, each over every dataset a variant ran on (stratified bootstrap 95% CI bands)."""
+    from reports.stats import iqm, performance_profile, stratified_bootstrap_ci
+    from reports.tables import scores_by_label
+
+    colors = series_colors(metrics)
+    written = []
+    taus = np.linspace(0.0, 1.0, 51)
+    with plt.rc_context(RC):
+        fig, ax = plt.subplots(figsize=(5.2, 3.6), layout="constrained")
+        for label, by_ds in scores_by_label(cells).items():
+            point, lo, hi = performance_profile(by_ds, taus)
+            if np.isnan(point).all():
+                continue
+            ax.plot(taus, point, color=colors.get(label, "0.3"), lw=1.5, label=label, drawstyle="steps-post")
+            ax.fill_between(taus, lo, hi, color=colors.get(label, "0.3"), alpha=0.18, lw=0, step="post")
+        ax.set_xlabel("final test success τ")
+        ax.set_ylabel("fraction of runs with success > τ")
+        ax.set_ylim(-0.03, 1.03)
+        ax.legend(frameon=False)
+        fig.suptitle("Performance profiles over all datasets (band = 95% stratified-bootstrap CI)")
+        written.append(("Performance profiles of final test success, all datasets", _save(fig, out, "fig_performance_profile")))
+
+        ev = metrics[(metrics["phase"] == "eval") & (metrics["metric"] == "eval_success")]
+        if not ev.empty:
+            fig, ax = plt.subplots(figsize=(5.2, 3.6), layout="constrained")
+            for label in colors:
+                part = ev[ev["label"] == label]
+                runs = [(ds, c.sort_values("env_step")) for (ds, _), c in part.groupby(["dataset", "cell"], sort=True)]
+                if not runs:
+                    continue
+                end = min(c["env_step"].iloc[-1] for _, c in runs)
+                grid = np.linspace(0, end, 21) if end > 0 else np.array([0.0])
+                points, los, his = [], [], []
+                for x in grid:
+                    by_ds: dict[str, list[float]] = {}
+                    for ds, c in runs:
+                        i = np.searchsorted(c["env_step"].to_numpy(), x, side="right") - 1
+                        by_ds.setdefault(ds, []).append(float(c["value"].iloc[i]) if i >= 0 else np.nan)
+                    allv = np.concatenate([np.asarray(v) for v in by_ds.values()])
+                    lo, hi = stratified_bootstrap_ci({k: np.asarray(v) for k, v in by_ds.items()}, reps=500)
+                    points.append(iqm(allv))
+                    los.append(lo)
+                    his.append(hi)
+                ax.plot(grid, points, color=colors[label], lw=1.5, label=label)
+                ax.fill_between(grid, los, his, color=colors[label], alpha=0.18, lw=0)
+            ax.set_xlabel(XLABELS["env_step"])
+            ax.set_ylabel("IQM of test success over runs")
+            ax.set_ylim(-0.03, 1.03)
+            ax.legend(frameon=False)
+            fig.suptitle("IQM test success over all datasets (band = 95% stratified-bootstrap CI, 500 resamples)")
+            written.append(("IQM of test success against online env steps, all datasets", _save(fig, out, "fig_iqm_success_env_steps")))
+    return written

@@ -16,10 +16,10 @@ import numpy as np
 import pandas as pd
 
 from harness.errors import HarnessError
-from reports.figures import draw_all
+from reports.figures import draw_across_datasets, draw_all
 from reports.findings import findings
 from reports.runstore import read_suite_run
-from reports.tables import markdown_table, per_cell, pretraining, summary
+from reports.tables import across_datasets, markdown_table, per_cell, pretraining, summary
 
 FLOAT = "%.6g"
 STATUS_VIEW = ["label", "dataset", "cells", "scored", "done", "diverged", "budget_exceeded", "failed", "in_progress"]
@@ -147,6 +147,33 @@ def _remove_ours(path: Path) -> None:
         shutil.rmtree(path)
 
 
+ACROSS_NOTE = ("Each variant over every dataset it ran on (Agarwal et al. 2021): the IQM of final test success over all its runs, "
+               "with a 95% CI from a bootstrap stratified by dataset; P(X > Y) is the chance that a run of X ends with higher final "
+               "test success than a run of Y on the same dataset (ties count half), averaged over the datasets both ran.")
+
+
+def _img(out: Path, png: str, caption: str) -> str:
+    data = base64.b64encode((out / "figures" / png).read_bytes()).decode()
+    return f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(caption)}'><figcaption>{html.escape(caption)}</figcaption></figure>"
+
+
+def _across_sections(overall: pd.DataFrame, improvement: pd.DataFrame, figs: list, out: Path) -> tuple[list[str], list[str]]:
+    if overall.empty:
+        return [], []
+    o = overall[["label", "datasets", "scored", "final_success_iqm_ci"]].rename(columns={"final_success_iqm_ci": "final success IQM [95% CI]"})
+    md = ["## Across datasets", "", ACROSS_NOTE, "", markdown_table(o, list(o.columns)), ""]
+    parts = ["<h2>Across datasets</h2>", f"<p>{html.escape(ACROSS_NOTE)}</p>", _html_table(o)]
+    if not improvement.empty:
+        p = improvement[["X", "Y", "P(X > Y) [95% CI]"]]
+        md += [markdown_table(p, list(p.columns)), ""]
+        parts.append(_html_table(p))
+    for caption, files in figs:
+        png = next(f for f in files if f.endswith(".png"))
+        md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
+        parts.append(_img(out, png, caption))
+    return md, parts
+
+
 def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     run = read_suite_run(suite_dir)
     default = out is None
@@ -179,12 +206,17 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     hold = holds.pop() if len(holds) == 1 else None
     pres = {c["config"].get("budget", {}).get("pretrain_steps") for c in run.manifest.get("cells", {}).values()}
     figures = draw_all(run.metrics, out / "figures", hold, pres.pop() if len(pres) == 1 else None)
+    overall, improvement = across_datasets(cells)
+    overall.to_csv(out / "across_datasets.csv", index=False, float_format=FLOAT)
+    improvement.to_csv(out / "probability_of_improvement.csv", index=False, float_format=FLOAT)
+    overall_figs = draw_across_datasets(cells, run.metrics, out / "figures") if cells["final_success"].notna().any() else []
+    across_md, across_html = _across_sections(overall, improvement, overall_figs, out)
 
     desc = _describe(run, run.cells)
     found = findings(summ, cells)
     md = ["# Report: " + str(run.manifest.get("suite")), "", "## Findings", "", *[f"- {f}" for f in found], "", *[f"{d}  " for d in desc], "",
           "## Summary per variant x dataset", "", *_tables_md(summ), "",
-          "## Cells", "", markdown_table(cells, CELL_VIEW), ""]
+          *across_md, "## Cells", "", markdown_table(cells, CELL_VIEW), ""]
     if not pre.empty:
         md += ["## Pretraining (demonstrations only)", "",
                PRETRAIN_NOTE, "",
@@ -192,7 +224,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     md += ["## Figures", ""]
     parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", "<h2>Findings</h2>",
              "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
-             "<h2>Summary per variant x dataset</h2>", *_tables_html(summ), "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
+             "<h2>Summary per variant x dataset</h2>", *_tables_html(summ), *across_html, "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
     if not pre.empty:
         parts += ["<h2>Pretraining (demonstrations only)</h2>", f"<p>{html.escape(PRETRAIN_NOTE)}</p>", _html_table(_view(pre, PRETRAIN_VIEW))]
     parts.append("<h2>Figures</h2>")
@@ -200,8 +232,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         png = next(f for f in files if f.endswith(".png"))
         caption = spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
         md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
-        data = base64.b64encode((out / "figures" / png).read_bytes()).decode()
-        parts.append(f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(caption)}'><figcaption>{html.escape(caption)}</figcaption></figure>")
+        parts.append(_img(out, png, caption))
     md += ["## Files", "", "metrics.csv / metrics.parquet (tidy, every logged value), cells.csv, summary.csv, figures/*.png|svg", ""]
     (out / "report.md").write_text("\n".join(md))
     style = ("body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;font-size:12px;margin:1em 0}"

@@ -13,8 +13,6 @@ from harness import store
 from harness.errors import HarnessError
 from reports.variants import dataset_labels, series_label, variant_labels
 
-MANIFEST = "manifest.json"
-
 
 @dataclass(frozen=True)
 class SuiteRun:
@@ -29,9 +27,9 @@ GROUP = ["algorithm", "variant", "dataset"]  # what every aggregate keeps apart 
 
 def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     suite_dir = Path(suite_dir)
-    if not (suite_dir / MANIFEST).is_file():
-        raise HarnessError(f"{suite_dir}: not a run store (no {MANIFEST}); give RUNS/<suite> as written by `harness run`")
-    manifest = json.loads((suite_dir / MANIFEST).read_text())
+    if not (suite_dir / store.MANIFEST).is_file():
+        raise HarnessError(f"{suite_dir}: not a run store (no {store.MANIFEST}); give RUNS/<suite> as written by `harness run`")
+    manifest = json.loads((suite_dir / store.MANIFEST).read_text())
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
     configs = {}
     for cell in order:

@@ -48,3 +48,51 @@ def aggregate(values, seed: int = 0) -> dict[str, float]:
         "iqm_ci_low": lo,
         "iqm_ci_high": hi,
     }
+
+
+def _strata(runs_by_task: dict[str, np.ndarray]) -> list[np.ndarray]:
+    out = []
+    for v in runs_by_task.values():
+        a = np.asarray(v, dtype=np.float64)
+        a = a[~np.isnan(a)]
+        if a.size:
+            out.append(a)
+    return out
+
+
+def performance_profile(runs_by_task: dict[str, np.ndarray], taus: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fraction of runs scoring above each tau (the mean over tasks of each task's fraction,
+    rliable's run-score distribution), with a stratified-bootstrap CI band."""
+    tasks = _strata(runs_by_task)
+    taus = np.asarray(taus, dtype=np.float64)
+    if not tasks:
+        nan = np.full(taus.shape, np.nan)
+        return nan, nan, nan
+
+    def stat(ts: list[np.ndarray]) -> np.ndarray:
+        return np.mean([(t[:, None] > taus[None, :]).mean(axis=0) for t in ts], axis=0)
+
+    rng = np.random.default_rng(seed)
+    boot = np.stack([stat([t[rng.integers(0, t.size, t.size)] for t in tasks]) for _ in range(reps)])
+    alpha = (1.0 - level) / 2
+    return stat(tasks), np.quantile(boot, alpha, axis=0), np.quantile(boot, 1 - alpha, axis=0)
+
+
+def probability_of_improvement(x_by_task: dict[str, np.ndarray], y_by_task: dict[str, np.ndarray], reps: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """P(X > Y): per task, the chance a random run of X beats a random run of Y (ties count
+    half: the Mann-Whitney U statistic over n*m), averaged over the tasks both ran; with a
+    stratified-bootstrap CI resampling each algorithm's runs within each task."""
+    common = [k for k in x_by_task if k in y_by_task]
+    pairs = [(a, b) for a, b in ((_strata({k: x_by_task[k]}), _strata({k: y_by_task[k]})) for k in common) if a and b]
+    pairs = [(a[0], b[0]) for a, b in pairs]
+    if not pairs:
+        return float("nan"), float("nan"), float("nan")
+
+    def stat(ps) -> float:
+        return float(np.mean([((a[:, None] > b[None, :]) + 0.5 * (a[:, None] == b[None, :])).mean() for a, b in ps]))
+
+    rng = np.random.default_rng(seed)
+    boot = [stat([(a[rng.integers(0, a.size, a.size)], b[rng.integers(0, b.size, b.size)]) for a, b in pairs]) for _ in range(reps)]
+    alpha = (1.0 - level) / 2
+    lo, hi = np.quantile(boot, [alpha, 1 - alpha])
+    return stat(pairs), float(lo), float(hi)

@@ -121,3 +121,36 @@ def pretraining(run) -> pd.DataFrame:
             row[f"{col}_text"] = _mean_sd({"n": len(g), "mean": row[f"{col}_mean"], "sd": row[f"{col}_sd"]})
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def scores_by_label(cells: pd.DataFrame, column: str = "final_success") -> dict[str, dict[str, np.ndarray]]:
+    """label -> dataset -> the cells' scores (NaN where a cell has none)."""
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for (label, ds), g in cells.groupby(["label", "dataset"], sort=False):
+        out.setdefault(label, {})[ds] = g[column].to_numpy(dtype=np.float64)
+    return out
+
+
+def across_datasets(cells: pd.DataFrame, seed: int = 0) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per variant over every dataset it ran on: IQM of final test success with a CI stratified
+    by dataset (Agarwal et al. 2021); and P(X > Y) for every pair of variants (once each)."""
+    from reports.stats import iqm, probability_of_improvement, stratified_bootstrap_ci
+
+    scores = scores_by_label(cells)
+    rows = []
+    for label, by_ds in scores.items():
+        allv = np.concatenate(list(by_ds.values()))
+        scored = int((~np.isnan(allv)).sum())
+        lo, hi = stratified_bootstrap_ci(by_ds, seed=seed) if scored > 1 else (np.nan, np.nan)
+        point = iqm(allv)
+        text = "–" if scored == 0 else f"{point:.3g}, CI n/a (1 run)" if scored == 1 else f"{point:.3g} [{lo:.3g}, {hi:.3g}]"
+        rows.append({"label": label, "datasets": len(by_ds), "scored": f"{scored}/{allv.size}", "final_success_iqm": point,
+                     "iqm_ci_low": lo, "iqm_ci_high": hi, "final_success_iqm_ci": text})
+    pairs = []
+    labels = list(scores)
+    for i, x in enumerate(labels):
+        for y in labels[i + 1 :]:  # P(Y > X) = 1 - P(X > Y)
+            p, lo, hi = probability_of_improvement(scores[x], scores[y], seed=seed)
+            if not np.isnan(p):
+                pairs.append({"X": x, "Y": y, "p_improvement": p, "ci_low": lo, "ci_high": hi, "P(X > Y) [95% CI]": f"{p:.2f} [{lo:.2f}, {hi:.2f}]"})
+    return pd.DataFrame(rows), pd.DataFrame(pairs)

@@ -9,9 +9,11 @@ import contextlib
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
+import urllib.parse
 from pathlib import Path
 
 from harness import store
@@ -44,6 +46,18 @@ def merge(files: list[Path], out: Path) -> Path:
     return out
 
 
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def web_url(web_port: int, grpc_port: int) -> str:
+    """The page that opens the data: Rerun's web viewer alone shows its welcome page, the
+    recording comes from its gRPC proxy named in ?url=."""
+    return f"http://127.0.0.1:{web_port}/?url=" + urllib.parse.quote(f"rerun+http://127.0.0.1:{grpc_port}/proxy", safe="")
+
+
 def view_cli(args) -> int:
     target = Path(args.target)
     files = recordings(target)
@@ -51,12 +65,15 @@ def view_cli(args) -> int:
         out = merge(files, Path(args.save))
         print(f"merged {len(files)} recordings into {out}")
         return 0
+    if not args.web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise HarnessError("no display here for the native viewer; use `harness view --web` (then open the URL it prints) or --save FILE")
     with tempfile.TemporaryDirectory() as tmp:
         merged = merge(files, Path(tmp) / "merged.rrd")
         cmd = [_rerun_cli(), str(merged)]
         if args.web:
-            cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port), "--port", "auto"]
-            print(f"serving the web viewer on http://127.0.0.1:{args.port} (Ctrl-C to stop)", flush=True)
+            grpc = _free_port()
+            cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port), "--port", str(grpc)]
+            print(f"open {web_url(args.port, grpc)} (the web viewer with the recording; Ctrl-C to stop)", flush=True)
         # SIGTERM ends us through `finally`, so the viewer never outlives the command.
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         # Its own process group: the `rerun` wrapper starts the native viewer as a child.

@@ -133,6 +133,7 @@ def test_view_save_merges_every_cell(suite_run, tmp_path):
 
 def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
     import socket
+    import urllib.parse
     import urllib.request
 
     with socket.socket() as sock:
@@ -141,12 +142,18 @@ def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
     proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "view", str(suite_run), "--web", "--port", str(port)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env={**os.environ, "BROWSER": "true"})
     try:
+        line = proc.stdout.readline().decode()
+        assert line.startswith(f"open http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"), line
+        url = line.split()[1]
+        grpc = int(urllib.parse.unquote(url.split("?url=")[1]).rsplit(":", 1)[1].split("/")[0])
         t0, status = time.time(), None
         while status != 200 and time.time() - t0 < 60:
             time.sleep(0.5)
             with contextlib.suppress(OSError):
-                status = urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2).status
+                status = urllib.request.urlopen(url, timeout=2).status
         assert status == 200
+        with socket.create_connection(("127.0.0.1", grpc), timeout=5):  # the proxy the URL points the viewer at
+            pass
     finally:
         proc.terminate()
         proc.wait(timeout=30)

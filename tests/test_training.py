@@ -201,3 +201,21 @@ def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_p
     cfg = read_run_config(None, run)
     assert (cfg.start_steps, cfg.update_after, cfg.task.engine) == (0, 0, "robosuite")
     assert old.start_steps == 10_000  # what a new run of the same config gets
+
+
+def test_train_prints_progress_lines_into_its_log(tmp_path, tiny_config):
+    env = {**os.environ, "HARNESS_PROGRESS_SECONDS": "0"}
+    res = subprocess.run([sys.executable, "-m", "harness.cli", "train", str(tiny_config()), "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, env=env, timeout=600)
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith("[")]
+    assert res.returncode == 0 and any(ln.startswith("[pretrain] grad ") for ln in lines), res.stdout
+    assert any(ln.startswith("[online]") and "env steps/s" in ln for ln in lines), res.stdout
+    assert any("last eval: return " in ln for ln in lines), res.stdout
+
+
+def test_evaluations_by_env_steps_fall_on_multiples_mid_episode(tmp_path, tiny_config):
+    cfg = tiny_config(extra="eval_every: null\neval_every_steps: 50\n")  # horizon 40: some land mid-episode
+    assert train(tmp_path / "run", str(cfg)) == "done"
+    with open(tmp_path / "run" / store.METRICS) as fh:
+        steps = sorted({int(r["env_step"]) for r in csv.DictReader(fh) if r["metric"] == "eval_success"})
+    assert steps == [0, 50, 100, 150, 200], steps  # 0: after pretraining

@@ -1,0 +1,56 @@
+"""`harness status RUNS/SUITE`: every cell's status, progress and last evaluation, read from the
+run store alone (no torch, robosuite or suite loading: it answers in well under a second)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from harness import store
+from harness.config import read_yaml
+from harness.errors import HarnessError
+
+
+def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
+    """'env 1200/5000' style progress of a cell and its fraction done."""
+    st = store.read_status(cell_dir)
+    try:
+        b = read_yaml(cell_dir / store.CONFIG)["budget"]
+    except (HarnessError, KeyError, TypeError):
+        return st.get("status", "pending"), None
+    g, e = st.get("grad_step", 0), st.get("env_step", 0)
+    pre = b.get("pretrain_steps") or 0
+    if g < pre and not e:
+        return f"pretrain {g}/{pre}", 0.5 * g / pre if b.get("env_steps") else g / pre
+    if b.get("env_steps"):
+        return f"env {e}/{b['env_steps']}", (0.5 if pre else 0.0) + (0.5 if pre else 1.0) * e / b["env_steps"]
+    if b.get("grad_steps"):
+        return f"grad {g}/{b['grad_steps']}", g / b["grad_steps"]
+    return f"env {e}", None
+
+
+def status_cli(args) -> int:
+    suite_dir = Path(args.suite_dir)
+    if not (suite_dir / store.MANIFEST).exists():
+        if (suite_dir / store.CONFIG).exists():  # one cell
+            cells = [suite_dir.name]
+            suite_dir = suite_dir.parent
+        else:
+            raise HarnessError(f"{suite_dir}: not a suite run folder (no {store.MANIFEST}); give RUNS/<suite>")
+    else:
+        manifest = json.loads((suite_dir / store.MANIFEST).read_text())
+        cells = manifest.get("cell_order") or list(manifest["cells"])
+    width = max(len(c) for c in cells)
+    print(f"{'cell':<{width}}  {'status':<15} {'progress':<20} {'wall':>8}  last evaluation")
+    for c in cells:
+        d = suite_dir / c
+        st = store.read_status(d)
+        prog = cell_progress(d)[0] if d.exists() else "-"
+        ev = st.get("last_eval") or {}
+        last = f"return {ev['eval_return']:.2f}, success {ev['eval_success']:.0%}" if ev else "-"
+        reason = f" ({st['stop_reason']})" if st.get("stop_reason") and st.get("status") != "done" else ""
+        wall = f"{st['wall_seconds']:.0f}s" if "wall_seconds" in st else "-"
+        print(f"{c:<{width}}  {st.get('status', 'pending') + reason:<15} {prog:<20} {wall:>8}  {last}")
+        if st.get("status") == "failed" and st.get("error"):
+            print(f"{'':<{width}}  error: {str(st['error']).splitlines()[-1][:300]}")
+    return 0
