@@ -22,7 +22,27 @@ class Batch(NamedTuple):
     done: torch.Tensor
 
 
+Box = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # obs_min, obs_max, act_min, act_max (raw)
+
+
 class Agent(Protocol):
+    """What the training loop relies on, and all it relies on (harness/training.py types
+    against this; algorithms/registry.py builds learners by name)."""
+
+    batch_size: int
+    """Transitions per update: the harness samples batches of this size."""
+    gamma: float
+    """Discount: the harness' estimation bias compares Q with returns discounted by it."""
+    has_critic: bool
+    """False for a learner with no Q (behaviour cloning): no bias or Q metrics are measured."""
+    learns_online: bool
+    """False: the learner only trains on the demonstrations; online it only collects."""
+    box_from_replay: bool
+    """True: the harness hands it the replay buffer's box (set_box) after every episode."""
+
+    def set_box(self, obs_min: np.ndarray, obs_max: np.ndarray, act_min: np.ndarray, act_max: np.ndarray) -> None:
+        """The data's bounding box in raw observation and action space."""
+
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         """Action in [-1, 1] for one raw observation; `explore` adds exploration noise."""
 
@@ -35,6 +55,8 @@ class Agent(Protocol):
     def diagnostics(self) -> dict[str, torch.Tensor]:
         """Metrics that need no batch (e.g. Q on random pairs from the demonstration box)."""
 
-    def state_dict(self) -> dict: ...
+    def state_dict(self) -> dict:
+        """Everything needed to continue exactly: networks, optimisers, RNG states."""
 
-    def load_state_dict(self, state: dict) -> None: ...
+    def load_state_dict(self, state: dict) -> None:
+        """Restore what state_dict returned."""

@@ -3,12 +3,15 @@
 TD3 (Fujimoto et al. 2018, Spinning Up's version): clipped double Q, target policy smoothing,
 delayed policy updates, Polyak-averaged targets. The thesis' contribution is a few tagged lines:
 
-- `# BTD3:`  clip the TD target to [0, 1], the range true Q-values have under a sparse
-             0/1 reward that is terminal on success (thesis, Theorem 5-1.3).
-- `# UBTD3:` add a loss on random (s^, a^) drawn uniformly from the demonstrations' bounding
-             box (scaled by k_state, k_action about its centre), target clip(min_i Q'_i(s^, a^), 0, 1):
-             a deliberate underestimation outside the data (thesis, section 5-2).
-- `# TD3+BC:` the behaviour-cloning baseline (Fujimoto & Gu 2021) the thesis contrasts with.
+- BTD3 clips the TD target to [0, 1], the range true Q-values have under a sparse 0/1 reward
+  that is terminal on success (thesis, Theorem 5-1.3).
+- UBTD3 adds a loss on random (s^, a^) drawn uniformly from the demonstrations' bounding box
+  (scaled by k_state, k_action about its centre), target clip(min_i Q'_i(s^, a^), 0, 1): a
+  deliberate underestimation outside the data (thesis, section 5-2).
+- TD3+BC is the behaviour-cloning baseline (Fujimoto & Gu 2021) the thesis contrasts with.
+
+`grep -n "BTD3[:]" algorithms/td3.py` prints the whole contribution, line by line, and nothing
+else (tests/test_td3_math.py pins it).
 
 The maths live in pure functions (`td_target`, `random_pair_target`, `critic_loss`,
 `actor_loss`, `sample_box`) tested on hand-computed numbers; `TD3` wires them together.
@@ -17,7 +20,7 @@ The maths live in pure functions (`td_target`, `random_pair_target`, `critic_los
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -51,18 +54,18 @@ class TD3Config:
     """Target policy smoothing noise is clipped to [-noise_clip, noise_clip]."""
     policy_delay: int = 2
     """Actor and target updates happen every `policy_delay` critic updates."""
-    target_bounds: tuple[float, float] | None = None
-    """BTD3: clip TD targets to [low, high]; the thesis uses (0, 1). None = no clipping."""
-    random_pairs: bool = False
-    """UBTD3: add the random-pair underestimation loss on every critic update."""
+    target_bounds: tuple[float, float] | None = None  # BTD3: the bounds of the TD target
+    """Clip TD targets to [low, high] (BTD3; the thesis uses (0, 1)). None = no clipping."""
+    random_pairs: bool = False  # UBTD3: the random-pair loss switch
+    """Add the random-pair underestimation loss on every critic update (UBTD3)."""
     n_random: int = 0
-    """UBTD3: random pairs per update; 0 means batch_size (the thesis' N)."""
+    """Random pairs per update (UBTD3); 0 means batch_size (the thesis' N)."""
     random_weight: float = 1.0
-    """UBTD3: weight of the random-pair loss term."""
+    """Weight of the random-pair loss term (UBTD3)."""
     k_state: float = 1.0
-    """UBTD3: bounding-box scale for states about the box centre (K_bbm,s)."""
+    """Bounding-box scale for states about the box centre (UBTD3's K_bbm,s)."""
     k_action: float = 1.0
-    """UBTD3: bounding-box scale for actions about the box centre (K_bbm,a)."""
+    """Bounding-box scale for actions about the box centre (UBTD3's K_bbm,a)."""
     box_from: Literal["demos", "replay"] = "demos"
     """Where the box comes from: the demonstrations (thesis) or the whole replay buffer."""
     bc_alpha: float | None = None
@@ -92,8 +95,8 @@ class TD3Config:
 # A paper's change is a small config delta.
 PRESETS: dict[str, dict] = {
     "td3": {},
-    "btd3": {"target_bounds": (0.0, 1.0)},
-    "ubtd3": {"target_bounds": (0.0, 1.0), "random_pairs": True},
+    "btd3": {"target_bounds": (0.0, 1.0)},  # BTD3: TD3 with its targets clipped to [0, 1]
+    "ubtd3": {"target_bounds": (0.0, 1.0), "random_pairs": True},  # UBTD3: BTD3 plus the random pairs
     "td3bc": {"bc_alpha": 2.5},
 }
 
@@ -114,16 +117,16 @@ def td_target(rew, done, q1_targ, q2_targ, gamma: float, bounds=None):
 
 
 def random_pair_target(q1_targ, q2_targ, bounds=None):
-    """UBTD3: y^ = clip(min_i Q'_i(s^, a^), 0, 1); no reward, no bootstrap: pulls values down."""
-    y_hat = torch.min(q1_targ, q2_targ)
-    return y_hat if bounds is None else y_hat.clamp(bounds[0], bounds[1])
+    """UBTD3's target on random pairs: no reward, no bootstrap, so it pulls values down."""
+    y_hat = torch.min(q1_targ, q2_targ)  # UBTD3: y^ = min_i Q'_i(s^, a^) ...
+    return y_hat if bounds is None else y_hat.clamp(bounds[0], bounds[1])  # UBTD3: ... clipped to [0, 1]
 
 
 def critic_loss(q, y, q_hat=None, y_hat=None, weight: float = 1.0):
     """Sum over critics i of MSE(y, Q_i(s, a)) [+ weight * MSE(y^, Q_i(s^, a^))]; q is (2, N)."""
     loss = ((q - y) ** 2).mean(dim=-1).sum()
     if q_hat is not None:
-        loss = loss + weight * ((q_hat - y_hat) ** 2).mean(dim=-1).sum()  # UBTD3
+        loss = loss + weight * ((q_hat - y_hat) ** 2).mean(dim=-1).sum()  # UBTD3: + weight * MSE(y^, Q_i(s^, a^))
     return loss
 
 
@@ -138,7 +141,7 @@ def actor_loss(q_pi, pi=None, act=None, bc_alpha: float | None = None):
 def sample_box(low, high, k: float, n: int, generator=None):
     """x^ ~ U([-0.5, 0.5]) * k * (high - low) + (high + low) / 2, independently per dimension."""
     u = torch.rand(n, low.shape[-1], generator=generator, device=low.device, dtype=low.dtype) - 0.5
-    return u * (k * (high - low)) + (high + low) / 2
+    return u * (k * (high - low)) + (high + low) / 2  # UBTD3: uniform in the K-scaled box
 
 
 def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], polyak: float) -> None:
@@ -201,6 +204,9 @@ class TwinCritic(nn.Module):
 class TD3:
     """TD3 and its presets behind the harness' Agent interface (act, update, state_dict)."""
 
+    has_critic = True
+    learns_online = True
+
     def __init__(
         self,
         config: TD3Config,
@@ -212,7 +218,11 @@ class TD3:
         seed: int = 0,
         device: str = "cpu",
     ):
+        if box is None and config.random_pairs and config.box_from == "demos":
+            raise ValueError("ubtd3 without a dataset needs learner.box_from: replay (there is no demonstration box)")
         self.cfg = config
+        self.batch_size, self.gamma = config.batch_size, config.gamma
+        self.box_from_replay = config.box_from == "replay"
         self.device = torch.device(device)
         self.obs_dim, self.act_dim = obs_dim, act_dim
         torch.manual_seed(seed)
@@ -231,7 +241,7 @@ class TD3:
         self.set_box(*(box if box is not None else (-np.ones(obs_dim), np.ones(obs_dim), -np.ones(act_dim), np.ones(act_dim))))
         self.updates = 0
         self.np_rng = np.random.default_rng([seed, 1])  # exploration noise
-        self.gen = torch.Generator(device=self.device).manual_seed(seed + 2)  # target noise, UBTD3 pairs
+        self.gen = torch.Generator(device=self.device).manual_seed(seed + 2)  # target noise and random pairs
         self.diag_gen = torch.Generator(device=self.device).manual_seed(seed + 3)  # diagnostics only
         self._last_pi_loss = torch.zeros((), device=self.device)
         self._n_random = config.n_random or config.batch_size
@@ -276,19 +286,19 @@ class TD3:
                 -cfg.noise_clip, cfg.noise_clip
             )
             a_tilde = (self.actor_targ(next_obs) + eps).clamp(-1.0, 1.0)
-            if cfg.random_pairs:  # UBTD3: random pairs share the target critics' forward pass
-                s_hat, a_hat = self._random_pairs(self._n_random, self.gen, cfg.k_state, cfg.k_action)
+            if cfg.random_pairs:  # random pairs share the target critics' forward pass
+                s_hat, a_hat = self._random_pairs(self._n_random, self.gen, cfg.k_state, cfg.k_action)  # UBTD3: (s^, a^) from the box
                 q_targ = self.critic_targ(torch.cat([next_obs, s_hat]), torch.cat([a_tilde, a_hat]))
                 q_targ, q_hat_targ = q_targ[:, :n], q_targ[:, n:]
-                y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)  # UBTD3
+                y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)  # UBTD3: their target
             else:
                 q_targ = self.critic_targ(next_obs, a_tilde)
-            y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, cfg.target_bounds)
+            y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, cfg.target_bounds)  # BTD3: bounds
 
         if cfg.random_pairs:
             q_all = self.critic(torch.cat([obs, s_hat]), torch.cat([batch.act, a_hat]))
             q, q_hat = q_all[:, :n], q_all[:, n:]
-            loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)  # UBTD3
+            loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)  # UBTD3: the second loss term
         else:
             q = self.critic(obs, batch.act)
             loss_q = critic_loss(q, y)
@@ -366,7 +376,3 @@ class TD3:
         self.np_rng.bit_generator.state = state["np_rng"]
         self.gen.set_state(state["gen"])
         self.diag_gen.set_state(state["diag_gen"])
-
-
-def config_fields() -> list[str]:
-    return [f.name for f in fields(TD3Config)]

@@ -47,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     info = demos_sub.add_parser("info", help="summarise a robomimic HDF5 file")
     info.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
     info.add_argument("--filter-key", default=None, help="only the demos in mask/<filter-key>")
-    info.set_defaults(handler=_lazy("harness.datasets", "dataset_info_cli"))
+    info.set_defaults(handler=_lazy("harness.demos", "dataset_info_cli"))
     check = demos_sub.add_parser("check", help="recompute a file's observations from its states and compare, key by key")
     check.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
     check.add_argument("--demos", type=_positive_int, default=None, help="only the first N demos (default: all)")

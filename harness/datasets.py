@@ -366,23 +366,3 @@ def summarize(demos: Demonstrations) -> dict:
         ops, counts = np.unique(np.asarray(demos.operators), return_counts=True)
         summary["operators"] = {str(o): int(c) for o, c in zip(ops, counts)}
     return summary
-
-
-def dataset_info_cli(args) -> int:
-    from harness.demos import resolve_dataset
-    from harness.tasks import DEFAULT_OBS_KEYS
-
-    path = resolve_dataset(args.file, generate=False)
-    keys = [k for k in DEFAULT_OBS_KEYS if k in read_obs_keys(path)] or read_obs_keys(path)
-    s = summarize(load_demonstrations(path, tuple(keys), args.filter_key))
-    print(f"file          {s['file']}")
-    print(f"env           {s['env']} (robosuite {s['env_version']})")
-    print(f"demos         {s['demos']}   samples {s['samples']}   mean length {s['mean_length']:.1f}")
-    print(f"success rate  {s['success_rate']:.1%}")
-    print(f"obs keys      {', '.join(s['obs_keys'])} ({s['obs_dim']} dims; file has: {', '.join(read_obs_keys(path))})")
-    if "operators" in s:
-        print("operators     " + ", ".join(f"{k}: {v}" for k, v in s["operators"].items()))
-    w = np.asarray(s["obs_box_width"])
-    print(f"obs box       width per dim: min {w.min():.3g}, median {np.median(w):.3g}, max {w.max():.3g}")
-    print("action box    " + "  ".join(f"[{lo:+.2f},{hi:+.2f}]" for lo, hi in zip(s["act_min"], s["act_max"])))
-    return 0

@@ -33,7 +33,7 @@ import mujoco
 import numba
 import numpy as np
 
-from harness.tasks import import_robosuite
+from harness.robosuite_import import import_robosuite
 
 import_robosuite()  # before robosuite's own modules, so its start-up warnings stay quiet
 # robosuite's own compiled OSC helpers: called from our kernel, they run the same code.

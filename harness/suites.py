@@ -27,7 +27,7 @@ from typing import Any, Literal, get_type_hints
 
 import yaml
 
-from algorithms.td3 import PRESETS, TD3Config
+from algorithms.registry import LEARNERS, learner_keys
 from harness.budgets import Budget
 from harness.config import from_mapping, nearest, parse_yaml, read_text, to_mapping
 from harness.errors import HarnessError
@@ -141,21 +141,23 @@ class _Located:
 def _valid_key(key: str) -> str | None:
     """None if `key` is a settable dotted config key, else the reason."""
     parts = key.split(".")
-    if parts[0] in PRESETS:  # <preset>.<learner key>
-        if len(parts) != 2 or parts[1] not in {f.name for f in fields(TD3Config)}:
-            return f"'{key}': {parts[0]}.<key> takes a learner key{nearest(parts[-1], [f.name for f in fields(TD3Config)])}"
+    keys = learner_keys()
+    if parts[0] in LEARNERS:  # <algorithm>.<learner key>
+        if len(parts) != 2 or parts[1] not in keys[parts[0]]:
+            return f"'{key}': {parts[0]}.<key> takes a key of its learner{nearest(parts[-1], sorted(keys[parts[0]]))}"
         return None
     cls: Any = TrainConfig
     for i, part in enumerate(parts):
         names = [f.name for f in fields(cls)]
         if part not in names:
-            options = names + [f"{p}.<learner key>" for p in PRESETS] if i == 0 else names
+            options = names + [f"{p}.<learner key>" for p in LEARNERS] if i == 0 else names
             return f"unknown key '{key}'{nearest(part, names)}; valid: {', '.join(options)}"
         hint = get_type_hints(cls)[part]
-        if part == "learner":
+        if part == "learner":  # learner.<key>: a key of some learner; each cell checks its own strictly
             if i + 1 < len(parts):
-                cls = TD3Config
-                continue
+                every = sorted(set().union(*keys.values()))
+                if len(parts) != i + 2 or parts[i + 1] not in every:
+                    return f"unknown key '{key}'{nearest(parts[-1], every)}; learner keys: {', '.join(every)}"
             return None
         if is_dataclass(hint):
             cls = hint
@@ -166,7 +168,7 @@ def _valid_key(key: str) -> str | None:
 
 def _set(mapping: dict, key: str, value: Any, algorithm: str | None) -> None:
     parts = key.split(".")
-    if parts[0] in PRESETS:
+    if parts[0] in LEARNERS:
         if algorithm != parts[0]:
             return  # a preset-scoped key leaves other algorithms' cells alone
         parts = ["learner", parts[1]]

@@ -16,13 +16,13 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import logging
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 
 from harness.errors import HarnessError
+from harness.robosuite_import import import_robosuite
 
 # Robomimic's low-dim observation set, used by most papers on these tasks. Not the thesis' set:
 # its section 6-2 lists end-effector orientation (and linear velocity on Can), object position and
@@ -204,14 +204,6 @@ def resolve_engine(config: TaskConfig, env_args: dict | None = None) -> TaskConf
 def env_name_for(task_name: str) -> str:
     """robosuite env name for a task name (`lift` -> `Lift`)."""
     return ROBOSUITE_TASKS[task_name]
-
-
-def import_robosuite():
-    """Import robosuite without its start-up warnings about optional extras we do not use."""
-    logging.getLogger("robosuite_logs").addFilter(lambda record: record.levelno >= logging.ERROR)
-    import robosuite
-
-    return robosuite
 
 
 class RobosuiteTask:

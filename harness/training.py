@@ -27,13 +27,15 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.td3 import PRESETS, TD3, TD3Config
+from algorithms.agent import Agent
+from algorithms.registry import LEARNERS
 from harness import store
 from harness.budgets import Budget
 from harness.checkpoint import load_checkpoint, save_checkpoint
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
 from harness.datasets import Demonstrations, load_demonstrations
 from harness.errors import HarnessError
+from harness.evaluation import estimation_bias
 from harness.metrics import MetricsWriter
 from harness.replay import ReplayBuffer
 from harness.tasks import TaskConfig, make_task, resolve_engine, task_name_for_env
@@ -48,7 +50,8 @@ class TrainConfig:
     """Everything one cell needs; the resolved copy in the run folder is its only input."""
 
     algorithm: str = "ubtd3"
-    """Learner preset: td3, btd3, ubtd3 or td3bc (algorithms/td3.py)."""
+    """Learner: td3, btd3, ubtd3, td3bc (presets of algorithms/td3.py) or bc (algorithms/bc.py);
+    algorithms/registry.py lists them."""
     dataset: str | None = "lift-mh"
     """Generated dataset name (lift-ph, lift-mh, lift-mg, can-ph, can-mh, can-mg) or a path to a
     robomimic HDF5 file; the task's robosuite env comes from it. None = online only."""
@@ -63,7 +66,7 @@ class TrainConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     """The online task (name, obs keys, horizon, hold_steps)."""
     learner: dict[str, Any] = field(default_factory=dict)
-    """Overrides on the preset's TD3Config (e.g. {k_state: 2.0}); resolved in full in the run folder."""
+    """Overrides on the learner's config (e.g. {k_state: 2.0} on TD3Config); resolved in full in the run folder."""
     budget: Budget = field(default_factory=Budget)
     """Pretraining length and the bounds that stop the cell."""
     eval_every: int | None = 5
@@ -106,8 +109,8 @@ class TrainConfig:
     """Write a Rerun recording (recording.rrd) beside the metrics."""
 
     def __post_init__(self) -> None:
-        if self.algorithm not in PRESETS:
-            raise ValueError(f"algorithm '{self.algorithm}' is not one of {', '.join(PRESETS)}{nearest(self.algorithm, PRESETS)}")
+        if self.algorithm not in LEARNERS:
+            raise ValueError(f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}{nearest(self.algorithm, LEARNERS)}")
         for name in ("eval_episodes", "log_every", "checkpoint_every", "pretrain_checkpoint_every", "replay_capacity", "threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -128,9 +131,10 @@ class TrainConfig:
             raise ValueError(f"q_bound must be > 0, got {self.q_bound}")
         check_device(self.device)
 
-    def learner_config(self, where: str = "config") -> TD3Config:
-        base = to_mapping(TD3Config(**PRESETS[self.algorithm]))
-        return from_mapping(TD3Config, {**base, **self.learner}, where=f"{where}.learner")
+    def learner_config(self, where: str = "config") -> Any:
+        spec = LEARNERS[self.algorithm]
+        base = to_mapping(spec.config(**spec.preset))
+        return from_mapping(spec.config, {**base, **self.learner}, where=f"{where}.learner")
 
 
 PROGRESS_SECONDS = float(os.environ.get("HARNESS_PROGRESS_SECONDS", "30"))  # a progress line at most this often
@@ -207,16 +211,17 @@ class Trainer:
             b = demos.box
             mean, std, box = demos.obs_mean, demos.obs_std, (b.obs_min, b.obs_max, b.act_min, b.act_max)
         else:
-            if lc.random_pairs and lc.box_from == "demos":
-                raise HarnessError("ubtd3 without a dataset needs learner.box_from: replay (there is no demonstration box)")
             mean = std = box = None
-        self.agent = TD3(lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device)
+        try:
+            self.agent: Agent = LEARNERS[cfg.algorithm].make(lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device)
+        except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
+            raise HarnessError(str(err)) from None
         n_demo = len(demos.transitions) if demos is not None else 0
         self.buffer = ReplayBuffer(obs_dim, act_dim, n_demo + cfg.replay_capacity, seed=cfg.seed, device=cfg.device)
         if demos is not None:
             t = demos.transitions
             self.buffer.load_demonstrations(t.obs, t.actions, t.rewards, t.next_obs, t.dones)
-        self.box_from_replay = lc.box_from == "replay" or demos is None
+        self.box_from_replay = self.agent.box_from_replay or demos is None
         self.metrics = MetricsWriter(run_dir / store.METRICS)
         self.recorder = None
         if cfg.record:
@@ -336,7 +341,7 @@ class Trainer:
 
     # -- evaluation -----------------------------------------------------------------------------
     def evaluate(self) -> dict[str, float] | None:
-        cfg, gamma = self.cfg, self.agent.cfg.gamma
+        cfg, gamma = self.cfg, self.agent.gamma
         returns, held, lengths, biases, paths = [], [], [], [], []
         for i in range(cfg.eval_episodes):
             if self._wall_exceeded():
@@ -358,23 +363,20 @@ class Trainer:
                 obs = nobs
                 if info["episode_over"]:
                     break
-            g, ret = np.zeros(len(rews)), 0.0
-            for t in range(len(rews) - 1, -1, -1):  # G_t = r_t + gamma (1 - d_t) G_{t+1}, 0 past the end
-                ret = rews[t] + gamma * (1.0 - terms[t]) * ret
-                g[t] = ret
-            biases.append(self.agent.q_value(np.stack(rows_o), np.stack(rows_a)) - g)
+            if self.agent.has_critic:
+                biases.append(estimation_bias(self.agent.q_value(np.stack(rows_o), np.stack(rows_a)), rews, terms, gamma))
             returns.append(float(np.sum(rews)))
             held.append(float(info["success_steps"] >= cfg.task.hold_steps))
             lengths.append(len(rews))
             paths.append(path)
-        bias = np.concatenate(biases)
         row = {
             "eval_return": float(np.mean(returns)),
             "eval_success": float(np.mean(held)),
             "eval_length": float(np.mean(lengths)),
-            "bias_mean": float(bias.mean()),
-            "bias_std": float(bias.std()),
         }
+        if biases:
+            bias = np.concatenate(biases)
+            row.update(bias_mean=float(bias.mean()), bias_std=float(bias.std()))
         self.c["evaluations"] = self.c.get("evaluations", 0) + 1
         self._write("eval", row)
         if self.recorder:
@@ -386,7 +388,7 @@ class Trainer:
     def _update(self, phase: str) -> str | None:
         cfg = self.cfg
         log = (self.c["grad_step"] + 1) % cfg.log_every == 0
-        m = self.agent.update(self.buffer.sample(self.agent.cfg.batch_size), want_metrics=log)
+        m = self.agent.update(self.buffer.sample(self.agent.batch_size), want_metrics=log)
         self.c["grad_step"] += 1
         return self._log(phase, m) if log else None
 
@@ -440,7 +442,7 @@ class Trainer:
             self.c["env_step"] += 1
             ep_return += r
             ep_len += 1
-            for _ in range(cfg.updates_per_step if self.c["env_step"] > cfg.update_after else 0):
+            for _ in range(cfg.updates_per_step if self.agent.learns_online and self.c["env_step"] > cfg.update_after else 0):
                 reason = self._update("online")
                 if reason:
                     return "diverged", reason

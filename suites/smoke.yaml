@@ -1,4 +1,4 @@
-# Every algorithm x three small generated datasets x 1 seed, tiny budgets: the whole suite,
+# Every algorithm (bc included: a learner that is not a TD3 preset) x three small generated datasets x 1 seed, tiny budgets: the whole suite,
 # report included, in a few minutes on 2 cores. `make demo` and CI use it.
 name: smoke
 description: Smoke test of every algorithm on small lift-ph, lift-mh and can-mg datasets.
@@ -12,7 +12,7 @@ base:
   log_every: 50
   checkpoint_every: 2
 matrix:
-  algorithm: [td3, btd3, ubtd3, td3bc]
+  algorithm: [td3, btd3, ubtd3, td3bc, bc]
   dataset: [lift-ph, lift-mh, can-mg]
   seed: [0]
 budget: {wall_seconds: 240, memory_mb: 3000}

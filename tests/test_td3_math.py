@@ -134,10 +134,10 @@ def test_same_seed_same_updates_and_state_dict_round_trip(name):
 def test_state_dict_loads_with_weights_only(tmp_path):
     from harness.checkpoint import load_checkpoint, save_checkpoint
 
-    agent = TD3(preset("ubtd3", hidden=(8,)), 3, 2, seed=0)
+    agent = TD3(preset("ubtd3", hidden=(8,), box_from="replay"), 3, 2, seed=0)
     agent.update(_batch(n=100))
     save_checkpoint(tmp_path / "c.pt", {"agent": agent.state_dict()})
-    other = TD3(preset("ubtd3", hidden=(8,)), 3, 2, seed=1)
+    other = TD3(preset("ubtd3", hidden=(8,), box_from="replay"), 3, 2, seed=1)
     other.load_state_dict(load_checkpoint(tmp_path / "c.pt")["agent"])
     assert torch.equal(other.actor[0].weight, agent.actor[0].weight)
 
@@ -167,3 +167,29 @@ def test_random_pair_diagnostics_use_the_k1_box_whatever_the_cells_k():
     unit = TD3(TD3Config(**PRESETS["ubtd3"]), 3, 2, box=box, seed=5)
     unit.load_state_dict(wide.state_dict())
     assert {k: v.item() for k, v in wide.diagnostics().items()} == {k: v.item() for k, v in unit.diagnostics().items()}
+
+
+def test_the_thesis_contribution_is_exactly_the_tagged_lines():
+    """`grep "BTD3:" algorithms/td3.py` prints the whole contribution and nothing else: every
+    tag ends a code line (none in docstrings), and the code so tagged is pinned here."""
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[1] / "algorithms" / "td3.py"
+    tagged = [ln for ln in src.read_text().splitlines() if "BTD3:" in ln]
+    code = [ln.split("#")[0].strip() for ln in tagged]
+    assert all("# BTD3:" in ln or "# UBTD3:" in ln for ln in tagged), tagged
+    assert code == [
+        "target_bounds: tuple[float, float] | None = None",
+        "random_pairs: bool = False",
+        '"btd3": {"target_bounds": (0.0, 1.0)},',
+        '"ubtd3": {"target_bounds": (0.0, 1.0), "random_pairs": True},',
+        "return backup.clamp(bounds[0], bounds[1]), backup",
+        "y_hat = torch.min(q1_targ, q2_targ)",
+        "return y_hat if bounds is None else y_hat.clamp(bounds[0], bounds[1])",
+        "loss = loss + weight * ((q_hat - y_hat) ** 2).mean(dim=-1).sum()",
+        "return u * (k * (high - low)) + (high + low) / 2",
+        "s_hat, a_hat = self._random_pairs(self._n_random, self.gen, cfg.k_state, cfg.k_action)",
+        "y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)",
+        "y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, cfg.target_bounds)",
+        "loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)",
+    ]

@@ -219,3 +219,17 @@ def test_evaluations_by_env_steps_fall_on_multiples_mid_episode(tmp_path, tiny_c
     with open(tmp_path / "run" / store.METRICS) as fh:
         steps = sorted({int(r["env_step"]) for r in csv.DictReader(fh) if r["metric"] == "eval_success"})
     assert steps == [0, 50, 100, 150, 200], steps  # 0: after pretraining
+
+
+def test_a_learner_that_is_not_a_td3_preset_runs_through_the_same_loop(tmp_path, tiny_config):
+    """Behaviour cloning: pretrains on the demos, then only collects (no online updates), and
+    has no critic, so no Q or bias metrics are logged; resume and budgets work as for TD3."""
+    run = tmp_path / "bc"
+    assert train(run, str(tiny_config(algorithm="bc"))) == "done"
+    with open(run / store.METRICS) as fh:
+        rows = list(csv.DictReader(fh))
+    names = {r["metric"] for r in rows}
+    assert {"actor_loss", "eval_success", "eval_return", "train_return"} <= names
+    assert not any(n.startswith(("q1", "rand_q", "bias")) for n in names), names
+    online = [int(r["grad_step"]) for r in rows if r["phase"] == "online"]
+    assert online and set(online) == {200}  # 200 pretraining steps, not one more online

@@ -1,0 +1,88 @@
+"""Behaviour cloning: a deterministic MLP policy regressed on the demonstrations (MSE). Online
+it only collects (learns_online False): a baseline for what pretraining alone is worth, and
+proof that a learner which is not a TD3 preset runs with no change to the training loop."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from algorithms.agent import Batch, Box
+from algorithms.td3 import mlp
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """Behaviour cloning settings."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden layer widths of the policy (ReLU)."""
+    lr: float = 1e-3
+    """Adam learning rate."""
+    batch_size: int = 100
+    """Transitions per gradient step."""
+    act_noise: float = 0.1
+    """Std of Gaussian noise on actions in online (collecting) episodes."""
+    gamma: float = 0.99
+    """Only so the harness can discount test returns alike for every learner."""
+
+    def __post_init__(self) -> None:
+        if not self.hidden or min(self.hidden) < 1 or self.lr <= 0 or self.batch_size < 1 or self.act_noise < 0:
+            raise ValueError("need hidden widths >= 1, lr > 0, batch_size >= 1 and act_noise >= 0")
+
+
+class BC:
+    """pi(s) -> a by least squares on (s, a) batches; no critic."""
+
+    has_critic = False
+    learns_online = False
+    box_from_replay = False
+
+    def __init__(self, config: BCConfig, obs_dim: int, act_dim: int, obs_mean=None, obs_std=None, box: Box | None = None, seed: int = 0, device: str = "cpu"):
+        self.cfg, self.device, self.act_dim = config, torch.device(device), act_dim
+        self.batch_size, self.gamma = config.batch_size, config.gamma
+        torch.manual_seed(seed)
+        self.actor = mlp([obs_dim, *config.hidden, act_dim], torch.nn.Tanh()).to(self.device)
+        self.opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
+        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
+        self.obs_mean = t(np.zeros(obs_dim) if obs_mean is None else obs_mean)
+        self.obs_std = t(np.ones(obs_dim) if obs_std is None else obs_std)
+        self.np_rng = np.random.default_rng([seed, 1])
+
+    def set_box(self, obs_min, obs_max, act_min, act_max) -> None:
+        """BC draws no random pairs: nothing to keep."""
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        o = (torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0) - self.obs_mean) / self.obs_std
+        a = self.actor(o)[0].cpu().numpy().astype(np.float64)
+        if explore:
+            a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
+        return np.clip(a, -1.0, 1.0)
+
+    def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
+        raise NotImplementedError("behaviour cloning has no critic (has_critic is False)")
+
+    def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
+        pi = self.actor((batch.obs - self.obs_mean) / self.obs_std)
+        loss = ((pi - batch.act) ** 2).mean()
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        return {"actor_loss": loss.detach()} if want_metrics else None
+
+    def diagnostics(self) -> dict[str, torch.Tensor]:
+        return {}
+
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "opt": self.opt.state_dict(), "obs_mean": self.obs_mean.cpu(),
+                "obs_std": self.obs_std.cpu(), "np_rng": self.np_rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.opt.load_state_dict(copy.deepcopy(state["opt"]))
+        self.obs_mean, self.obs_std = state["obs_mean"].to(self.device), state["obs_std"].to(self.device)
+        self.np_rng.bit_generator.state = state["np_rng"]
