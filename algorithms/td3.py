@@ -230,11 +230,10 @@ class TD3:
         self.critic = TwinCritic(obs_dim + act_dim, config.hidden).to(self.device)
         self.actor_targ = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_targ = copy.deepcopy(self.critic).requires_grad_(False)
-        fused = {"fused": True}
-        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, **fused)
-        self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, **fused)
-        self._online = list(self.actor.parameters()) + list(self.critic.parameters())
-        self._targets = list(self.actor_targ.parameters()) + list(self.critic_targ.parameters())
+        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
+        self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, fused=True)
+        self._online: list[torch.Tensor] = [*self.actor.parameters(), *self.critic.parameters()]
+        self._targets: list[torch.Tensor] = [*self.actor_targ.parameters(), *self.critic_targ.parameters()]
         t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
         self.obs_mean = t(np.zeros(obs_dim) if obs_mean is None else obs_mean)
         self.obs_std = t(np.ones(obs_dim) if obs_std is None else obs_std)

@@ -72,7 +72,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         args = get_args(tp)
         vt = args[1] if args else Any
         return {str(k): _coerce(v, vt, f"{where}.{k}") for k, v in value.items()}
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         return from_mapping(tp, value, where=where)
@@ -105,7 +105,7 @@ def from_mapping(cls: type[T], data: Any, *, where: str = "config") -> T:
         data = {}
     if not isinstance(data, Mapping):
         raise HarnessError(f"{where}: expected a mapping of keys to values, got {data!r}")
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    fields = {f.name: f for f in dataclasses.fields(typing.cast(Any, cls)) if f.init}
     hints = get_type_hints(cls)
     unknown = [k for k in data if k not in fields]
     if unknown:

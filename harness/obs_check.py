@@ -18,7 +18,7 @@ import numpy as np
 
 from harness.datasets import _open, demo_sort_key, read_obs_keys
 from harness.errors import HarnessError
-from harness.tasks import TaskConfig, make_task, task_name_for_env
+from harness.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 
 
 def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[dict[str, np.ndarray], list[str], int]:
@@ -31,6 +31,7 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
     stored_keys = read_obs_keys(path)
     # Every observable the env has, switched on or not, and the modality concatenations of them.
     probe = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"])), env_args)
+    assert isinstance(probe, RobosuiteTask)  # env_args name a robosuite env
     observables = probe.env._observables
     produced = set(observables) | {"object" if o.modality == "object" else f"{o.modality}-state" for o in observables.values()}
     probe.close()
@@ -39,6 +40,7 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
     if not keys:
         raise HarnessError(f"{path}: none of the file's obs keys ({', '.join(stored_keys)}) is produced by {env_args['env_name']}")
     task = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=keys), env_args)
+    assert isinstance(task, RobosuiteTask)
     worst: dict[str, np.ndarray] = {}
     samples = 0
     try:

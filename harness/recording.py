@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from harness import store
+from harness.palette import FAILURE_RGB, SUCCESS_RGB, algorithm_color, rgb
 
 APP_ID = "o2o-harness"
 PANELS: dict[str, tuple[str, ...]] = {
@@ -27,23 +28,33 @@ PANELS: dict[str, tuple[str, ...]] = {
     "batch_q_mean": ("q1_mean", "q2_mean"),  # Fig. 7-2
     "random_q": ("rand_q1_min", "rand_q1_max", "rand_q2_min", "rand_q2_max", "rand_q1_mean", "rand_q2_mean"),  # Fig. 7-3
     "test_return": ("eval_return",),  # Fig. 7-4
-    "test_success": ("eval_success", "eval_length"),
+    "test_success": ("eval_success",),
+    "test_length": ("eval_length",),
     "estimation_bias": ("bias_mean", "bias_std"),
     "losses": ("critic_loss", "actor_loss", "random_loss"),
-    "td_target": ("target_min", "target_max", "target_clip_frac"),
-    "training_episodes": ("train_return", "train_success", "train_length", "env_steps_per_s"),
-}
+    "td_target": ("target_min", "target_max"),
+    "td_target_clipped": ("target_clip_frac",),
+    "training_return": ("train_return",),
+    "training_success": ("train_success",),
+    "training_length": ("train_length",),
+    "speed": ("env_steps_per_s",),
+}  # one scale per panel: a 0-1 rate never shares a y axis with an episode length
 PANEL_OF = {m: p for p, ms in PANELS.items() for m in ms}
 TITLES = {
     "batch_q_minmax": "Q min / max on replay batches (Fig. 7-1)",
     "batch_q_mean": "Q mean on replay batches (Fig. 7-2)",
     "random_q": "Q on random box pairs (Fig. 7-3)",
     "test_return": "Average test return (Fig. 7-4)",
-    "test_success": "Test success rate and episode length",
+    "test_success": "Test success rate",
+    "test_length": "Test episode length",
     "estimation_bias": "Estimation bias Q - G on test episodes",
     "losses": "Losses",
     "td_target": "TD target range before clipping",
-    "training_episodes": "Training episodes",
+    "td_target_clipped": "Fraction of TD targets clipped (BTD3, UBTD3)",
+    "training_return": "Training episode return",
+    "training_success": "Training episode success",
+    "training_length": "Training episode length",
+    "speed": "Env steps per second",
 }
 
 
@@ -70,11 +81,13 @@ def recording_id(run_dir: Path) -> str:
 class CellRecorder:
     """Buffers scalar rows and sends them as columns every `flush_every` rows."""
 
-    def __init__(self, run_dir: Path, flush_every: int = 200):
+    def __init__(self, run_dir: Path, algorithm: str = "", flush_every: int = 200):
         import rerun as rr
 
         self._rr = rr
         self.cell = run_dir.name
+        self.color = rgb(algorithm_color(algorithm))  # fixed per algorithm, in every cell's file
+        self._styled: set[str] = set()
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run_dir))
         self.rec.save(run_dir / store.RECORDING, default_blueprint=blueprint())
         self._buf: dict[str, list[tuple[int, int, float]]] = defaultdict(list)
@@ -88,12 +101,15 @@ class CellRecorder:
         if self._rows >= self.flush_every:
             self.flush()
 
-    def trajectories(self, grad_step: int, env_step: int, paths: list[dict]) -> None:
+    def trajectories(self, grad_step: int, env_step: int, paths: list[dict], succeeded: list[bool] | None = None) -> None:
+        """Each test episode's end-effector path, green where it succeeded and orange where not,
+        and the object's path in grey-blue."""
         rr = self._rr
         self.rec.set_time("grad_step", sequence=grad_step)
         self.rec.set_time("env_step", sequence=env_step)
         for k, path in enumerate(paths):
-            for part, color in (("eef_pos", (230, 120, 30)), ("object_pos", (40, 120, 220))):
+            eef = SUCCESS_RGB if succeeded is not None and succeeded[k] else FAILURE_RGB
+            for part, color in (("eef_pos", eef), ("object_pos", (90, 110, 150))):
                 pts = [p for p in path[part] if p is not None]
                 if len(pts) > 1:
                     self.rec.log(
@@ -106,6 +122,9 @@ class CellRecorder:
         for entity, rows in self._buf.items():
             if not rows:
                 continue
+            if entity not in self._styled:  # the series' colour and name, once, static
+                self.rec.log(entity, rr.SeriesLines(colors=[self.color], names=[entity.split("/", 2)[2]]), static=True)
+                self._styled.add(entity)
             arr = np.asarray(rows, dtype=np.float64)
             self.rec.send_columns(
                 entity,

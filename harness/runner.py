@@ -228,6 +228,7 @@ def run_suite(args) -> int:
             )
         return 0
     # Before anything is written: a missing Ray, or no cluster, leaves the store as it was.
+    executor: LocalExecutor | RayExecutor
     if kind == "ray":
         executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds)
     else:

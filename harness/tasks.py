@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -231,6 +232,7 @@ class RobosuiteTask:
         self._robosuite_keys = self._resolve_keys(self.obs_keys)
         self._switch_off_unused_observables()
         self.engine = config.engine
+        self._step_env: Callable[[np.ndarray], dict]
         if self.engine == "fast":
             from harness.fast_step import FastStep
 
@@ -384,7 +386,7 @@ class GymTask:
             raise HarnessError(f"task '{config.name}': only continuous (Box) action spaces are supported")
         self.config = config
         self._low, self._high = space.low.astype(np.float64), space.high.astype(np.float64)
-        self.obs_dim = int(np.prod(self.env.observation_space.shape))
+        self.obs_dim = int(np.prod(self.env.observation_space.shape or ()))
         self.act_dim = int(np.prod(space.shape))
         self._rng = np.random.default_rng(0)
 

@@ -45,6 +45,18 @@ RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of thei
 SPINUP_START_STEPS, SPINUP_UPDATE_AFTER = 10_000, 1_000  # Spinning Up's TD3 defaults
 
 
+@dataclass
+class Counters:
+    """Where a cell stands; checkpointed, so a resume continues from exactly here."""
+
+    grad_step: int = 0
+    env_step: int = 0
+    episode: int = 0
+    evaluations: int = 0
+    pretrain_done: bool = False
+    elapsed: float = 0.0  # wall seconds of all earlier runs of the cell
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Everything one cell needs; the resolved copy in the run folder is its only input."""
@@ -183,11 +195,9 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         env_args = dataset_env_args(cfg.dataset)
         task = replace(task, name=task_name_for_env(env_args["env_name"]))
     online_only = cfg.dataset is None
-    warm_up = {
-        "start_steps": cfg.start_steps if cfg.start_steps is not None else (SPINUP_START_STEPS if online_only else 0),
-        "update_after": cfg.update_after if cfg.update_after is not None else (SPINUP_UPDATE_AFTER if online_only else 0),
-    }
-    return replace(cfg, task=resolve_engine(task, env_args), learner=to_mapping(cfg.learner_config()), **warm_up)
+    start_steps = cfg.start_steps if cfg.start_steps is not None else (SPINUP_START_STEPS if online_only else 0)
+    update_after = cfg.update_after if cfg.update_after is not None else (SPINUP_UPDATE_AFTER if online_only else 0)
+    return replace(cfg, task=resolve_engine(task, env_args), learner=to_mapping(cfg.learner_config()), start_steps=start_steps, update_after=update_after)
 
 
 class Trainer:
@@ -201,6 +211,9 @@ class Trainer:
         self.eval_task = make_task(cfg.task, env_args)
         obs_dim, act_dim = self.task.obs_dim, self.task.act_dim
         lc = cfg.learner_config()
+        mean: np.ndarray | None = None
+        std: np.ndarray | None = None
+        box: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         if demos is not None:
             t = demos.transitions
             if t.obs.shape[1] != obs_dim or t.actions.shape[1] != act_dim:
@@ -210,8 +223,6 @@ class Trainer:
                 )
             b = demos.box
             mean, std, box = demos.obs_mean, demos.obs_std, (b.obs_min, b.obs_max, b.act_min, b.act_max)
-        else:
-            mean = std = box = None
         try:
             self.agent: Agent = LEARNERS[cfg.algorithm].make(lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device)
         except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
@@ -227,8 +238,8 @@ class Trainer:
         if cfg.record:
             from harness.recording import CellRecorder
 
-            self.recorder = CellRecorder(run_dir)
-        self.c = {"grad_step": 0, "env_step": 0, "episode": 0, "evaluations": 0, "pretrain_done": False, "elapsed": 0.0}
+            self.recorder = CellRecorder(run_dir, cfg.algorithm)
+        self.c = Counters()
         self.t_env = self.t_learn = 0.0
         self.stop_signal: str | None = None
         self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
@@ -250,9 +261,9 @@ class Trainer:
         self.stop_signal = signal.Signals(signum).name
 
     def _checkpoint(self) -> None:
-        self.c["elapsed"] = self._elapsed()
+        self.c.elapsed = self._elapsed()
         state = {
-            "counters": dict(self.c),
+            "counters": dataclasses.asdict(self.c),
             "agent": self.agent.state_dict(),
             "buffer": self.buffer.state_dict(),
             "task_rng": self.task.rng_state(),
@@ -269,35 +280,35 @@ class Trainer:
         state = load_checkpoint(self._ckpt_path)
         self.agent.load_state_dict(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
-        self.c = dict(state["counters"])
+        self.c = Counters(**state["counters"])  # a checkpoint from before `evaluations` gets 0
         self._pending_task_rng = state["task_rng"]
-        if self.cfg.eval_fresh_starts and self.c.get("evaluations", 0) > 0:
+        if self.cfg.eval_fresh_starts and self.c.evaluations > 0:
             self.eval_task.reset(seed=self.cfg.seed + EVAL_SEED_OFFSET)  # the model is rebuilt as in the first run
             self.eval_task.set_rng_state(state["eval_task_rng"])
         torch.set_rng_state(state["torch_rng"])
         self.metrics.truncate(int(state["metrics_offset"]))
         if self.recorder:
             self.recorder.rebuild_from(self.metrics.path)
-        self._elapsed0 = float(self.c["elapsed"])
+        self._elapsed0 = float(self.c.elapsed)
         return True
 
     def _progress(self, phase: str | None) -> None:
         """One plain line on stdout (train.log under the runner) every PROGRESS_SECONDS."""
         now, c, b = time.monotonic(), self.c, self.cfg.budget
-        steps = c["env_step"] if c["pretrain_done"] else c["grad_step"]
+        steps = c.env_step if c.pretrain_done else c.grad_step
         last_t, last_steps, last_phase = self._last_progress
-        if last_phase != c["pretrain_done"]:  # a start, a resume or the switch to online: a new baseline
-            self._last_progress = (now, steps, c["pretrain_done"])
+        if last_phase != c.pretrain_done:  # a start, a resume or the switch to online: a new baseline
+            self._last_progress = (now, steps, c.pretrain_done)
             return
         if now - last_t < PROGRESS_SECONDS:
             return
-        unit = "env steps/s" if c["pretrain_done"] else "grad steps/s"
+        unit = "env steps/s" if c.pretrain_done else "grad steps/s"
         ev = self._last_eval
-        line = (f"[{phase or 'start'}] grad {c['grad_step']}/{b.pretrain_steps} pretraining | env {c['env_step']}/{b.env_steps or '-'} | "
-                f"episode {c['episode']} | {(steps - last_steps) / max(now - last_t, 1e-9):.0f} {unit} | "
+        line = (f"[{phase or 'start'}] grad {c.grad_step}/{b.pretrain_steps} pretraining | env {c.env_step}/{b.env_steps or '-'} | "
+                f"episode {c.episode} | {(steps - last_steps) / max(now - last_t, 1e-9):.0f} {unit} | "
                 f"last eval: {'-' if ev is None else f'return {ev[0]:.2f}, success {ev[1]:.0%}'} | {self._elapsed():.0f} s")
         print(line, flush=True)
-        self._last_progress = (now, steps, c["pretrain_done"])
+        self._last_progress = (now, steps, c.pretrain_done)
 
     def _status(self, status: str, **extra) -> None:
         if "last_eval" in extra:
@@ -306,9 +317,9 @@ class Trainer:
         store.write_status(
             self.dir,
             status=status,
-            grad_step=self.c["grad_step"],
-            env_step=self.c["env_step"],
-            episode=self.c["episode"],
+            grad_step=self.c.grad_step,
+            env_step=self.c.env_step,
+            episode=self.c.episode,
             wall_seconds=round(self._elapsed(), 3),
             time_env_s=round(self.t_env, 3),
             time_learner_s=round(self.t_learn, 3),
@@ -333,10 +344,10 @@ class Trainer:
 
     def _write(self, phase: str, row: dict[str, float]) -> None:
         c = self.c
-        self.metrics.log(phase, c["grad_step"], c["env_step"], c["episode"], row)
+        self.metrics.log(phase, c.grad_step, c.env_step, c.episode, row)
         self.metrics.flush()
         if self.recorder:
-            self.recorder.log(phase, c["grad_step"], c["env_step"], row)
+            self.recorder.log(phase, c.grad_step, c.env_step, row)
         self._status("running", phase=phase)
 
     # -- evaluation -----------------------------------------------------------------------------
@@ -347,7 +358,7 @@ class Trainer:
             if self._wall_exceeded():
                 return None  # no partial evaluation is logged; the phase loop stops the cell next
             # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest continue it.
-            seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.get("evaluations", 0) == 0)
+            seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.evaluations == 0)
             obs, info = self.eval_task.reset(seed=cfg.seed + EVAL_SEED_OFFSET if seeded else None)
             rows_o, rows_a, rews, terms = [], [], [], []
             path = {"eef_pos": [info.get("eef_pos")], "object_pos": [info.get("object_pos")]}
@@ -377,20 +388,20 @@ class Trainer:
         if biases:
             bias = np.concatenate(biases)
             row.update(bias_mean=float(bias.mean()), bias_std=float(bias.std()))
-        self.c["evaluations"] = self.c.get("evaluations", 0) + 1
+        self.c.evaluations = self.c.evaluations + 1
         self._write("eval", row)
         if self.recorder:
-            self.recorder.trajectories(self.c["grad_step"], self.c["env_step"], paths)
+            self.recorder.trajectories(self.c.grad_step, self.c.env_step, paths, [h > 0 for h in held])
         self._status("running", phase="eval", last_eval=row)
         return row
 
     # -- phases ---------------------------------------------------------------------------------
     def _update(self, phase: str) -> str | None:
         cfg = self.cfg
-        log = (self.c["grad_step"] + 1) % cfg.log_every == 0
+        log = (self.c.grad_step + 1) % cfg.log_every == 0
         m = self.agent.update(self.buffer.sample(self.agent.batch_size), want_metrics=log)
-        self.c["grad_step"] += 1
-        return self._log(phase, m) if log else None
+        self.c.grad_step += 1
+        return self._log(phase, m) if m is not None else None
 
     def _pretrain(self) -> tuple[str, str] | None:
         cfg = self.cfg
@@ -398,7 +409,7 @@ class Trainer:
         if cfg.budget.grad_steps is not None:
             total = min(total, cfg.budget.grad_steps)
         t0 = time.perf_counter()
-        while self.c["grad_step"] < total:
+        while self.c.grad_step < total:
             if self.stop_signal:
                 self._checkpoint()
                 return "interrupted", self.stop_signal
@@ -407,52 +418,53 @@ class Trainer:
             reason = self._update("pretrain")
             if reason:
                 return "diverged", reason
-            if self.c["grad_step"] % cfg.pretrain_checkpoint_every == 0:
+            if self.c.grad_step % cfg.pretrain_checkpoint_every == 0:
                 self._checkpoint()
         self.t_learn += time.perf_counter() - t0
-        self.c["pretrain_done"] = True
+        self.c.pretrain_done = True
         self.evaluate()
         self._checkpoint()
-        if cfg.budget.grad_steps is not None and self.c["grad_step"] >= cfg.budget.grad_steps:
+        if cfg.budget.grad_steps is not None and self.c.grad_step >= cfg.budget.grad_steps:
             return "done", "grad_steps"
         return None
 
     def _online(self) -> tuple[str, str]:
         cfg, budget = self.cfg, self.cfg.budget
+        start_steps, update_after = cfg.start_steps or 0, cfg.update_after or 0  # resolved: ints
         obs, _ = self.task.reset(seed=cfg.seed)
-        if self._pending_task_rng is not None and self.c["episode"] > 0:
+        if self._pending_task_rng is not None and self.c.episode > 0:
             self.task.set_rng_state(self._pending_task_rng)  # the model is rebuilt as in the first run
             obs, _ = self.task.reset()
         ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
         while True:
-            planned = budget.planned_stop(self.c["env_step"], self.c["grad_step"])
+            planned = budget.planned_stop(self.c.env_step, self.c.grad_step)
             if planned:
                 return "done", planned
             if self._wall_exceeded():
                 return "budget_exceeded", "wall_seconds"
             t0 = time.perf_counter()
-            if self.c["env_step"] < cfg.start_steps:  # a function of the step index: resumes exactly
-                a = np.random.default_rng([cfg.seed, RANDOM_ACTION_SEED, self.c["env_step"]]).uniform(-1.0, 1.0, self.task.act_dim)
+            if self.c.env_step < start_steps:  # a function of the step index: resumes exactly
+                a = np.random.default_rng([cfg.seed, RANDOM_ACTION_SEED, self.c.env_step]).uniform(-1.0, 1.0, self.task.act_dim)
             else:
                 a = self.agent.act(obs, explore=True)
             next_obs, r, term, _trunc, info = self.task.step(a)
             self.buffer.add(obs, a, r, next_obs, float(term))
             t1 = time.perf_counter()
             self.t_env += t1 - t0
-            self.c["env_step"] += 1
+            self.c.env_step += 1
             ep_return += r
             ep_len += 1
-            for _ in range(cfg.updates_per_step if self.agent.learns_online and self.c["env_step"] > cfg.update_after else 0):
+            for _ in range(cfg.updates_per_step if self.agent.learns_online and self.c.env_step > update_after else 0):
                 reason = self._update("online")
                 if reason:
                     return "diverged", reason
             self.t_learn += time.perf_counter() - t1
             obs = next_obs
-            if cfg.eval_every_steps and self.c["env_step"] % cfg.eval_every_steps == 0:
+            if cfg.eval_every_steps and self.c.env_step % cfg.eval_every_steps == 0:
                 self.evaluate()  # its own env: the training episode goes on where it was
             if not info["episode_over"]:
                 continue
-            self.c["episode"] += 1
+            self.c.episode += 1
             self._write(
                 "online",
                 {
@@ -464,12 +476,12 @@ class Trainer:
             )
             if self.box_from_replay:
                 self.agent.set_box(*self.buffer.box())
-            if cfg.eval_every and self.c["episode"] % cfg.eval_every == 0:
+            if cfg.eval_every and self.c.episode % cfg.eval_every == 0:
                 self.evaluate()
             if self.stop_signal:
                 self._checkpoint()
                 return "interrupted", self.stop_signal
-            if self.c["episode"] % cfg.checkpoint_every == 0:
+            if self.c.episode % cfg.checkpoint_every == 0:
                 self._checkpoint()
             obs, _ = self.task.reset()
             ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
@@ -479,7 +491,7 @@ class Trainer:
         try:
             resumed = self._restore()
             self._status("running", phase="pretrain", resumed=resumed, stop_reason=None, pid=os.getpid())
-            result = None if self.c["pretrain_done"] else self._pretrain()
+            result = None if self.c.pretrain_done else self._pretrain()
             if result is None:
                 if self.box_from_replay and self.buffer.size > 0:
                     self.agent.set_box(*self.buffer.box())

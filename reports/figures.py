@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -15,12 +16,13 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-ALGORITHM_ORDER = ("td3", "btd3", "ubtd3", "td3bc")
+from harness.palette import ALGORITHM_COLORS  # noqa: E402
+from harness.palette import EXTRA_COLORS as PALETTE_EXTRA  # noqa: E402
+
+ALGORITHM_ORDER = ("td3", "btd3", "ubtd3", "td3bc", "bc")
 DATASET_ORDER = ("lift-ph", "lift-mh", "lift-mg", "can-ph", "can-mh", "can-mg")
-# The thesis draws the standard algorithm in blue; a colour-blind-safe palette for the rest.
-COLORS = {"td3": "#1f77b4", "btd3": "#ff7f0e", "ubtd3": "#2ca02c", "td3bc": "#d62728"}
-EXTRA_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
-RC = {
+COLORS, EXTRA_COLORS = ALGORITHM_COLORS, PALETTE_EXTRA  # harness/palette.py: the recordings use the same
+RC: Any = {
     "svg.hashsalt": "o2o-harness",
     "font.size": 9,
     "axes.titlesize": 10,
@@ -165,13 +167,12 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
                 _symlog_if_wide(ax, sub["value"].to_numpy(), fig_spec.ylabel)
             if fig_spec.x == "episode":
                 ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        handles, labels = {}, []
+        by_label: dict = {}
         for ax in axes[0]:  # every facet's entries once: a variant may run on one dataset only
             for h, lab in zip(*ax.get_legend_handles_labels()):
-                if lab not in handles:
-                    handles[lab] = h
-                    labels.append(lab)
-        handles = [handles[lab] for lab in labels]
+                by_label.setdefault(lab, h)
+        labels = list(by_label)
+        handles = [by_label[lab] for lab in labels]
         fig.suptitle(("Per seed: " if per_seed else "") + fig_spec.title + ("" if per_seed else f" (mean over seeds, {BAND_TEXT[fig_spec.band]})"))
         fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
         return _save(fig, out, fig_spec.name)
@@ -228,15 +229,15 @@ def draw_across_datasets(cells: pd.DataFrame, metrics: pd.DataFrame, out: Path) 
                 grid = np.linspace(0, end, 21) if end > 0 else np.array([0.0])
                 points, los, his = [], [], []
                 for x in grid:
-                    by_ds: dict[str, list[float]] = {}
+                    at_x: dict[str, list[float]] = {}
                     for ds, c in runs:
                         i = np.searchsorted(c["env_step"].to_numpy(), x, side="right") - 1
-                        by_ds.setdefault(ds, []).append(float(c["value"].iloc[i]) if i >= 0 else np.nan)
-                    allv = np.concatenate([np.asarray(v) for v in by_ds.values()])
-                    lo, hi = stratified_bootstrap_ci({k: np.asarray(v) for k, v in by_ds.items()}, reps=500)
+                        at_x.setdefault(ds, []).append(float(c["value"].iloc[i]) if i >= 0 else np.nan)
+                    allv = np.concatenate([np.asarray(v) for v in at_x.values()])
+                    ci_lo, ci_hi = stratified_bootstrap_ci({k: np.asarray(v) for k, v in at_x.items()}, reps=500)
                     points.append(iqm(allv))
-                    los.append(lo)
-                    his.append(hi)
+                    los.append(ci_lo)
+                    his.append(ci_hi)
                 ax.plot(grid, points, color=colors[label], lw=1.5, label=label)
                 ax.fill_between(grid, los, his, color=colors[label], alpha=0.18, lw=0)
             ax.set_xlabel(XLABELS["env_step"])

@@ -84,7 +84,7 @@ def _budget_line(budgets: list[dict]) -> str:
     """'10000 pretraining steps; 20000 online env steps; wall limit 1500 s', 'a or b' where cells differ."""
     parts = []
     for key, text in BUDGET_TEXT.items():
-        values = sorted({b.get(key) for b in budgets if b.get(key) is not None})
+        values = sorted({float(b[key]) for b in budgets if b.get(key) is not None})
         if values:
             parts.append(text.format(" or ".join(f"{v:g}" for v in values)))
     return "; ".join(parts) or "none"

@@ -82,9 +82,11 @@ def probability_of_improvement(x_by_task: dict[str, np.ndarray], y_by_task: dict
     """P(X > Y): per task, the chance a random run of X beats a random run of Y (ties count
     half: the Mann-Whitney U statistic over n*m), averaged over the tasks both ran; with a
     stratified-bootstrap CI resampling each algorithm's runs within each task."""
-    common = [k for k in x_by_task if k in y_by_task]
-    pairs = [(a, b) for a, b in ((_strata({k: x_by_task[k]}), _strata({k: y_by_task[k]})) for k in common) if a and b]
-    pairs = [(a[0], b[0]) for a, b in pairs]
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []
+    for k in (k for k in x_by_task if k in y_by_task):
+        xs, ys = _strata({k: x_by_task[k]}), _strata({k: y_by_task[k]})
+        if xs and ys:
+            pairs.append((xs[0], ys[0]))
     if not pairs:
         return float("nan"), float("nan"), float("nan")
 
