@@ -18,7 +18,7 @@ from importlib import metadata
 from pathlib import Path
 
 from harness import store
-from harness.config import read_yaml, to_mapping, write_yaml
+from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.status import cell_progress
@@ -86,12 +86,23 @@ def _wait_for_release(cell_dir: Path, seconds: float) -> str | None:
     return holder
 
 
+def _stored_config(cell_dir: Path) -> dict | None:
+    """A cell's stored config as today's code reads it: a key added since it was written takes
+    the value that reproduces how it ran (training.read_run_config), so a new setting alone
+    does not make an old suite 'changed'."""
+    from harness.training import read_run_config
+
+    try:
+        return to_mapping(read_run_config(None, cell_dir))
+    except HarnessError:
+        return None
+
+
 def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     """Refuse to mix a changed suite into an existing run folder (unless --force-new)."""
     mismatched = []
     for cell in suite.cells:
-        cfg_path = suite_dir / cell.id / store.CONFIG
-        if cfg_path.exists() and read_yaml(cfg_path) != to_mapping(cell.config):
+        if (suite_dir / cell.id / store.CONFIG).exists() and _stored_config(suite_dir / cell.id) != to_mapping(cell.config):
             mismatched.append(cell.id)
     manifest = suite_dir / store.MANIFEST
     stale = []

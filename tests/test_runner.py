@@ -115,6 +115,22 @@ def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
     assert code == 0 and list(runs.glob("p.old-*"))
 
 
+def test_a_setting_added_since_a_run_does_not_make_its_suite_changed(tmp_path):
+    """A key added to TrainConfig later (eval_every_steps here) is absent from older cells'
+    config.yaml; it takes the value that reproduces them, so the rerun skips them as finished."""
+    import yaml
+
+    runs = tmp_path / "runs"
+    suite = suite_file(tmp_path, env_steps=50)
+    assert harness("run", str(suite), "--runs-dir", str(runs))[0] == 0
+    cfg = runs / "p" / "seed0" / store.CONFIG
+    raw = yaml.safe_load(cfg.read_text())
+    del raw["eval_every_steps"]
+    cfg.write_text(yaml.safe_dump(raw))
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 0 and "1 cells already finished" in out, out
+
+
 def test_second_runner_on_the_same_folder_refuses_and_dead_holders_leave_no_lock(tmp_path):
     from harness.runner import suite_lock
 
