@@ -85,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--save", default=None, metavar="FILE", help="write the merged recording to FILE instead of opening it")
     view.add_argument("--web", action="store_true", help="serve the web viewer on localhost instead of a native window")
     view.add_argument("--port", type=int, default=9090, help="--web: the HTTP port (default 9090)")
+    view.add_argument("--live", action="store_true", help="also stream the suite's running cells into the viewer as they train")
     view.set_defaults(handler=_lazy("reports.view", "view_cli"))
     return parser
 

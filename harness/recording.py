@@ -23,6 +23,7 @@ from harness import store
 from harness.palette import FAILURE_RGB, SUCCESS_RGB, algorithm_color, rgb
 
 APP_ID = "o2o-harness"
+LIVE_FILE = ".live-viewer"  # in a suite folder while `harness view --live` runs: where to stream
 PANELS: dict[str, tuple[str, ...]] = {
     "batch_q_minmax": ("q1_min", "q1_max", "q2_min", "q2_max"),  # Fig. 7-1
     "batch_q_mean": ("q1_mean", "q2_mean"),  # Fig. 7-2
@@ -93,6 +94,9 @@ class CellRecorder:
         self._buf: dict[str, list[tuple[int, int, float]]] = defaultdict(list)
         self._rows = 0
         self.flush_every = flush_every
+        self._live_file = run_dir.parent / LIVE_FILE
+        self._live: tuple[str, object] | None = None  # (url, stream) while a live viewer listens
+        self._metrics_csv = run_dir / store.METRICS
 
     def log(self, phase: str, grad_step: int, env_step: int, row: dict[str, float]) -> None:
         for name, value in row.items():
@@ -117,16 +121,48 @@ class CellRecorder:
                         rr.LineStrips3D([np.asarray(pts, dtype=np.float32)], colors=[color], radii=0.002),
                     )
 
-    def flush(self) -> None:
+    def _follow_live_viewer(self) -> bool:
+        """Connect a second stream to a `harness view --live` viewer that has appeared (sending
+        the cell's history first), drop it when the viewer has gone. The file is never touched,
+        and a viewer failing never stops training."""
+        try:
+            url = self._live_file.read_text().strip() if self._live_file.is_file() else None
+        except OSError:
+            url = None
+        if self._live and self._live[0] != url:
+            self._live[1].disconnect()  # type: ignore[attr-defined]
+            self._live = None
+        if not url or self._live:
+            return False
+        try:
+            live = self._rr.RecordingStream(APP_ID, recording_id=self.rec.get_recording_id())
+            live.connect_grpc(url)
+            self._live = (url, live)
+            print(f"harness: streaming to the live viewer at {url}", flush=True)
+            if self._metrics_csv.is_file():
+                self._send(live, self._rows_of(self._metrics_csv))
+            return True
+        except Exception as err:  # noqa: BLE001 (a viewer's trouble is never the cell's)
+            print(f"harness: live viewer at {url} unreachable ({err.__class__.__name__}); recording to the file only", flush=True)
+            self._live = None
+        return False
+
+    def _rows_of(self, metrics_csv: Path) -> dict[str, list[tuple[int, int, float]]]:
+        rows: dict[str, list[tuple[int, int, float]]] = defaultdict(list)
+        with open(metrics_csv, newline="") as fh:
+            for r in csv.DictReader(fh):
+                rows[f"/{PANEL_OF.get(r['metric'], 'other')}/{self.cell}/{r['metric']}"].append(
+                    (int(r["grad_step"]), int(r["env_step"]), float(r["value"]))
+                )
+        return rows
+
+    def _send(self, stream, buf: dict[str, list[tuple[int, int, float]]]) -> None:
         rr = self._rr
-        for entity, rows in self._buf.items():
+        for entity, rows in buf.items():
             if not rows:
                 continue
-            if entity not in self._styled:  # the series' colour and name, once, static
-                self.rec.log(entity, rr.SeriesLines(colors=[self.color], names=[entity.split("/", 2)[2]]), static=True)
-                self._styled.add(entity)
             arr = np.asarray(rows, dtype=np.float64)
-            self.rec.send_columns(
+            stream.send_columns(
                 entity,
                 indexes=[
                     rr.TimeColumn("grad_step", sequence=arr[:, 0].astype(np.int64)),
@@ -134,20 +170,32 @@ class CellRecorder:
                 ],
                 columns=rr.Scalars.columns(scalars=arr[:, 2]),
             )
+
+    def flush(self) -> None:
+        just_connected = self._follow_live_viewer()  # if so, it was sent all of metrics.csv, these rows too
+        if self._live and not just_connected:
+            try:
+                self._send(self._live[1], self._buf)
+            except Exception:  # noqa: BLE001 (a viewer's trouble is never the cell's)
+                self._live = None
+        for entity in self._buf:
+            if entity not in self._styled:  # the series' colour and name, once, static
+                self.rec.log(entity, self._rr.SeriesLines(colors=[self.color], names=[entity.split("/", 2)[2]]), static=True)
+                self._styled.add(entity)
+        self._send(self.rec, self._buf)
         self._buf.clear()
         self._rows = 0
         self.rec.flush()
 
     def rebuild_from(self, metrics_csv: Path) -> None:
         """Resume: send every row already in metrics.csv (cut back to the checkpoint)."""
-        with open(metrics_csv, newline="") as fh:
-            for r in csv.DictReader(fh):
-                self._buf[f"/{PANEL_OF.get(r['metric'], 'other')}/{self.cell}/{r['metric']}"].append(
-                    (int(r["grad_step"]), int(r["env_step"]), float(r["value"]))
-                )
+        self._buf.update(self._rows_of(metrics_csv))
         self.flush()
 
     def close(self) -> None:
         self.flush()
         self.rec.flush()
         self.rec.disconnect()
+        if self._live:
+            self._live[1].flush()  # type: ignore[attr-defined]
+            self._live[1].disconnect()  # type: ignore[attr-defined]

@@ -17,6 +17,7 @@ import urllib.parse
 from pathlib import Path
 
 from harness import store
+from harness.recording import LIVE_FILE
 from harness.errors import HarnessError
 
 
@@ -67,13 +68,20 @@ def view_cli(args) -> int:
         return 0
     if not args.web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise HarnessError("no display here for the native viewer; use `harness view --web` (then open the URL it prints) or --save FILE")
+    live = getattr(args, "live", False)
+    if live and not (target / store.MANIFEST).is_file():
+        raise HarnessError(f"{target}: --live follows a suite's running cells; give RUNS/<suite>")
     with tempfile.TemporaryDirectory() as tmp:
         merged = merge(files, Path(tmp) / "merged.rrd")
-        cmd = [_rerun_cli(), str(merged)]
+        grpc = _free_port()
+        cmd = [_rerun_cli(), "--port", str(grpc), str(merged)]
         if args.web:
-            grpc = _free_port()
-            cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port), "--port", str(grpc)]
+            cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port)]
             print(f"open {web_url(args.port, grpc)} (the web viewer with the recording; Ctrl-C to stop)", flush=True)
+        live_file = target / LIVE_FILE
+        if live:  # running cells see it at their next flush and stream here too (harness/recording.py)
+            live_file.write_text(f"rerun+http://127.0.0.1:{grpc}/proxy\n")
+            print(f"live: running cells of {target.name} stream into this viewer as they train", flush=True)
         # SIGTERM ends us through `finally`, so the viewer never outlives the command.
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         # Its own process group: the `rerun` wrapper starts the native viewer as a child.
@@ -81,6 +89,8 @@ def view_cli(args) -> int:
         try:
             return viewer.wait()
         finally:
+            if live:
+                live_file.unlink(missing_ok=True)
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(viewer.pid, signal.SIGTERM)
             viewer.wait(timeout=30)

@@ -230,3 +230,51 @@ def test_a_killed_report_leaves_the_previous_one_whole(suite_run, tmp_path):
         got = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
         assert got == reference, delay
     assert write_report(suite_run, out) == out and not (tmp_path / "report.new").exists() and not (tmp_path / "report.old").exists()
+
+
+def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
+    """`harness view SUITE --live` leaves the viewer's address in the suite folder; a cell that
+    trains there finds it at its next flush and streams to it as well as to its file."""
+    import socket
+
+    from harness.recording import LIVE_FILE
+
+    (tmp_path / "l.yaml").write_text("name: l\nbase:\n  algorithm: td3\n  dataset: null\n  task: {name: Pendulum-v1, horizon: 50}\n"
+                                     "  learner: {hidden: [16]}\n  budget: {env_steps: 100}\n  log_every: 10\nmatrix:\n  seed: [0]\n")
+    runs = tmp_path / "runs"
+    assert subprocess.run([sys.executable, "-m", "harness.cli", "run", str(tmp_path / "l.yaml"), "--runs-dir", str(runs)], capture_output=True).returncode == 0
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    viewer = subprocess.Popen([sys.executable, "-m", "harness.cli", "view", str(runs / "l"), "--live", "--web", "--port", str(port)],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env={**os.environ, "BROWSER": "true"})
+    try:
+        t0 = time.time()
+        while not (runs / "l" / LIVE_FILE).exists():
+            assert time.time() - t0 < 60 and viewer.poll() is None
+            time.sleep(0.2)
+        url = (runs / "l" / LIVE_FILE).read_text().strip()
+        assert url.startswith("rerun+http://127.0.0.1:") and url.endswith("/proxy")
+        cfg = tmp_path / "c.yaml"
+        cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16]}\n"
+                       "budget: {env_steps: 600}\nlog_every: 5\n")
+        res = subprocess.run([sys.executable, "-m", "harness.cli", "train", str(cfg), "--out", str(runs / "l" / "by_hand")],
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0 and f"streaming to the live viewer at {url}" in res.stdout, res.stdout + res.stderr
+        assert read_recording(runs / "l" / "by_hand" / store.RECORDING)  # the file is whole as well
+        # What the viewer's proxy holds, as a second viewer would get it: the streamed cell's series.
+        from reports.view import _rerun_cli
+
+        got = tmp_path / "got.rrd"
+        client = subprocess.Popen([_rerun_cli(), "--connect", url, "--save", str(got), "--bind", "127.0.0.1"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "RERUN_ANALYTICS": "false"})
+        time.sleep(8)
+        client.send_signal(signal.SIGINT)
+        client.wait(timeout=30)
+        streamed = read_recording(got)
+        key = "/training_return/by_hand/train_return"
+        assert streamed.get(key) == read_recording(runs / "l" / "by_hand" / store.RECORDING)[key] and len(streamed[key]) == 12
+    finally:
+        viewer.terminate()
+        viewer.wait(timeout=30)
+    assert not (runs / "l" / LIVE_FILE).exists()  # the address goes with the viewer
