@@ -17,8 +17,8 @@ import urllib.parse
 from pathlib import Path
 
 from harness import store
-from harness.recording import LIVE_FILE
 from harness.errors import HarnessError
+from harness.recording import LIVE_FILE
 
 
 def _rerun_cli() -> str:
