@@ -266,14 +266,21 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
         from reports.view import _rerun_cli
 
         got = tmp_path / "got.rrd"
-        client = subprocess.Popen([_rerun_cli(), "--connect", url, "--save", str(got), "--bind", "127.0.0.1"],
+        client = subprocess.Popen([_rerun_cli(), "--connect", url, "--save", str(got), "--bind", "127.0.0.1"], start_new_session=True,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "RERUN_ANALYTICS": "false"})
-        time.sleep(8)
-        client.send_signal(signal.SIGINT)
-        client.wait(timeout=30)
-        streamed = read_recording(got)
         key = "/training_return/by_hand/train_return"
-        assert streamed.get(key) == read_recording(runs / "l" / "by_hand" / store.RECORDING)[key] and len(streamed[key]) == 12
+        expected = read_recording(runs / "l" / "by_hand" / store.RECORDING)[key]
+        try:
+            t0, streamed = time.time(), {}
+            while streamed.get(key) != expected and time.time() - t0 < 90:
+                time.sleep(1)
+                with contextlib.suppress(Exception):  # the file is still being written
+                    streamed = read_recording(got) if got.exists() else {}
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(client.pid, signal.SIGKILL)
+            client.wait(timeout=30)
+        assert streamed.get(key) == expected and len(expected) == 12, (len(streamed.get(key, [])), len(expected))
     finally:
         viewer.terminate()
         viewer.wait(timeout=30)
