@@ -10,15 +10,20 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     clear of every other variant's), then divergences and cells that have not finished."""
     lines = []
     for ds, g in summary.groupby("dataset", sort=False):
-        scored = g[g["final_success_iqm"].notna()].sort_values("final_success_iqm", ascending=False, kind="stable")
+        scored = g[g["final_success_iqm"].notna()].sort_values(["final_success_iqm", "final_success_mean"], ascending=False, kind="stable")
         if scored.empty:
             lines.append(f"{ds}: no variant has been evaluated yet.")
             continue
         best = scored.iloc[0]
         rest = scored.iloc[1:]
+        in_ds = cells[cells["dataset"] == ds]
         text = f"{ds}: highest final test success (IQM over seeds) is {best['label']} at {best['final_success_iqm']:.2f}"
-        if best["final_success_iqm"] == 0:
-            text = f"{ds}: no variant succeeds at its last evaluation (final test success 0 for all {len(scored)})"
+        if not (in_ds["final_success"] > 0).any():
+            text = f"{ds}: no cell succeeds at its last evaluation (final test success 0 for all {len(scored)} variants)"
+        elif best["final_success_iqm"] == 0:
+            some = in_ds[in_ds["final_success"] > 0]
+            text = (f"{ds}: every variant's final test success IQM is 0; cells with some final success: "
+                    + ", ".join(f"{r['cell']} ({r['final_success']:.2f})" for _, r in some.iterrows()))
         elif rest.empty:
             text += " (the only variant)"
         elif min(int(str(s).split("/")[0]) for s in scored["scored"]) < 2:
