@@ -3,8 +3,9 @@
 # online without pretraining (the demos are in its buffer, no gradient step before the env):
 # 4 algorithms x 2 datasets x the thesis' 4 seeds = 32 cells, 10k pretraining steps and 20k
 # online env steps each (>= 100 training episodes, 5 fresh test episodes after every 5th).
-# Sized from the probe's measured cost (~11 ms per online env step with one update, ~6 ms per
-# pretraining step, one cell per core): ~280 s per pretrained cell, ~75 minutes for the suite.
+# Sized from the probe's measured cost. Measured in full here (2 cores, with test runs beside it
+# for most of the time): 102 minutes; a pretrained cell 292-525 s (median 395 s), one without
+# pretraining 238-448 s (median 301 s); the training env step 4.1 ms of it.
 # 20k env steps is short of where BTD3 first learns lift-mg here (44k-61k env steps, suites/
 # online-lift-mg-long.yaml) and of the thesis' ~1000 episodes: it shows how far each variant
 # gets early, not the final ordering (suites/thesis.yaml).
