@@ -1,6 +1,7 @@
 """Figures in the thesis' style: one facet per dataset, one colour per variant (an algorithm's
-own colour for its first), mean over seeds with a +-1 sd band; per-seed versions for the appendix. Deterministic bytes: Agg backend, fixed
-hash salt, no dates or software tags in the files, fixed orders and colours."""
+own colour for its first), mean over seeds with a band; per-seed versions for the appendix.
+Deterministic bytes: Agg backend, fixed hash salt, no dates or software tags in the files,
+fixed orders and colours."""
 
 from __future__ import annotations
 
@@ -16,12 +17,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from harness.palette import ALGORITHM_COLORS  # noqa: E402
-from harness.palette import EXTRA_COLORS as PALETTE_EXTRA  # noqa: E402
+from harness.palette import EXTRA_COLORS, algorithm_color  # noqa: E402
 
 ALGORITHM_ORDER = ("td3", "btd3", "ubtd3", "td3bc", "bc")
 DATASET_ORDER = ("lift-ph", "lift-mh", "lift-mg", "can-ph", "can-mh", "can-mg")
-COLORS, EXTRA_COLORS = ALGORITHM_COLORS, PALETTE_EXTRA  # harness/palette.py: the recordings use the same
 RC: Any = {
     "svg.hashsalt": "o2o-harness",
     "font.size": 9,
@@ -68,6 +67,13 @@ def t975(df: int) -> float:
     return T975.get(df) or next((T975[k] for k in sorted(T975) if k >= df), 1.96)
 
 
+def held(curve: pd.DataFrame, xs: np.ndarray) -> np.ndarray:
+    """One run's evaluations (sorted by env_step) read at env steps `xs`: the value of the last
+    evaluation at or before each x, NaN before the first."""
+    i = np.searchsorted(curve["env_step"].to_numpy(), xs, side="right") - 1
+    return np.where(i >= 0, curve["value"].to_numpy()[np.maximum(i, 0)], np.nan)
+
+
 def over_seeds(part: pd.DataFrame, x: str, band: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """x, mean, low, high over seeds, only where every seed has a value: a seed that learns has
     shorter episodes and so more of them, and a mean over the seeds still going would rise by
@@ -79,7 +85,7 @@ def over_seeds(part: pd.DataFrame, x: str, band: str) -> tuple[np.ndarray, np.nd
         start = max(c["env_step"].iloc[0] for c in curves)
         xs = np.unique(np.concatenate([c["env_step"].to_numpy() for c in curves]))
         xs = xs[(xs >= start) & (xs <= end)]
-        vals = np.stack([c["value"].to_numpy()[np.searchsorted(c["env_step"].to_numpy(), xs, side="right") - 1] for c in curves])
+        vals = np.stack([held(c, xs) for c in curves])
     else:
         wide = part.pivot_table(index=x, columns="seed", values="value", aggfunc="last").sort_index().dropna()
         xs, vals = wide.index.to_numpy(), wide.to_numpy().T
@@ -91,17 +97,17 @@ def over_seeds(part: pd.DataFrame, x: str, band: str) -> tuple[np.ndarray, np.nd
 
 
 def series_colors(metrics: pd.DataFrame) -> dict[str, str]:
-    """label -> colour, in legend order: an algorithm's own colour for its first variant in the
-    suite's cell order, the
-    extra palette for every further variant and for unknown algorithms (never two alike)."""
+    """label -> colour, in legend order: an algorithm's own colour (harness/palette.py, as in the
+    recordings) for its first variant in the suite's cell order, an unused one from the extra
+    palette for every further variant (never two alike)."""
     pairs = metrics[["algorithm", "label"]].drop_duplicates()  # in the suite's cell order
     rank = {a: i for i, a in enumerate(ALGORITHM_ORDER)}
     pairs = sorted(zip(pairs["algorithm"], pairs["label"]), key=lambda p: (rank.get(p[0], len(rank)), p[0]))  # stable
-    colors, extra, used = {}, iter(EXTRA_COLORS * 10), set()
+    colors: dict[str, str] = {}
     for alg, label in pairs:
-        own = COLORS.get(alg)
-        colors[label] = own if own and own not in used else next(extra)
-        used.add(colors[label])
+        own = algorithm_color(alg)
+        taken = set(colors.values())
+        colors[label] = own if own not in taken else next((c for c in EXTRA_COLORS * 10 if c not in taken), own)
     return colors
 
 
@@ -228,14 +234,14 @@ def draw_across_datasets(cells: pd.DataFrame, metrics: pd.DataFrame, out: Path) 
                 end = min(c["env_step"].iloc[-1] for _, c in runs)
                 grid = np.linspace(0, end, 21) if end > 0 else np.array([0.0])
                 points, los, his = [], [], []
-                for x in grid:
-                    at_x: dict[str, list[float]] = {}
-                    for ds, c in runs:
-                        i = np.searchsorted(c["env_step"].to_numpy(), x, side="right") - 1
-                        at_x.setdefault(ds, []).append(float(c["value"].iloc[i]) if i >= 0 else np.nan)
-                    allv = np.concatenate([np.asarray(v) for v in at_x.values()])
-                    ci_lo, ci_hi = stratified_bootstrap_ci({k: np.asarray(v) for k, v in at_x.items()}, reps=500)
-                    points.append(iqm(allv))
+                curves: dict[str, list[np.ndarray]] = {}
+                for ds, c in runs:
+                    curves.setdefault(ds, []).append(held(c, grid))
+                wide = {ds: np.stack(v) for ds, v in curves.items()}  # dataset -> runs x grid
+                for j in range(grid.size):
+                    at_x = {ds: v[:, j] for ds, v in wide.items()}
+                    ci_lo, ci_hi = stratified_bootstrap_ci(at_x, reps=500)
+                    points.append(iqm(np.concatenate(list(at_x.values()))))
                     los.append(ci_lo)
                     his.append(ci_hi)
                 ax.plot(grid, points, color=colors[label], lw=1.5, label=label)

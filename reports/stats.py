@@ -8,10 +8,20 @@ from __future__ import annotations
 import numpy as np
 
 
+def _scored(v) -> np.ndarray:
+    """The runs that have a score: float64, NaN dropped."""
+    a = np.asarray(v, dtype=np.float64).ravel()
+    return a[~np.isnan(a)]
+
+
+def _strata(runs_by_task: dict[str, np.ndarray]) -> list[np.ndarray]:
+    """Each task's scored runs; tasks with none are left out."""
+    return [t for t in map(_scored, runs_by_task.values()) if t.size]
+
+
 def iqm(x) -> float:
     """Mean of the middle 50%: scipy.stats.trim_mean(x, 0.25), cutting int(0.25 n) per end."""
-    x = np.sort(np.asarray(x, dtype=np.float64).ravel())
-    x = x[~np.isnan(x)]
+    x = np.sort(_scored(x))
     if x.size == 0:
         return float("nan")
     cut = int(0.25 * x.size)
@@ -22,8 +32,7 @@ def stratified_bootstrap_ci(runs_by_task: dict[str, np.ndarray], statistic=iqm, 
     """Percentile CI of `statistic` over all runs, resampling runs with replacement within each
     task (stratum) independently; deterministic for a given seed."""
     rng = np.random.default_rng(seed)
-    tasks = [np.asarray(v, dtype=np.float64)[~np.isnan(np.asarray(v, dtype=np.float64))] for v in runs_by_task.values()]
-    tasks = [t for t in tasks if t.size]
+    tasks = _strata(runs_by_task)
     if not tasks:
         return float("nan"), float("nan")
     stats = np.empty(reps)
@@ -36,8 +45,7 @@ def stratified_bootstrap_ci(runs_by_task: dict[str, np.ndarray], statistic=iqm, 
 
 def aggregate(values, seed: int = 0) -> dict[str, float]:
     """mean, sd (ddof 1, as across seeds), IQM and its 95% bootstrap CI for one group of runs."""
-    v = np.asarray(values, dtype=np.float64)
-    v = v[~np.isnan(v)]
+    v = _scored(values)
     n = int(v.size)
     lo, hi = stratified_bootstrap_ci({"all": v}, seed=seed) if n else (float("nan"), float("nan"))
     return {
@@ -48,16 +56,6 @@ def aggregate(values, seed: int = 0) -> dict[str, float]:
         "iqm_ci_low": lo,
         "iqm_ci_high": hi,
     }
-
-
-def _strata(runs_by_task: dict[str, np.ndarray]) -> list[np.ndarray]:
-    out = []
-    for v in runs_by_task.values():
-        a = np.asarray(v, dtype=np.float64)
-        a = a[~np.isnan(a)]
-        if a.size:
-            out.append(a)
-    return out
 
 
 def performance_profile(runs_by_task: dict[str, np.ndarray], taus: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -82,11 +80,8 @@ def probability_of_improvement(x_by_task: dict[str, np.ndarray], y_by_task: dict
     """P(X > Y): per task, the chance a random run of X beats a random run of Y (ties count
     half: the Mann-Whitney U statistic over n*m), averaged over the tasks both ran; with a
     stratified-bootstrap CI resampling each algorithm's runs within each task."""
-    pairs: list[tuple[np.ndarray, np.ndarray]] = []
-    for k in (k for k in x_by_task if k in y_by_task):
-        xs, ys = _strata({k: x_by_task[k]}), _strata({k: y_by_task[k]})
-        if xs and ys:
-            pairs.append((xs[0], ys[0]))
+    pairs = [(_scored(x_by_task[k]), _scored(y_by_task[k])) for k in x_by_task if k in y_by_task]
+    pairs = [(a, b) for a, b in pairs if a.size and b.size]
     if not pairs:
         return float("nan"), float("nan"), float("nan")
 
