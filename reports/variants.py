@@ -2,13 +2,15 @@
 
 Reports average over seeds and nothing else. Two cells whose resolved configs differ anywhere
 but `seed` are different variants, and every table row, figure line and aggregate keeps them
-apart. The labels are for reading; the grouping itself is on the whole config:
+apart. Every aggregate groups by (algorithm, variant, dataset) labels, built so that two cells
+share them only when their identities are equal:
 
 - dataset: a generated dataset's name (lift-mg); a file's stem where that stem names one file in
   the suite, else the task and as much of the path as tells the files apart (every public
   robomimic file is called low_dim_v15.hdf5: two different files never share a label);
 - variant: within one algorithm x dataset, the config keys that differ between its cells
-  (`pretrain_steps=0`, `k_state=2.0`), empty where there is one variant.
+  (`pretrain_steps=0`, `k_state=2.0`), empty where there is one variant, with `#2`, `#3` added
+  where two different values would print alike.
 """
 
 from __future__ import annotations
@@ -90,8 +92,14 @@ def variant_labels(configs: dict[str, dict], datasets: dict[str, str]) -> dict[s
         keys = sorted({k for c in cells for k in flats[c]})
         varying = [k for k in keys if k not in (SEED, "dataset") and len({json.dumps(flats[c].get(k), default=str) for c in cells}) > 1]
         short = _short_names(varying)
+        labelled: dict[str, list[str]] = {}  # label -> the identities that read as it
         for c in cells:
             out[c] = ",".join(f"{short[k]}={_value_text(flats[c].get(k))}" for k in varying)
+            seen, ident = labelled.setdefault(out[c], []), identity(configs[c])
+            if ident not in seen:
+                seen.append(ident)
+            if seen.index(ident):  # two values with one text (None and 'None'): keep them apart
+                out[c] += f"#{seen.index(ident) + 1}"
     return out
 
 

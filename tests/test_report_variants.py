@@ -104,3 +104,6 @@ def test_variant_labels_name_what_differs_and_nothing_else():
     }
     labels = variant_labels(configs, dataset_labels(configs))
     assert labels == {"a0": "pretrain_steps=1000", "a1": "pretrain_steps=1000", "b0": "pretrain_steps=0", "u0": ""}
+    same_text = {"n": {**base, "x": None}, "s": {**base, "x": "None"}, "s1": {**base, "x": "None", "seed": 1}}
+    labels = variant_labels(same_text, dataset_labels(same_text))
+    assert labels == {"n": "x=None", "s": "x=None#2", "s1": "x=None#2"}  # configs differ: labels do too
