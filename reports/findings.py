@@ -32,7 +32,7 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
             clear = rest[rest["final_success_iqm_ci_high"] < best["final_success_iqm_ci_low"]]
             ties = [r["label"] for _, r in rest.iterrows() if r["label"] not in set(clear["label"])]
             text += "; its 95% CI is clear of every other variant's" if not ties else f"; its 95% CI overlaps {', '.join(ties)}'s"
-        reached = g[g["reached_50"].map(lambda s: int(str(s).split("/")[0]) > 0)]
+        reached = g[g["env_steps_to_50_median"].notna()]  # a median exists once one cell got there
         text += "."
         if not reached.empty:
             firsts = ", ".join(f"{r['label']} {r['reached_50']} cells (median {r['env_steps_to_50_median']:.0f} env steps)" for _, r in reached.iterrows())

@@ -104,7 +104,7 @@ def _html_table(df: pd.DataFrame, columns: list[str] | None = None) -> str:
 
 def _tables_md(summ: pd.DataFrame) -> list[str]:
     views = [_view(summ, v) for v in SUMMARY_VIEWS]
-    return [markdown_table(v, list(v.columns)) + "\n" for v in views] + ["Columns:", ""] + [f"- **{k}**: {v}" for k, v in GLOSSARY.items()]
+    return [markdown_table(v) + "\n" for v in views] + ["Columns:", ""] + [f"- **{k}**: {v}" for k, v in GLOSSARY.items()]
 
 
 def _tables_html(summ: pd.DataFrame) -> list[str]:
@@ -161,11 +161,11 @@ def _across_sections(overall: pd.DataFrame, improvement: pd.DataFrame, figs: lis
     if overall.empty:
         return [], []
     o = overall[["label", "datasets", "scored", "final_success_iqm_ci"]].rename(columns={"final_success_iqm_ci": "final success IQM [95% CI]"})
-    md = ["## Across datasets", "", ACROSS_NOTE, "", markdown_table(o, list(o.columns)), ""]
+    md = ["## Across datasets", "", ACROSS_NOTE, "", markdown_table(o), ""]
     parts = ["<h2>Across datasets</h2>", f"<p>{html.escape(ACROSS_NOTE)}</p>", _html_table(o)]
     if not improvement.empty:
         p = improvement[["X", "Y", "P(X > Y) [95% CI]"]]
-        md += [markdown_table(p, list(p.columns)), ""]
+        md += [markdown_table(p), ""]
         parts.append(_html_table(p))
     for caption, files in figs:
         png = next(f for f in files if f.endswith(".png"))
@@ -220,7 +220,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     if not pre.empty:
         md += ["## Pretraining (demonstrations only)", "",
                PRETRAIN_NOTE, "",
-               markdown_table(_view(pre, PRETRAIN_VIEW), list(_view(pre, PRETRAIN_VIEW).columns)), ""]
+               markdown_table(_view(pre, PRETRAIN_VIEW)), ""]
     md += ["## Figures", ""]
     parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", "<h2>Findings</h2>",
              "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],

@@ -77,8 +77,9 @@ def _ci_text(agg: dict) -> str:
     return f"{agg['iqm']:.3g} [{agg['iqm_ci_low']:.3g}, {agg['iqm_ci_high']:.3g}]"
 
 
-def markdown_table(df: pd.DataFrame, columns: list[str], floatfmt: str = ".3g") -> str:
-    """A GitHub markdown table (no tabulate dependency)."""
+def markdown_table(df: pd.DataFrame, columns: list[str] | None = None, floatfmt: str = ".3g") -> str:
+    """A GitHub markdown table (no tabulate dependency); all of df's columns by default."""
+    columns = list(df.columns) if columns is None else columns
 
     def fmt(v):
         if isinstance(v, float):
