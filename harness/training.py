@@ -388,7 +388,7 @@ class Trainer:
         if biases:
             bias = np.concatenate(biases)
             row.update(bias_mean=float(bias.mean()), bias_std=float(bias.std()))
-        self.c.evaluations = self.c.evaluations + 1
+        self.c.evaluations += 1
         self._write("eval", row)
         if self.recorder:
             self.recorder.trajectories(self.c.grad_step, self.c.env_step, paths, [h > 0 for h in held])

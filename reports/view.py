@@ -53,10 +53,15 @@ def _free_port() -> int:
         return int(sock.getsockname()[1])
 
 
+def proxy_url(grpc_port: int) -> str:
+    """Where SDKs (running cells) and viewers meet the viewer's gRPC server."""
+    return f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+
+
 def web_url(web_port: int, grpc_port: int) -> str:
     """The page that opens the data: Rerun's web viewer alone shows its welcome page, the
     recording comes from its gRPC proxy named in ?url=."""
-    return f"http://127.0.0.1:{web_port}/?url=" + urllib.parse.quote(f"rerun+http://127.0.0.1:{grpc_port}/proxy", safe="")
+    return f"http://127.0.0.1:{web_port}/?url=" + urllib.parse.quote(proxy_url(grpc_port), safe="")
 
 
 def view_cli(args) -> int:
@@ -80,7 +85,7 @@ def view_cli(args) -> int:
             print(f"open {web_url(args.port, grpc)} (the web viewer with the recording; Ctrl-C to stop)", flush=True)
         live_file = target / LIVE_FILE
         if live:  # running cells see it at their next flush and stream here too (harness/recording.py)
-            live_file.write_text(f"rerun+http://127.0.0.1:{grpc}/proxy\n")
+            live_file.write_text(proxy_url(grpc) + "\n")
             print(f"live: running cells of {target.name} stream into this viewer as they train", flush=True)
         # SIGTERM ends us through `finally`, so the viewer never outlives the command.
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_runner import harness, metrics, suite_file
+from test_runner import harness, metrics, suite_file, wait_for_checkpoints
 
 from harness import store
 from harness.cli import main
@@ -171,10 +171,7 @@ def test_cells_stop_with_a_killed_runner_and_a_rerun_resumes_them_exactly(tmp_pa
     assert code == 0, out
     proc = harness("run", str(suite), "--runs-dir", str(killed), "--workers", "2", wait=False)
     cells = [killed / "p" / "seed0", killed / "p" / "seed1"]
-    t0 = time.time()
-    while not all((c / store.CHECKPOINT).exists() for c in cells):
-        assert time.time() - t0 < 120
-        time.sleep(0.05)
+    wait_for_checkpoints(cells)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     t0 = time.time()

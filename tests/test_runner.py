@@ -50,6 +50,14 @@ def harness(*args, env=None, wait=True, timeout=600):
     return proc.returncode, out
 
 
+def wait_for_checkpoints(cells, timeout=120):
+    """Until every cell has written its first checkpoint (a runner is then worth stopping)."""
+    t0 = time.time()
+    while not all((c / store.CHECKPOINT).exists() for c in cells):
+        assert time.time() - t0 < timeout
+        time.sleep(0.05)
+
+
 def metrics(cell):
     return [ln for ln in (cell / store.METRICS).read_text().splitlines() if ",env_steps_per_s," not in ln]
 
@@ -152,10 +160,7 @@ def test_ctrl_c_stops_cleanly_and_a_later_run_continues(tmp_path):
     runs = tmp_path / "runs"
     proc = harness("run", str(suite), "--runs-dir", str(runs), "--workers", "2", wait=False)
     cells = [runs / "p" / "seed0", runs / "p" / "seed1"]
-    t0 = time.time()
-    while not all((c / store.CHECKPOINT).exists() for c in cells):
-        assert time.time() - t0 < 120
-        time.sleep(0.05)
+    wait_for_checkpoints(cells)
     proc.send_signal(signal.SIGINT)
     out = proc.communicate(timeout=120)[0].decode()
     assert proc.returncode == 130, out
