@@ -35,7 +35,7 @@ _MEMORY_MARKERS = ("MemoryError", "Cannot allocate memory", "std::bad_alloc", "D
 class CellResult:
     cell_dir: str
     returncode: int | None
-    killed_for: str | None  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C
+    killed_for: str | None  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C, "lost_node" (Ray)
     seconds: float
     error: str | None = None  # the cell could not be started at all (its folder unwritable, ...)
 
@@ -81,9 +81,13 @@ def run_cell_process(
     memory_mb: int | None,
     grace_seconds: float,
     stop: threading.Event | None = None,
+    release_wait: float = 0.0,
 ) -> CellResult:
-    """Run one cell to its end; returns how it ended (the cell writes its own status)."""
+    """Run one cell to its end; returns how it ended (the cell writes its own status).
+    `release_wait`: a resubmitted cell first waits this long for its previous process to let go."""
     t0 = time.monotonic()
+    if release_wait and (holder := store.wait_for_release(Path(cell_dir), release_wait)):
+        return CellResult(cell_dir, None, None, time.monotonic() - t0, error=f"still held after {release_wait:.0f}s: {holder}")
     cmd = [sys.executable, "-m", "harness.cli", "train", "--out", cell_dir]
     full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable", "HARNESS_CELL_STARTED": repr(time.time())}
     try:
@@ -140,6 +144,8 @@ def settle_status(result: CellResult, memory_mb: int | None) -> dict:
         fields = {"status": "budget_exceeded", "stop_reason": result.killed_for}
     elif result.killed_for == "interrupted":
         fields = {"status": "interrupted", "stop_reason": "runner stopped"}
+    elif result.killed_for == "lost_node":  # a Ray node went away with the cell on it
+        fields = {"status": "interrupted", "stop_reason": "lost its node"}
     elif memory_mb and any(m in tail for m in _MEMORY_MARKERS):
         fields = {"status": "budget_exceeded", "stop_reason": "memory_mb"}
     elif result.returncode is not None and result.returncode < 0:
@@ -197,9 +203,12 @@ class LocalExecutor:
 
 class RayExecutor:
     """Cells as Ray tasks (`cpus_per_cell` CPUs each); the run store must be on a path every node
-    sees. The task runs the same `run_cell_process` as the local executor."""
+    sees. The task runs the same `run_cell_process` as the local executor. A cell whose node is
+    lost (its task fails with a Ray system error, not an error of its own) is recorded as
+    interrupted and resubmitted, up to `lost_node_retries` times: it resumes from its last
+    checkpoint on whichever node has room."""
 
-    def __init__(self, address: str, cpus_per_cell: float, grace_seconds: float):
+    def __init__(self, address: str, cpus_per_cell: float, grace_seconds: float, lost_node_retries: int = 2):
         try:
             import ray
         except ImportError:
@@ -211,15 +220,22 @@ class RayExecutor:
             ray.init(address=address, log_to_driver=False)
         self.cpus = cpus_per_cell
         self.grace = grace_seconds
+        self.retries = lost_node_retries
         self.stop = threading.Event()
 
     def map(self, jobs: Iterable[Job], on_start, on_done, tick) -> None:
         ray = self.ray
+        # max_retries=0: Ray must not rerun a lost task behind our back; we record the loss first.
         remote = ray.remote(num_cpus=self.cpus, max_retries=0)(run_cell_process)
-        refs = {}
+        refs: dict = {}
+        lost: dict[str, int] = {}
+
+        def submit(job: Job, release_wait: float = 0.0) -> None:
+            refs[remote.remote(job.cell_dir, job.wall_seconds, job.memory_mb, self.grace, None, release_wait)] = job
+
         for job in jobs:
             on_start(job)
-            refs[remote.remote(job.cell_dir, job.wall_seconds, job.memory_mb, self.grace)] = job
+            submit(job)
         while refs:
             if self.stop.is_set():
                 for ref in refs:
@@ -230,5 +246,25 @@ class RayExecutor:
             done, _ = ray.wait(list(refs), num_returns=1, timeout=1.0)
             for ref in done:
                 job = refs.pop(ref)
-                on_done(job, ray.get(ref))
+                lost_how = None
+                try:
+                    result = ray.get(ref)
+                    if result.killed_for is None and result.returncode is not None and result.returncode < 0:
+                        # The cell's process was killed from outside while its task lived on
+                        # (a node going down kills them in either order).
+                        lost_how = f"was killed by {signal.Signals(-result.returncode).name}"
+                except ray.exceptions.RayTaskError as err:  # run_cell_process itself raised
+                    result = CellResult(job.cell_dir, None, None, 0.0, error=f"ray task failed: {str(err).splitlines()[0][:300]}")
+                except ray.exceptions.RayError as err:  # the node or the worker is gone
+                    result = CellResult(job.cell_dir, None, "lost_node", 0.0)
+                    lost_how = f"lost its node ({type(err).__name__})"
+                if lost_how:
+                    n = lost[job.cell_dir] = lost.get(job.cell_dir, 0) + 1
+                    if n <= self.retries:
+                        settle_status(result, job.memory_mb)  # recorded first: the runner may die too
+                        print(f"harness: {Path(job.cell_dir).name} {lost_how}; resuming it from its checkpoint "
+                              f"on a node with room ({n}/{self.retries})", file=sys.stderr)
+                        submit(job, release_wait=self.grace + 5)
+                        continue
+                on_done(job, result)
             tick()

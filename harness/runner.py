@@ -74,15 +74,10 @@ def _check_runs_dir(runs_dir: Path, suite_dir: Path) -> None:
 
 
 def _wait_for_release(cell_dir: Path, seconds: float) -> str | None:
-    """None once no process holds the cell (a cell of a runner that just died finishes its
-    episode and checkpoints first), else who still holds it after `seconds`."""
-    deadline = time.monotonic() + seconds
     holder = store.cell_in_use(cell_dir)
     if holder:
         print(f"harness: waiting up to {seconds:.0f}s for {cell_dir.name} to stop: {holder}", file=sys.stderr)
-    while holder and time.monotonic() < deadline:
-        time.sleep(0.5)
-        holder = store.cell_in_use(cell_dir)
+        holder = store.wait_for_release(cell_dir, seconds)
     return holder
 
 
@@ -241,7 +236,7 @@ def run_suite(args) -> int:
     # Before anything is written: a missing Ray, or no cluster, leaves the store as it was.
     executor: LocalExecutor | RayExecutor
     if kind == "ray":
-        executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds)
+        executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds, executor_cfg.lost_node_retries)
     else:
         executor = LocalExecutor(workers, executor_cfg.grace_seconds)
     _check_runs_dir(Path(args.runs_dir), suite_dir)

@@ -15,11 +15,12 @@ def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
     """'env 1200/5000' style progress of a cell and its fraction done."""
     st = store.read_status(cell_dir)
     try:
-        b = read_yaml(cell_dir / store.CONFIG)["budget"]
+        config = read_yaml(cell_dir / store.CONFIG)
+        b = config["budget"]
     except (HarnessError, KeyError, TypeError):
         return st.get("status", "pending"), None
     g, e = st.get("grad_step", 0), st.get("env_step", 0)
-    pre = b.get("pretrain_steps") or 0
+    pre = (b.get("pretrain_steps") or 0) if config.get("dataset") else 0  # no demos, no pretraining
     if g < pre and not e:
         return f"pretrain {g}/{pre}", 0.5 * g / pre if b.get("env_steps") else g / pre
     if b.get("env_steps"):

@@ -72,6 +72,17 @@ def cell_in_use(cell_dir: Path) -> str | None:
         return str(err)
 
 
+def wait_for_release(cell_dir: Path, seconds: float) -> str | None:
+    """None once no process holds the cell (a cell whose runner or node just went away finishes
+    its episode and checkpoints first), else who still holds it after `seconds`."""
+    deadline = time.monotonic() + seconds
+    holder = cell_in_use(cell_dir)
+    while holder and time.monotonic() < deadline:
+        time.sleep(0.5)
+        holder = cell_in_use(cell_dir)
+    return holder
+
+
 def write_json(path: Path, data: dict) -> None:
     """Atomic JSON write: readers never see half a file."""
     tmp = path.with_name(path.name + ".tmp")

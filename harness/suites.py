@@ -50,10 +50,15 @@ class ExecutorConfig:
     """Ray: CPUs reserved per cell."""
     grace_seconds: float = 30.0
     """After SIGTERM, how long a cell may take to checkpoint before SIGKILL."""
+    lost_node_retries: int = 2
+    """Ray: how often a cell whose node was lost is resumed from its checkpoint on another node
+    before it is left `interrupted` for a later `harness run`."""
 
     def __post_init__(self) -> None:
         if self.workers < 0:
             raise ValueError(f"workers must be >= 1 (or 0 for the number of cores), got {self.workers}")
+        if self.lost_node_retries < 0:
+            raise ValueError(f"lost_node_retries must be >= 0, got {self.lost_node_retries}")
         if self.cpus_per_cell <= 0 or self.grace_seconds < 0:
             raise ValueError("cpus_per_cell must be > 0 and grace_seconds >= 0")
 

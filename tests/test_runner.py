@@ -183,3 +183,19 @@ def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
     assert (tmp_path / "runs" / "d" / "datasets.log").stat().st_size > 0
     code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"))
     assert "generating" not in out
+
+
+def test_progress_names_the_phase_a_cell_is_in(tmp_path):
+    """A cell without demos never pretrains: its progress is env steps from the start."""
+    from harness.status import cell_progress
+
+    cell = tmp_path / "c"
+    cell.mkdir()
+    budget = {"pretrain_steps": 100, "env_steps": 400}
+    (cell / store.CONFIG).write_text(json.dumps({"dataset": None, "budget": budget}))
+    store.write_status(cell, status="running", grad_step=0, env_step=0)
+    assert cell_progress(cell) == ("env 0/400", 0.0)
+    (cell / store.CONFIG).write_text(json.dumps({"dataset": "lift-mg", "budget": budget}))
+    assert cell_progress(cell) == ("pretrain 0/100", 0.0)
+    store.write_status(cell, status="running", grad_step=100, env_step=200)
+    assert cell_progress(cell) == ("env 200/400", 0.75)
