@@ -214,7 +214,10 @@ def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
                 if proc.returncode != 0:
                     for other in running:
                         other.terminate()
-                    raise HarnessError(f"generating dataset {name} failed (exit {proc.returncode}); see {log_path}")
+                    log.flush()
+                    lines = [ln for ln in log_path.read_text(errors="replace").splitlines() if ln.strip()]
+                    why = f": {lines[-1].removeprefix('harness: error: ')}" if lines else f" (exit {proc.returncode})"
+                    raise HarnessError(f"generating dataset {name} failed{why} (log: {log_path})")
                 print(f"harness: dataset {name} ready", file=sys.stderr)
 
 

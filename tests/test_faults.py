@@ -1,6 +1,7 @@
 """The hostile-user fault sweep: every bad input is one line (file, key, fix), a non-zero exit, no
 traceback, and nothing that existed before is changed or lost."""
 
+import contextlib
 import os
 import shutil
 import signal
@@ -211,3 +212,63 @@ def test_the_wall_budget_counts_the_cells_start_up(tmp_path, tiny_config):
     code, out = harness("train", str(cfg), "--out", str(tmp_path / "run"), env={"HARNESS_CELL_STARTED": repr(time.time() - 700)})
     st = store.read_status(tmp_path / "run")
     assert (st["status"], st["stop_reason"], st["grad_step"]) == ("budget_exceeded", "wall_seconds", 0), (st, out)
+
+
+@contextlib.contextmanager
+def read_only(*paths: Path):
+    """Folders nobody may write into, root included (the immutable attribute: root ignores
+    permission bits). Skips where chattr does not work (not root, or a file system without it)."""
+    done = []
+    try:
+        for p in paths:
+            if subprocess.run(["chattr", "+i", str(p)], capture_output=True).returncode != 0:
+                pytest.skip("chattr +i does not work here (needs root on ext4/xfs/btrfs)")
+            done.append(p)
+        yield
+    finally:
+        for p in done:
+            subprocess.run(["chattr", "-i", str(p)], check=True)
+
+
+def test_a_read_only_store_or_report_folder_is_one_line_and_nothing_changes(tmp_path, capsys):
+    (tmp_path / "s.yaml").write_text(BASE)
+    runs = tmp_path / "runs"
+    assert main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(runs)]) == 0
+    before = snapshot(runs)
+    capsys.readouterr()
+    with read_only(runs / "f", runs / "f" / "seed0"):
+        code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(runs), "--retry-failed"])
+        one_line_error(code, capsys.readouterr().err, "cannot write the run store", "give --runs-dir a folder you can write")
+        code = main(["report", str(runs / "f")])
+        one_line_error(code, capsys.readouterr().err, "Operation not permitted", "permissions")
+    out = tmp_path / "out"
+    out.mkdir()
+    with read_only(out):
+        code = main(["report", str(runs / "f"), "--out", str(out)])
+        one_line_error(code, capsys.readouterr().err, str(out), "permissions")
+    assert snapshot(runs) == before
+
+
+def test_a_read_only_dataset_cache_is_one_line(tmp_path, capsys, monkeypatch):
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    monkeypatch.setenv("HARNESS_CACHE", str(cache))
+    with read_only(cache):
+        code = main(["demos", "make", "lift-ph", "--demos", "2"])
+    one_line_error(code, capsys.readouterr().err, str(cache), "permissions")
+    assert list(cache.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_a_cell_folder_made_read_only_mid_run_fails_that_cell_and_the_queue_goes_on(tmp_path):
+    suite = suite_file(tmp_path, seeds="[0, 1, 2]", env_steps=1500)
+    runs = tmp_path / "runs"
+    proc = harness("run", str(suite), "--runs-dir", str(runs), "--workers", "1", wait=False)
+    cells = [runs / "p" / f"seed{i}" for i in range(3)]
+    wait_for_checkpoints(cells[:1])
+    with read_only(cells[0], cells[1]):  # seed0 while it trains, seed1 before it starts
+        out = proc.communicate(timeout=600)[0].decode()
+    assert proc.returncode == 1 and "Traceback" not in out, out
+    assert "seed0: unrecorded (Operation not permitted" in out and "seed1: unrecorded (Operation not permitted" in out, out
+    assert "Operation not permitted" in (cells[0] / store.LOG).read_text().splitlines()[-1]
+    assert store.read_status(cells[2])["status"] == "done"
