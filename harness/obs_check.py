@@ -18,6 +18,7 @@ import numpy as np
 
 from harness.datasets import _open, demo_sort_key, read_obs_keys
 from harness.errors import HarnessError
+from harness.observations import derived_for
 from harness.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 
 
@@ -34,6 +35,7 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
     assert isinstance(probe, RobosuiteTask)  # env_args name a robosuite env
     observables = probe.env._observables
     produced = set(observables) | {"object" if o.modality == "object" else f"{o.modality}-state" for o in observables.values()}
+    produced |= set(derived_for(env_args["env_name"]))  # keys harness/observations.py computes
     probe.close()
     keys = tuple(k for k in stored_keys if k in produced)
     missing = [k for k in stored_keys if k not in produced]

@@ -23,13 +23,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from harness.errors import HarnessError
+from harness.observations import DEFAULT_OBS_KEYS, OBJECT_SENSOR_NEEDS, derived_for, preset_keys
 from harness.robosuite_import import import_robosuite
 
-# Robomimic's low-dim observation set, used by most papers on these tasks. Not the thesis' set:
-# its section 6-2 lists end-effector orientation (and linear velocity on Can), object position and
-# orientation, and the object-to-end-effector distance and orientation difference, with no
-# end-effector position or gripper opening.
-DEFAULT_OBS_KEYS = ("object", "robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
 ROBOSUITE_TASKS = {"lift": "Lift", "can": "PickPlaceCan"}
 ENGINES = ("fast", "robosuite")
 # The body whose position is the task's "object" (for trajectories in recordings).
@@ -81,9 +77,10 @@ class TaskConfig:
     name: str = "lift"
     """`lift`, `can`, or any registered Gymnasium id (e.g. `Pendulum-v1`). With a dataset, the
     robosuite env comes from the dataset's env_args and this must match it."""
-    obs_keys: tuple[str, ...] = DEFAULT_OBS_KEYS
+    obs_keys: tuple[str, ...] | str = DEFAULT_OBS_KEYS
     """Observation keys, concatenated in this order (robomimic names; `object` is robosuite's
-    `object-state`). Ignored for Gymnasium tasks."""
+    `object-state`), or a preset: `robomimic` (these defaults) or `thesis` (the thesis' set,
+    harness/observations.py). Ignored for Gymnasium tasks."""
     horizon: int = 200
     """Steps before the episode is cut (a truncation, not a terminal)."""
     hold_steps: int = 20
@@ -106,6 +103,8 @@ class TaskConfig:
             raise ValueError(f"hold_steps must be >= 1, got {self.hold_steps}")
         if not self.obs_keys:
             raise ValueError("obs_keys must name at least one key")
+        if isinstance(self.obs_keys, str) and self.name in ROBOSUITE_TASKS:
+            preset_keys(self.obs_keys, self.name)  # an unknown preset fails here, at load
 
 
 class Task(Protocol):
@@ -228,7 +227,8 @@ class RobosuiteTask:
             except TypeError as err:  # an env keyword this robosuite does not know (a newer file's)
                 raise HarnessError(f"robosuite {self.env_name} cannot be built from the dataset's env_args.env_kwargs with task.env_kwargs over them ({err}); remove the key with task.env_kwargs or use a matching robosuite") from None
         self.env_kwargs = kwargs
-        self.obs_keys = tuple(config.obs_keys)
+        self.obs_keys = preset_keys(config.obs_keys, task_name_for_env(self.env_name))
+        self._derived = {k: d for k, d in derived_for(self.env_name).items() if k in self.obs_keys}
         self._robosuite_keys = self._resolve_keys(self.obs_keys)
         self._switch_off_unused_observables()
         self.engine = config.engine
@@ -248,7 +248,7 @@ class RobosuiteTask:
 
     # -- observation layout -------------------------------------------------------------------
     def _resolve_keys(self, keys: tuple[str, ...]) -> tuple[str, ...]:
-        available = list(self.env._get_observations(force_update=True))
+        available = list(self.env._get_observations(force_update=True)) + list(derived_for(self.env_name))
         names = ["object" if k == "object-state" else k for k in available]
         resolved = []
         for key in keys:
@@ -265,14 +265,25 @@ class RobosuiteTask:
 
     def _switch_off_unused_observables(self) -> None:
         """Unused observables cost time every step; switching them off leaves the rest identical."""
+        observables = self.env._observables
         keep_modalities = {k[: -len("-state")] for k in self._robosuite_keys if k.endswith("-state")}
-        for name, observable in self.env._observables.items():
-            if name in self._robosuite_keys or observable.modality in keep_modalities:
+        # One object key keeps every object sensor on: they fill each other's cache
+        # (Can_to_robot0_eef_quat is written by the Can_to_robot0_eef_pos sensor, from
+        # world_pose_in_robot0_gripper), and they read the end effector's pose.
+        if any(observables[k].modality == "object" for k in self._robosuite_keys if k in observables):
+            keep_modalities.add("object")
+        needed = set(self._robosuite_keys).union(*(d.needs for d in self._derived.values()))
+        if "object" in keep_modalities:
+            needed |= set(OBJECT_SENSOR_NEEDS)
+        for name, observable in observables.items():
+            if name in needed or observable.modality in keep_modalities:
                 continue
             self.env.modify_observable(name, "enabled", False)
             self.env.modify_observable(name, "active", False)
 
     def _observe(self, obs_dict: dict) -> np.ndarray:
+        for key, derived in self._derived.items():  # computed after robosuite's own, from them
+            obs_dict[key] = derived.compute(self.env, obs_dict)
         self._last_obs_dict = obs_dict
         return np.concatenate([np.asarray(obs_dict[k]).ravel() for k in self._robosuite_keys]).astype(
             np.float32

@@ -37,8 +37,9 @@ from harness.datasets import Demonstrations, load_demonstrations
 from harness.errors import HarnessError
 from harness.evaluation import estimation_bias
 from harness.metrics import MetricsWriter
+from harness.observations import preset_keys
 from harness.replay import ReplayBuffer
-from harness.tasks import TaskConfig, make_task, resolve_engine, task_name_for_env
+from harness.tasks import ROBOSUITE_TASKS, TaskConfig, make_task, resolve_engine, task_name_for_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
 RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of their own
@@ -194,6 +195,8 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
 
         env_args = dataset_env_args(cfg.dataset)
         task = replace(task, name=task_name_for_env(env_args["env_name"]))
+    if isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS:  # a preset: its keys for this task
+        task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
     online_only = cfg.dataset is None
     start_steps = cfg.start_steps if cfg.start_steps is not None else (SPINUP_START_STEPS if online_only else 0)
     update_after = cfg.update_after if cfg.update_after is not None else (SPINUP_UPDATE_AFTER if online_only else 0)
@@ -547,7 +550,13 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
     if cfg.device.startswith("cuda") and not torch.cuda.is_available():
         raise HarnessError(f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu")
     demos_path = resolve_dataset_path(cfg)
-    demos = load_demonstrations(demos_path, cfg.task.obs_keys, cfg.filter_key) if demos_path else None
+    demos = None
+    if demos_path is not None:
+        from harness.obs_from_states import with_obs_keys
+
+        obs_keys = preset_keys(cfg.task.obs_keys, cfg.task.name)  # already the list, once resolved
+        demos_path = with_obs_keys(demos_path, obs_keys)  # keys the file lacks: from its states
+        demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
         if not (run_dir / store.CONFIG).exists():

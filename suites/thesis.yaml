@@ -12,10 +12,12 @@
 # 500 evaluation checkpoints for ~2500 lift-mh episodes). The appendix's "(1000 samples)" is the
 # other reading, Spinning Up's epoch: eval_every_steps: 1000 with eval_every: null. The two agree
 # while episodes run to the horizon and part once a policy succeeds early.
+# Observations: the thesis' own set (section 6-2, `obs_keys: thesis`), recomputed from each
+# dataset's states once per dataset before its first cell pretrains.
 name: thesis
 description: TD3 vs BTD3 vs UBTD3 (thesis ch. 7), plus TD3 without pretraining, on lift-mg, lift-mh and can-mg, 4 seeds, full-size generated datasets.
 base:
-  task: {horizon: 200, hold_steps: 20}
+  task: {horizon: 200, hold_steps: 20, obs_keys: thesis}
   budget: {env_steps: 500000}
   eval_every: 5
   eval_episodes: 5

@@ -70,6 +70,28 @@ def test_task_layer_vs_raw_robosuite_step(benchmark, name):
     ])
 
 
+@pytest.mark.parametrize("name", ["lift", "can"])
+def test_thesis_obs_preset_vs_robomimic_step(benchmark, name):
+    """What the thesis' observation set costs per step beside robomimic's (its two computed keys
+    and the observables it keeps on)."""
+    from harness.tasks import TaskConfig, make_task
+
+    tasks = {p: make_task(TaskConfig(name=name, obs_keys=p, horizon=10**6, hold_steps=10**6)) for p in ("robomimic", "thesis")}
+    for t in tasks.values():
+        _warm(t)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(100, 7))
+
+    def stepper(t):
+        return lambda: [t.step(a) for a in actions]
+
+    med = paired({p: stepper(t) for p, t in tasks.items()}, rounds=20)
+    benchmark.pedantic(stepper(tasks["thesis"]), rounds=3)
+    report(f"{name}: env step with the thesis obs preset vs robomimic's (100 steps x 20 rounds)", [
+        *(f"{p:10s} {m * 10:.3f} ms/step  (obs dim {tasks[p].obs_dim})" for p, m in med.items()),
+        f"ratio      {med['thesis'] / med['robomimic']:.3f}",
+    ])
+
+
 def test_episode_vs_robosuite_default_config(benchmark):
     """robosuite's own defaults differ from the robomimic datasets' physics (lite_physics True
     there, False in the datasets and so in our tasks), so two baselines: robosuite's defaults as
