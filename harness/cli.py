@@ -53,6 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--demos", type=_positive_int, default=None, help="only the first N demos (default: all)")
     check.add_argument("--tolerance", type=float, default=1e-6, help="largest difference that passes (default 1e-6)")
     check.set_defaults(handler=_lazy("harness.obs_check", "check_cli"))
+    obs = demos_sub.add_parser("obs", help="a copy of a file with other obs keys, recomputed from its states (cached)")
+    obs.add_argument("file", help="a robomimic low-dim HDF5 file")
+    obs.add_argument("--keys", required=True, help="obs keys, comma-separated, in order")
+    obs.set_defaults(handler=_lazy("harness.obs_from_states", "recompute_cli"))
 
     train = sub.add_parser("train", help="train one cell (pretrain on demos, then online)")
     train.add_argument("config", nargs="?", default=None, help="config YAML (omit to resume --out)")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from importlib.metadata import version
 from pathlib import Path
 
 import h5py
@@ -32,14 +33,18 @@ from harness.datasets import (
 )
 from harness.demos import _file_lock, cache_dir
 from harness.errors import HarnessError
-from harness.robosuite_import import import_robosuite
 from harness.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 
 
 def derived_path(source: Path, obs_keys: tuple[str, ...]) -> Path:
     st = source.stat()
-    ident = json.dumps([str(source.resolve()), st.st_size, st.st_mtime_ns, list(obs_keys), import_robosuite().__version__])
+    ident = json.dumps([str(source.resolve()), st.st_size, st.st_mtime_ns, list(obs_keys), version("robosuite")])
     return cache_dir() / "obs-from-states" / f"{source.stem}-{hashlib.sha256(ident.encode()).hexdigest()[:16]}.hdf5"
+
+
+def needs_recompute(source: Path, obs_keys: tuple[str, ...]) -> bool:
+    """The file lacks one of `obs_keys` and no copy with them has been made yet."""
+    return not all(k in read_obs_keys(source) for k in obs_keys) and not derived_path(source, obs_keys).exists()
 
 
 def with_obs_keys(source: str | Path, obs_keys: tuple[str, ...]) -> Path:
@@ -99,3 +104,10 @@ def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = N
     finally:
         task.close()
     return episodes, env_args, attrs
+
+
+def recompute_cli(args) -> int:
+    """`harness demos obs FILE --keys a,b,c`: make the copy a cell would make (the runner makes
+    them before its cells start, in parallel, as it generates datasets)."""
+    print(with_obs_keys(Path(args.file), tuple(k for k in args.keys.split(",") if k)))
+    return 0

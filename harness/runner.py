@@ -189,36 +189,57 @@ class ProgressView:
 
 
 def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
-    """Generate the suite's generated datasets up front, `workers` at a time, so that no cell
-    waits on another's generation (cells would serialise on the cache lock otherwise)."""
+    """Generate the suite's generated datasets up front, then recompute the obs of those whose
+    files lack a cell's obs keys, `workers` at a time, so that no cell waits on another's work
+    (cells would serialise on the cache locks otherwise)."""
     from harness.demos import DATASET_NAMES, cache_path
 
     specs = {(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) for c in suite.cells if c.config.dataset in DATASET_NAMES}
     queue = sorted((s for s in specs if not cache_path(*s).exists()), key=lambda s: (s[0], s[1] or 0, s[2]))
-    if not queue:
+    jobs = []
+    for name, demos, seed in queue:
+        cmd = [sys.executable, "-m", "harness.cli", "demos", "make", name, "--seed", str(seed)]
+        jobs.append((f"dataset {name} ({demos if demos is not None else 'full size'})", cmd + ([] if demos is None else ["--demos", str(demos)])))
+    _run_before_cells(jobs, workers, suite_dir / "datasets.log", "generating")
+
+    from harness.obs_from_states import needs_recompute
+
+    recompute = {}
+    for c in suite.cells:
+        if c.config.dataset is None or not isinstance(c.config.task.obs_keys, tuple):
+            continue
+        path = cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) if c.config.dataset in DATASET_NAMES else Path(c.config.dataset)
+        if path.exists() and needs_recompute(path, c.config.task.obs_keys):
+            recompute[(str(path), c.config.task.obs_keys)] = path.name
+    jobs = [(f"obs of {label} from its states", [sys.executable, "-m", "harness.cli", "demos", "obs", path, "--keys", ",".join(keys)])
+            for (path, keys), label in sorted(recompute.items())]
+    _run_before_cells(jobs, workers, suite_dir / "datasets.log", "recomputing")
+
+
+def _run_before_cells(jobs: list[tuple[str, list[str]]], workers: int, log_path: Path, doing: str) -> None:
+    """Run (label, command) jobs `workers` at a time, output to `log_path`; the first failure
+    stops the rest and is one line naming its reason."""
+    if not jobs:
         return
-    names = ", ".join(f"{n} ({d if d is not None else 'full size'})" for n, d, _ in queue)
-    print(f"harness: generating {len(queue)} dataset(s) before the cells start: {names}", file=sys.stderr)
-    log_path = suite_dir / "datasets.log"
+    print(f"harness: {doing} before the cells start: {', '.join(label for label, _ in jobs)}", file=sys.stderr)
+    queue = list(jobs)
     running: dict[subprocess.Popen, str] = {}
     with open(log_path, "ab") as log:
         while queue or running:
             while queue and len(running) < workers:
-                name, demos, seed = queue.pop(0)
-                cmd = [sys.executable, "-m", "harness.cli", "demos", "make", name, "--seed", str(seed)]
-                cmd += [] if demos is None else ["--demos", str(demos)]
-                running[subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)] = name
+                label, cmd = queue.pop(0)
+                running[subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)] = label
             time.sleep(0.2)
             for proc in [p for p in running if p.poll() is not None]:
-                name = running.pop(proc)
+                label = running.pop(proc)
                 if proc.returncode != 0:
                     for other in running:
                         other.terminate()
                     log.flush()
                     lines = [ln for ln in log_path.read_text(errors="replace").splitlines() if ln.strip()]
                     why = f": {lines[-1].removeprefix('harness: error: ')}" if lines else f" (exit {proc.returncode})"
-                    raise HarnessError(f"generating dataset {name} failed{why} (log: {log_path})")
-                print(f"harness: dataset {name} ready", file=sys.stderr)
+                    raise HarnessError(f"{doing} {label} failed{why} (log: {log_path})")
+                print(f"harness: {label} ready", file=sys.stderr)
 
 
 def run_suite(args) -> int:

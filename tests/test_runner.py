@@ -176,13 +176,16 @@ def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
     suite = tmp_path / "d.yaml"
     suite.write_text("name: d\nbase:\n  dataset_demos: 1\n  dataset_seed: 7\n  task: {horizon: 20}\n  learner: {hidden: [16]}\n"
                      "  budget: {pretrain_steps: 20, env_steps: 20}\n  eval_episodes: 1\n  record: false\n"
-                     "matrix:\n  algorithm: [td3, btd3]\n  dataset: [lift-ph]\n")
+                     "matrix:\n  algorithm: [td3]\n  dataset: [lift-ph]\n  task.obs_keys: [robomimic, thesis]\n")
     code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"), "--workers", "2")
     assert code == 0, out
-    assert "generating 1 dataset(s) before the cells start: lift-ph (1)" in out and "dataset lift-ph ready" in out
+    assert "harness: generating before the cells start: dataset lift-ph (1)" in out and "harness: dataset lift-ph (1) ready" in out
+    # then the thesis cell's obs, recomputed from the file's states, also once and before the cells
+    assert "harness: recomputing before the cells start: obs of lift-ph-v2-n1-s7.hdf5 from its states" in out, out
+    assert "recomputing every obs" not in "".join(p.read_text() for p in (tmp_path / "runs" / "d").glob("*/train.log"))
     assert (tmp_path / "runs" / "d" / "datasets.log").stat().st_size > 0
     code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"))
-    assert "generating" not in out
+    assert "generating" not in out and "recomputing" not in out
 
 
 def test_progress_names_the_phase_a_cell_is_in(tmp_path):
