@@ -301,9 +301,10 @@ class Episode:
     states: np.ndarray
     model_file: str
     attrs: dict = field(default_factory=dict)
+    name: str | None = None  # its group name in the file (default demo_<index>)
 
 
-def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, attrs: dict | None = None) -> Path:
+def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, attrs: dict | None = None, masks: dict[str, list[str]] | None = None) -> Path:
     """Write a robomimic-format file atomically: `<name>.tmp`, checksums, completion flag last,
     fsync, rename. A killed writer leaves only a `.tmp` that no reader picks up."""
     path = Path(path)
@@ -317,7 +318,7 @@ def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, att
             data.attrs[k] = v
         total = 0
         for i, ep in enumerate(episodes):
-            g = data.create_group(f"demo_{i}")
+            g = data.create_group(ep.name or f"demo_{i}")
             n = int(ep.actions.shape[0])
             g.attrs["num_samples"] = n
             g.attrs["model_file"] = ep.model_file
@@ -333,6 +334,8 @@ def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, att
             g.create_dataset("states", data=np.asarray(ep.states, dtype=np.float64), **opts)
             total += n
         data.attrs["total"] = total
+        for key, names in (masks or {}).items():  # robomimic filter keys: mask/<key> lists demo names
+            f.create_dataset(f"mask/{key}", data=np.array([n.encode() for n in names], dtype="S"))
     with h5py.File(tmp, "r+") as f:
         f["data"].attrs[DIGEST_ATTR] = content_digest(tmp, f)
         f["data"].attrs[COMPLETE_ATTR] = True

@@ -35,7 +35,7 @@ _MEMORY_MARKERS = ("MemoryError", "Cannot allocate memory", "std::bad_alloc", "D
 class CellResult:
     cell_dir: str
     returncode: int | None
-    killed_for: str | None  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C, "lost_node" (Ray)
+    killed_for: str | None  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C, "lost_node" / "held" (Ray)
     seconds: float
     error: str | None = None  # the cell could not be started at all (its folder unwritable, ...)
 
@@ -86,8 +86,10 @@ def run_cell_process(
     """Run one cell to its end; returns how it ended (the cell writes its own status).
     `release_wait`: a resubmitted cell first waits this long for its previous process to let go."""
     t0 = time.monotonic()
-    if release_wait and (holder := store.wait_for_release(Path(cell_dir), release_wait)):
-        return CellResult(cell_dir, None, None, time.monotonic() - t0, error=f"still held after {release_wait:.0f}s: {holder}")
+    if release_wait and store.wait_for_release(Path(cell_dir), release_wait):
+        # Its old process still writes (or a dead node's lock has not expired yet): not a
+        # failure, it stays interrupted for a later `harness run`.
+        return CellResult(cell_dir, None, "held", time.monotonic() - t0)
     cmd = [sys.executable, "-m", "harness.cli", "train", "--out", cell_dir]
     full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable", "HARNESS_CELL_STARTED": repr(time.time())}
     try:
@@ -146,15 +148,24 @@ def settle_status(result: CellResult, memory_mb: int | None) -> dict:
         fields = {"status": "interrupted", "stop_reason": "runner stopped"}
     elif result.killed_for == "lost_node":  # a Ray node went away with the cell on it
         fields = {"status": "interrupted", "stop_reason": "lost its node"}
+    elif result.killed_for == "held":
+        fields = {"status": "interrupted", "stop_reason": "its previous process still held it"}
     elif memory_mb and any(m in tail for m in _MEMORY_MARKERS):
         fields = {"status": "budget_exceeded", "stop_reason": "memory_mb"}
     elif result.returncode is not None and result.returncode < 0:
         # Killed from outside (OOM killer, a lost node, kill -9): resumable from its checkpoint.
-        fields = {"status": "interrupted", "stop_reason": f"killed by {signal.Signals(-result.returncode).name}"}
+        fields = {"status": "interrupted", "stop_reason": f"killed by {_signal_name(-result.returncode)}"}
     else:
         last = [ln for ln in tail.splitlines() if ln.strip()]
         fields = {"status": "failed", "error": last[-1][:500] if last else f"exit code {result.returncode}"}
     return store.write_status(cell_dir, exit_code=result.returncode, run_seconds=round(result.seconds, 3), **fields)
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:  # a real-time signal has no name
+        return f"signal {number}"
 
 
 def _log_tail(path: Path, size: int = 8192) -> str:
@@ -252,16 +263,19 @@ class RayExecutor:
                     if result.killed_for is None and result.returncode is not None and result.returncode < 0:
                         # The cell's process was killed from outside while its task lived on
                         # (a node going down kills them in either order).
-                        lost_how = f"was killed by {signal.Signals(-result.returncode).name}"
+                        lost_how = f"was killed by {_signal_name(-result.returncode)}"
                 except ray.exceptions.RayTaskError as err:  # run_cell_process itself raised
                     result = CellResult(job.cell_dir, None, None, 0.0, error=f"ray task failed: {str(err).splitlines()[0][:300]}")
                 except ray.exceptions.RayError as err:  # the node or the worker is gone
                     result = CellResult(job.cell_dir, None, "lost_node", 0.0)
                     lost_how = f"lost its node ({type(err).__name__})"
-                if lost_how:
-                    n = lost[job.cell_dir] = lost.get(job.cell_dir, 0) + 1
-                    if n <= self.retries:
-                        settle_status(result, job.memory_mb)  # recorded first: the runner may die too
+                if lost_how and lost.get(job.cell_dir, 0) < self.retries:
+                    try:  # recorded first: the runner may die too
+                        resumable = settle_status(result, job.memory_mb).get("status") == "interrupted"
+                    except OSError:  # its folder cannot be written: on_done records that
+                        resumable = False
+                    if resumable:  # not a crash of its own (SIGSEGV after failing, a memory abort)
+                        n = lost[job.cell_dir] = lost.get(job.cell_dir, 0) + 1
                         print(f"harness: {Path(job.cell_dir).name} {lost_how}; resuming it from its checkpoint "
                               f"on a node with room ({n}/{self.retries})", file=sys.stderr)
                         submit(job, release_wait=self.grace + 5)

@@ -33,56 +33,85 @@ from harness.datasets import (
 )
 from harness.demos import _file_lock, cache_dir
 from harness.errors import HarnessError
+from harness.observations import DERIVED
 from harness.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 
+# Bump when the maths of a computed key (harness/observations.py) or of this copy changes: the
+# cache must not go on serving copies made the old way.
+RECOMPUTE_VERSION = 1
+_SOURCE_ATTR = "obs_from_states_of"
 
-def derived_path(source: Path, obs_keys: tuple[str, ...]) -> Path:
+
+def derived_path(source: Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None) -> Path:
     st = source.stat()
-    ident = json.dumps([str(source.resolve()), st.st_size, st.st_mtime_ns, list(obs_keys), version("robosuite")])
-    return cache_dir() / "obs-from-states" / f"{source.stem}-{hashlib.sha256(ident.encode()).hexdigest()[:16]}.hdf5"
+    ident = [str(source.resolve()), st.st_size, st.st_mtime_ns, list(obs_keys), version("robosuite"), RECOMPUTE_VERSION]
+    if env_kwargs:  # a cell's task.env_kwargs (table size, ...) can move what the states observe
+        ident.append(env_kwargs)
+    digest = hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return cache_dir() / "obs-from-states" / f"{source.stem}-{digest}.hdf5"
 
 
-def needs_recompute(source: Path, obs_keys: tuple[str, ...]) -> bool:
-    """The file lacks one of `obs_keys` and no copy with them has been made yet."""
-    return not all(k in read_obs_keys(source) for k in obs_keys) and not derived_path(source, obs_keys).exists()
-
-
-def with_obs_keys(source: str | Path, obs_keys: tuple[str, ...]) -> Path:
-    """`source` itself if it stores every key, else its copy with `obs_keys` from its states."""
-    source = Path(source)
+def _must_recompute(source: Path, obs_keys: tuple[str, ...]) -> list[str]:
+    """The keys that make a copy necessary: those the file lacks, and those we compute
+    (harness/observations.py) unless we wrote the file: a public file's key of the same name
+    (robomimic's robot0_eef_vel_lin) is another definition than the one the task uses online."""
     stored = read_obs_keys(source)
-    if all(k in stored for k in obs_keys):
+    with _open(source) as f:
+        ours = _SOURCE_ATTR in f["data"].attrs if "data" in f else False
+    return [k for k in obs_keys if k not in stored or (k in DERIVED and not ours)]
+
+
+def needs_recompute(source: Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None) -> bool:
+    """A copy with `obs_keys` is needed and has not been made yet."""
+    return bool(_must_recompute(source, obs_keys)) and not derived_path(source, obs_keys, env_kwargs).exists()
+
+
+def with_obs_keys(source: str | Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None) -> Path:
+    """`source` itself if it stores every key as the task computes it, else its copy with
+    `obs_keys` recomputed from its states."""
+    source = Path(source)
+    why = _must_recompute(source, obs_keys)
+    if not why:
         return source
-    out = derived_path(source, obs_keys)
+    out = derived_path(source, obs_keys, env_kwargs)
     with _file_lock(out):
         if not out.exists():
-            missing = [k for k in obs_keys if k not in stored]
-            print(f"dataset: {source.name} lacks obs keys {', '.join(missing)}; recomputing every obs from its states into {out}", flush=True)
-            episodes, env_args, attrs = recompute(source, obs_keys)
-            write_dataset(out, episodes, env_args, {**attrs, "obs_from_states_of": str(source.resolve())})
+            print(f"dataset: {source.name}: obs keys {', '.join(why)} are not stored as the task computes them; "
+                  f"recomputing every obs from its states into {out}", flush=True)
+            episodes, env_args, attrs, masks = recompute(source, obs_keys, env_kwargs=env_kwargs)
+            write_dataset(out, episodes, env_args, {**attrs, _SOURCE_ATTR: str(source.resolve())}, masks)
     return out
 
 
-def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = None) -> tuple[list[Episode], dict, dict]:
-    """Every demo of `source` with its obs recomputed from its states (see the module's note)."""
+def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = None, env_kwargs: dict | None = None) -> tuple[list[Episode], dict, dict, dict[str, list[str]]]:
+    """Every demo of `source` with its obs recomputed from its states (see the module's note),
+    and the file's masks (filter keys); demo names are kept. Prints, per obs key the file also
+    stores, the largest difference between stored and recomputed (a file recorded with another
+    robosuite shows here)."""
     with _open(source) as f:
         if "data" not in f or "env_args" not in f["data"].attrs:
             raise HarnessError(f"{source}: no data.env_args (not a robomimic dataset)")
         env_args = json.loads(f["data"].attrs["env_args"])
-        attrs = {k: v for k, v in f["data"].attrs.items() if k not in ("env_args", "total", DIGEST_ATTR, COMPLETE_ATTR)}
-    task = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=obs_keys), env_args)
+        attrs = {k: v for k, v in f["data"].attrs.items() if k not in ("env_args", "total", DIGEST_ATTR, COMPLETE_ATTR, _SOURCE_ATTR)}
+        masks = {k: [n.decode() if isinstance(n, bytes) else str(n) for n in f["mask"][k][()]] for k in f["mask"]} if "mask" in f else {}
+    config = TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=obs_keys, env_kwargs=dict(env_kwargs or {}))
+    task = make_task(config, env_args)
     assert isinstance(task, RobosuiteTask)  # env_args name a robosuite env
     episodes = []
+    worst: dict[str, float] = {}
     try:
         with h5py.File(source, "r") as f:
             names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[:max_demos]
             for name in names:
                 demo = f["data"][name]
-                if "states" not in demo:
-                    raise HarnessError(f"{source}: data/{name} has no 'states' to recompute obs keys from; choose task.obs_keys the file stores ({', '.join(read_obs_keys(source))})")
+                for key in ("states", "actions", "rewards"):
+                    if key not in demo:
+                        raise HarnessError(f"{source}: data/{name} has no '{key}' to recompute obs keys from; choose task.obs_keys the file stores ({', '.join(read_obs_keys(source))})")
                 states, actions = demo["states"][()], demo["actions"][()]
                 if len(actions) == 0:
                     continue
+                if len(states) != len(actions):
+                    raise HarnessError(f"{source}: data/{name} has {len(states)} states for {len(actions)} actions")
                 rows = []
                 for state in states:
                     task.set_sim_state(state)
@@ -91,8 +120,12 @@ def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = N
                 task.step(actions[-1])  # the last step's next observation: replay its action
                 last = {k: np.array(task._last_obs_dict[k], dtype=np.float64) for k in task._robosuite_keys}
                 nxt = rows[1:] + [last]
+                obs = {k: np.stack([r[rk] for r in rows]) for k, rk in zip(task.obs_keys, task._robosuite_keys)}
+                for k in obs:
+                    if k in demo["obs"] and k not in DERIVED and demo["obs"][k].shape == obs[k].shape:
+                        worst[k] = max(worst.get(k, 0.0), float(np.abs(demo["obs"][k][()] - obs[k]).max()))
                 episodes.append(Episode(
-                    obs={k: np.stack([r[rk] for r in rows]) for k, rk in zip(task.obs_keys, task._robosuite_keys)},
+                    obs=obs,
                     next_obs={k: np.stack([r[rk] for r in nxt]) for k, rk in zip(task.obs_keys, task._robosuite_keys)},
                     actions=actions,
                     rewards=demo["rewards"][()],
@@ -100,14 +133,10 @@ def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = N
                     states=states,
                     model_file=demo.attrs.get("model_file", ""),
                     attrs={k: v for k, v in demo.attrs.items() if k not in ("model_file", "num_samples")},
+                    name=name,
                 ))
     finally:
         task.close()
-    return episodes, env_args, attrs
-
-
-def recompute_cli(args) -> int:
-    """`harness demos obs FILE --keys a,b,c`: make the copy a cell would make (the runner makes
-    them before its cells start, in parallel, as it generates datasets)."""
-    print(with_obs_keys(Path(args.file), tuple(k for k in args.keys.split(",") if k)))
-    return 0
+    if worst:
+        print("dataset: stored vs recomputed obs, max |difference|: " + ", ".join(f"{k} {v:.3g}" for k, v in sorted(worst.items())), flush=True)
+    return episodes, env_args, attrs, masks

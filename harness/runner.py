@@ -206,9 +206,9 @@ def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
 
     recompute = {}
     for c in suite.cells:
-        if c.config.dataset is None or not isinstance(c.config.task.obs_keys, tuple):
-            continue
-        path = cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) if c.config.dataset in DATASET_NAMES else Path(c.config.dataset)
+        if c.config.dataset is None or not isinstance(c.config.task.obs_keys, tuple) or c.config.task.env_kwargs:
+            continue  # (a cell with its own env_kwargs makes its own copy)
+        path = cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) if c.config.dataset in DATASET_NAMES else Path(c.config.dataset).expanduser()
         if path.exists() and needs_recompute(path, c.config.task.obs_keys):
             recompute[(str(path), c.config.task.obs_keys)] = path.name
     jobs = [(f"obs of {label} from its states", [sys.executable, "-m", "harness.cli", "demos", "obs", path, "--keys", ",".join(keys)])

@@ -555,7 +555,7 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
         from harness.obs_from_states import with_obs_keys
 
         obs_keys = preset_keys(cfg.task.obs_keys, cfg.task.name)  # already the list, once resolved
-        demos_path = with_obs_keys(demos_path, obs_keys)  # keys the file lacks: from its states
+        demos_path = with_obs_keys(demos_path, obs_keys, cfg.task.env_kwargs)  # keys the file lacks: from its states
         demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):

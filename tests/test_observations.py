@@ -139,3 +139,24 @@ def test_a_cell_on_the_thesis_preset_pretrains_on_recomputed_obs_and_runs_online
     metrics = (tmp_path / "run" / store.METRICS).read_text()
     assert ",eval_success," in metrics and ",train_return," in metrics
     assert store.read_status(tmp_path / "run")["grad_step"] == 20 + 60  # pretrained, then online
+
+
+def test_a_copy_keeps_demo_names_and_masks_and_recomputes_a_public_files_computed_key(tmp_path):
+    """A public-style file: gaps in its demo numbering, a train mask, and a stored key of the
+    same name as one we compute (robomimic's robot0_eef_vel_lin, here zeros): the copy keeps
+    names and masks and replaces the stored key with ours."""
+    from harness.datasets import write_dataset
+
+    source = make_dataset("lift-ph", 3, 0)
+    episodes, env_args, attrs, _ = recompute(source, DEFAULT_OBS_KEYS)
+    for ep, name in zip(episodes, ("demo_0", "demo_5", "demo_9")):
+        ep.name = name
+        ep.obs["robot0_eef_vel_lin"] = np.zeros((len(ep.actions), 3))
+        ep.next_obs["robot0_eef_vel_lin"] = np.zeros((len(ep.actions), 3))
+    public = write_dataset(tmp_path / "public.hdf5", episodes, env_args, {}, {"train": ["demo_0", "demo_9"]})
+    keys = ("robot0_eef_quat", "robot0_eef_vel_lin")
+    copy = with_obs_keys(public, keys)
+    assert copy != public
+    demos = load_demonstrations(copy, keys, filter_key="train")
+    assert demos.demo_names == ("demo_0", "demo_9")
+    assert np.abs(demos.transitions.obs[:, 4:]).max() > 0.01  # ours, not the stored zeros

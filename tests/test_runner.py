@@ -202,3 +202,18 @@ def test_progress_names_the_phase_a_cell_is_in(tmp_path):
     assert cell_progress(cell) == ("pretrain 0/100", 0.0)
     store.write_status(cell, status="running", grad_step=100, env_step=200)
     assert cell_progress(cell) == ("env 200/400", 0.75)
+
+
+def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):
+    """A resubmitted cell still held by its old process stays resumable (not failed); a kill by
+    a signal without a name (a real-time one) is still a resumable interruption."""
+    from harness.executors import CellResult, settle_status
+
+    cell = tmp_path / "c"
+    cell.mkdir()
+    store.write_status(cell, status="running")
+    st = settle_status(CellResult(str(cell), None, "held", 1.0), None)
+    assert (st["status"], st["stop_reason"]) == ("interrupted", "its previous process still held it")
+    store.write_status(cell, status="running")
+    st = settle_status(CellResult(str(cell), -40, None, 1.0), None)
+    assert (st["status"], st["stop_reason"]) == ("interrupted", "killed by signal 40")
