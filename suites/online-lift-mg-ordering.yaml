@@ -3,7 +3,9 @@
 # suites/online-lift-mg-long.yaml): TD3, BTD3 and UBTD3 pretrained 20k steps on 200
 # machine-generated lift demos, then 80k online env steps (>= 400 training episodes), 5 fresh
 # test episodes after every 5th, seeds 0 and 15 (two of the thesis' four: 2 cores).
-# 6 cells, one per core; cost measured in the run is in the closing note of issue 10.
+# Measured here (2 cores, test runs beside it for most of the time): 76 minutes for the 6 cells;
+# a cell 1,133-1,753 s (median ~1,470 s), 400-574 training episodes; per online env step
+# 3.3-4.7 ms in the env and the rest in the learner (100k updates, 6.3-10.8 ms each).
 name: online-lift-mg-ordering
 description: TD3 / BTD3 / UBTD3 on lift-mg (200 demos), 20k pretraining + 80k online env steps, seeds 0 and 15.
 base:
