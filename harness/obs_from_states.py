@@ -140,3 +140,10 @@ def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = N
     if worst:
         print("dataset: stored vs recomputed obs, max |difference|: " + ", ".join(f"{k} {v:.3g}" for k, v in sorted(worst.items())), flush=True)
     return episodes, env_args, attrs, masks
+
+
+def recompute_cli(args) -> int:
+    """`harness demos obs FILE --keys a,b,c`: make the copy a cell would make (the runner makes
+    them before its cells start, in parallel, as it generates datasets)."""
+    print(with_obs_keys(Path(args.file), tuple(k for k in args.keys.split(",") if k)))
+    return 0
