@@ -122,7 +122,11 @@ def _wait_for(predicate, timeout=120):
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("sig, extra", [(signal.SIGTERM, ""), (signal.SIGKILL, "eval_fresh_starts: true\n")])
+@pytest.mark.parametrize("sig, extra", [
+    # SIGTERM's exact resume is also pinned in the default run by test_faults' killed-runner test
+    pytest.param(signal.SIGTERM, "", marks=pytest.mark.slow),
+    (signal.SIGKILL, "eval_fresh_starts: true\n"),
+])
 def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig, extra):
     cfg = str(tiny_config("ubtd3", extra=extra))
     straight = tmp_path / "straight"
