@@ -3,7 +3,8 @@
 # the gripper frame, the gripper's orientation) instead of robomimic's: the same cells as
 # BTD3's in suites/online-lift-mg-ordering.yaml otherwise (20k pretraining, 80k env steps,
 # seeds 0 and 15), so the two read side by side. The dataset's obs are recomputed from its
-# states once before the cells start.
+# states once before the cells start (200 demos: under 15 s).
+# Measured here: 36 min with --workers 1 (CI runs beside it), 1,062-1,111 s per cell.
 name: online-lift-mg-thesis-obs
 description: BTD3 on lift-mg (200 demos) with the thesis' observation set, 20k pretraining + 80k online env steps, seeds 0 and 15.
 base:
