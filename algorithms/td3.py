@@ -28,6 +28,7 @@ import torch
 from torch import nn
 
 from algorithms.agent import Batch
+from algorithms.q_window import QWindow
 
 
 @dataclass(frozen=True)
@@ -244,6 +245,7 @@ class TD3:
         self.diag_gen = torch.Generator(device=self.device).manual_seed(seed + 3)  # diagnostics only
         self._last_pi_loss = torch.zeros((), device=self.device)
         self._n_random = config.n_random or config.batch_size
+        self.q_window = QWindow()  # batch Q extremes over every update since the last log
 
     # -- helpers ------------------------------------------------------------------------------
     def normalize(self, obs: torch.Tensor) -> torch.Tensor:
@@ -305,6 +307,7 @@ class TD3:
         loss_q.backward()
         self.q_opt.step()
         self.updates += 1
+        self.q_window.add(q)
 
         if self.updates % cfg.policy_delay == 0:
             pi = self.actor(obs)
@@ -317,16 +320,14 @@ class TD3:
 
         if not want_metrics:
             return None
-        q = q.detach()
         metrics = {
             "critic_loss": loss_q.detach(),
             "actor_loss": self._last_pi_loss,
             "target_min": y_raw.min(),
             "target_max": y_raw.max(),
             "target_clip_frac": (y != y_raw).float().mean(),
+            **self.q_window.read(),
         }
-        for i in range(q.shape[0]):
-            metrics[f"q{i + 1}_min"], metrics[f"q{i + 1}_max"], metrics[f"q{i + 1}_mean"] = q[i].min(), q[i].max(), q[i].mean()
         if cfg.random_pairs:
             metrics["random_loss"] = ((q_hat.detach() - y_hat) ** 2).mean(dim=-1).sum()
         return metrics
@@ -359,6 +360,7 @@ class TD3:
             "np_rng": self.np_rng.bit_generator.state,
             "gen": self.gen.get_state(),
             "diag_gen": self.diag_gen.get_state(),
+            "q_window": self.q_window.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -375,3 +377,4 @@ class TD3:
         self.np_rng.bit_generator.state = state["np_rng"]
         self.gen.set_state(state["gen"])
         self.diag_gen.set_state(state["diag_gen"])
+        self.q_window.load_state_dict(state.get("q_window"), d)

@@ -369,3 +369,25 @@ def summarize(demos: Demonstrations) -> dict:
         ops, counts = np.unique(np.asarray(demos.operators), return_counts=True)
         summary["operators"] = {str(o): int(c) for o, c in zip(ops, counts)}
     return summary
+
+
+def source_digest(path: str | Path) -> str:
+    """Our generator's content digest where the file has one (it names the data, not the bytes),
+    else the sha256 of the file's bytes (a public robomimic file)."""
+    path = Path(path)
+    with _open(path) as f:
+        digest = f["data"].attrs.get(DIGEST_ATTR) if "data" in f else None
+    if digest is not None:
+        return f"content:{digest.decode() if isinstance(digest, bytes) else digest}"
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return f"file:{h.hexdigest()}"
+
+
+def dataset_facts(demos: Demonstrations, source: str | Path) -> dict:
+    """What a report says of the data a cell learnt from (the run folder's dataset.json)."""
+    s = summarize(demos)
+    return {"file": str(source), **{k: s[k] for k in ("env", "demos", "samples", "success_rate", "mean_length")},
+            "sha256": source_digest(source)}

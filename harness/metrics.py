@@ -15,16 +15,18 @@ PHASES = ("pretrain", "online", "eval")
 
 # name -> meaning. Q values are the critics' outputs on normalised observations.
 METRICS: dict[str, str] = {
-    # On a replay batch (every log interval; pretraining batches are all demonstrations).
-    "q1_min": "min over the batch of critic 1's Q(s, a) (thesis Fig. 7-1)",
-    "q1_max": "max over the batch of critic 1's Q(s, a) (Fig. 7-1)",
-    "q1_mean": "mean over the batch of critic 1's Q(s, a) (Fig. 7-2)",
+    # On replay batches: the q* values reduce over every update since the previous log (as the
+    # thesis' figures, Spinning Up's epoch statistics, do; algorithms/q_window.py); the rest are
+    # the logged update's own batch. Pretraining batches are all demonstrations.
+    "q1_min": "min of critic 1's Q(s, a) over the batches of every update since the last log (thesis Fig. 7-1)",
+    "q1_max": "max of critic 1's Q(s, a) over those batches (Fig. 7-1)",
+    "q1_mean": "mean of critic 1's batch-mean Q(s, a) over those updates (Fig. 7-2)",
     "q2_min": "as q1_min, critic 2",
     "q2_max": "as q1_max, critic 2",
     "q2_mean": "as q1_mean, critic 2",
     "critic_loss": "the critic loss minimised at this step (sum over both critics; UBTD3 includes the random-pair term)",
     "actor_loss": "the latest actor loss (-mean Q1(s, pi(s)); TD3+BC adds the BC term)",
-    "target_min": "min over the batch of the TD target r + gamma (1 - d) min_i Q'_i(s', a~), before clipping",
+    "target_min": "min over the logged update's batch of the TD target r + gamma (1 - d) min_i Q'_i(s', a~), before clipping",
     "target_max": "max of the TD target before clipping",
     "target_clip_frac": "fraction of the batch's TD targets changed by BTD3's clipping (0 for td3)",
     "random_loss": "UBTD3 only: sum over critics of MSE(y^, Q_i(s^, a^)) on the random pairs",

@@ -30,6 +30,7 @@ CONFIG = "config.yaml"
 STATUS = "status.json"
 METRICS = "metrics.csv"
 CHECKPOINT = "checkpoint.pt"
+DATASET = "dataset.json"  # the demonstrations' facts: file, demos, samples, success rate, digest
 LOG = "train.log"
 RECORDING = "recording.rrd"
 CELL_LOCK = ".cell.lock"  # held by the one `harness train` writing the cell

@@ -439,6 +439,22 @@ def make_task(config: TaskConfig, env_args: dict | None = None) -> RobosuiteTask
     return GymTask(config)
 
 
+def reward_range(config: TaskConfig) -> tuple[float, float, bool] | None:
+    """(r_min, r_max, every positive reward terminal) for the task, or None where unknown: the
+    robosuite tasks' 0/1 success reward is terminal on success; a Gymnasium env tells a finite
+    `reward_range` if it has one (Gymnasium 1.x dropped the attribute; most envs have none)."""
+    if config.name in ROBOSUITE_TASKS:
+        return 0.0, 1.0, True
+    env = GymTask(config).env
+    try:
+        r = getattr(env.unwrapped, "reward_range", None)
+    finally:
+        env.close()
+    if r is None or not all(np.isfinite(np.asarray(r, dtype=np.float64))):
+        return None
+    return float(r[0]), float(r[1]), False
+
+
 def task_name_for_env(env_name: str) -> str:
     """Inverse of env_name_for, for datasets that name their robosuite env."""
     for task, env in ROBOSUITE_TASKS.items():

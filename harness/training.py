@@ -33,13 +33,21 @@ from harness import store
 from harness.budgets import Budget
 from harness.checkpoint import load_checkpoint, save_checkpoint
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
-from harness.datasets import Demonstrations, load_demonstrations
+from harness.datasets import Demonstrations, dataset_facts, load_demonstrations
 from harness.errors import HarnessError
 from harness.evaluation import estimation_bias
 from harness.metrics import MetricsWriter
 from harness.observations import preset_keys
 from harness.replay import ReplayBuffer
-from harness.tasks import ROBOSUITE_TASKS, TaskConfig, make_task, resolve_engine, task_name_for_env
+from harness.tasks import (
+    ROBOSUITE_TASKS,
+    TaskConfig,
+    make_task,
+    resolve_engine,
+    reward_range,
+    task_name_for_env,
+)
+from harness.value_range import default_q_bound, q_interval
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
 RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of their own
@@ -112,8 +120,13 @@ class TrainConfig:
     """Checkpoint every this many online episodes (and on SIGTERM/SIGINT)."""
     replay_capacity: int = 1_000_000
     """Online transitions kept (a ring after the demonstrations, which are never dropped)."""
-    q_bound: float = 1e4
-    """|Q| above this on a logged batch ends the cell as `diverged` (NaN/inf always do)."""
+    q_range: tuple[float, float] | None = None
+    """The interval every true Q lies in (harness/value_range.py): None = from the task's reward
+    range and the learner's gamma ([0, 1] on lift and can: 0/1 reward, terminal on success);
+    resolved, and left None where the task's reward range is unknown."""
+    q_bound: float | None = None
+    """|Q| above this on a logged batch ends the cell as `diverged` (NaN/inf always do). None =
+    100 x the largest |Q| in q_range (100 on lift and can), 1e4 without a q_range; resolved."""
     device: str = "cpu"
     """cpu or cuda."""
     threads: int = 1
@@ -140,8 +153,10 @@ class TrainConfig:
         for name in ("seed", "dataset_seed"):
             if not 0 <= getattr(self, name) < 2**32:
                 raise ValueError(f"{name} must be in [0, 2^32), got {getattr(self, name)}")
-        if self.q_bound <= 0:
+        if self.q_bound is not None and self.q_bound <= 0:
             raise ValueError(f"q_bound must be > 0, got {self.q_bound}")
+        if self.q_range is not None and (len(self.q_range) != 2 or self.q_range[0] >= self.q_range[1]):
+            raise ValueError(f"q_range must be [low, high] with low < high, got {list(self.q_range)}")
         check_device(self.device)
 
     def learner_config(self, where: str = "config") -> Any:
@@ -197,10 +212,18 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         task = replace(task, name=task_name_for_env(env_args["env_name"]))
     if isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS:  # a preset: its keys for this task
         task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
+    lc = cfg.learner_config()
+    q_range = cfg.q_range
+    if q_range is None and (rewards := reward_range(task)) is not None:
+        q_range = q_interval(*rewards[:2], lc.gamma, terminal_on_reward=rewards[2])
+    q_bound = cfg.q_bound if cfg.q_bound is not None else default_q_bound(q_range)
     online_only = cfg.dataset is None
     start_steps = cfg.start_steps if cfg.start_steps is not None else (SPINUP_START_STEPS if online_only else 0)
     update_after = cfg.update_after if cfg.update_after is not None else (SPINUP_UPDATE_AFTER if online_only else 0)
-    return replace(cfg, task=resolve_engine(task, env_args), learner=to_mapping(cfg.learner_config()), start_steps=start_steps, update_after=update_after)
+    return replace(
+        cfg, task=resolve_engine(task, env_args), learner=to_mapping(lc), start_steps=start_steps,
+        update_after=update_after, q_range=q_range, q_bound=q_bound,
+    )
 
 
 class Trainer:
@@ -339,10 +362,11 @@ class Trainer:
         bad = [n for n, v in row.items() if not np.isfinite(v)]
         if bad:
             return f"{bad[0]} is {row[bad[0]]}"
-        q = {n: v for n, v in row.items() if n.startswith("q") and abs(v) > self.cfg.q_bound}
+        bound = self.cfg.q_bound if self.cfg.q_bound is not None else default_q_bound(self.cfg.q_range)
+        q = {n: v for n, v in row.items() if n.startswith("q") and abs(v) > bound}
         if q:
             n = next(iter(q))
-            return f"{n} = {q[n]:.4g}, beyond q_bound {self.cfg.q_bound:g}"
+            return f"{n} = {q[n]:.4g}, beyond q_bound {bound:g}"
         return None
 
     def _write(self, phase: str, row: dict[str, float]) -> None:
@@ -549,18 +573,20 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
         cfg = dataclasses.replace(cfg, device=device)
     if cfg.device.startswith("cuda") and not torch.cuda.is_available():
         raise HarnessError(f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu")
-    demos_path = resolve_dataset_path(cfg)
+    source = resolve_dataset_path(cfg)
     demos = None
-    if demos_path is not None:
+    if source is not None:
         from harness.obs_from_states import with_obs_keys
 
         obs_keys = preset_keys(cfg.task.obs_keys, cfg.task.name)  # already the list, once resolved
-        demos_path = with_obs_keys(demos_path, obs_keys, cfg.task.env_kwargs)  # keys the file lacks: from its states
+        demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)  # keys the file lacks: from its states
         demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
         if not (run_dir / store.CONFIG).exists():
             write_yaml(run_dir / store.CONFIG, cfg)
+        if demos is not None and source is not None and not (run_dir / store.DATASET).exists():
+            store.write_json(run_dir / store.DATASET, dataset_facts(demos, source))
         elif replace(read_run_config(None, run_dir), device=cfg.device) != cfg:  # another run began here meanwhile
             raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
         previous = store.read_status(run_dir)

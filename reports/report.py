@@ -19,18 +19,20 @@ from harness.errors import HarnessError
 from reports.figures import draw_across_datasets, draw_all
 from reports.findings import findings
 from reports.runstore import read_suite_run
-from reports.tables import across_datasets, markdown_table, per_cell, pretraining, summary
+from reports.tables import across_datasets, datasets, markdown_table, per_cell, pretraining, summary
 
 FLOAT = "%.6g"
 STATUS_VIEW = ["label", "dataset", "cells", "scored", "done", "diverged", "budget_exceeded", "failed", "in_progress"]
 RESULT_VIEW = ["label", "dataset", "final_success_text", "final_success_iqm_ci", "final_return_text", "best_return_text"]
 SPEED_VIEW = ["label", "dataset", "reached_50", "env_steps_to_50_median", "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median"]
-SUMMARY_VIEWS = (RESULT_VIEW, SPEED_VIEW, STATUS_VIEW)
+CRITIC_VIEW = ["label", "dataset", "learned", "not_pretrained", "unstable_online"]
+SUMMARY_VIEWS = (RESULT_VIEW, SPEED_VIEW, CRITIC_VIEW, STATUS_VIEW)
 HEADERS = {
     "batch_q_min_text": "batch Q min", "batch_q_max_text": "batch Q max", "batch_q_mean_final_text": "batch Q mean, final",
     "random_q_min_final_text": "random Q min, final", "random_q_mean_final_text": "random Q mean, final", "random_q_max_final_text": "random Q max, final",
     "final_success_text": "final success (mean ± sd)", "final_success_iqm_ci": "final success IQM [95% CI]",
     "final_return_text": "final return (mean ± sd)", "best_return_text": "best return (mean ± sd)",
+    "not_pretrained": "could not be pretrained", "unstable_online": "unstable online",
     "env_steps_to_50_median": "env steps to 50% (median)", "env_steps_to_80_median": "env steps to 80% (median)", "env_steps_to_100_median": "env steps to 100% (median)",
 }
 GLOSSARY = {
@@ -42,6 +44,9 @@ GLOSSARY = {
     "final / best return": "mean test return at the last / best evaluation (steps with reward 1: at most the hold plus interrupted holds)",
     "reached_50 / 80 / 100": "cells whose test success reached 50% / 80% / 100% at some evaluation, of all cells",
     "env steps to 50% / 80% / 100%": "median over the cells that reached it of the first online env step at which they did",
+    "learned": "cells whose mean test success over their last 10 evaluations is >= 0.8, of the cells with an evaluation",
+    "could not be pretrained": "cells whose batch Q (both critics, min/max over every update) left the true interval widened by half its width ([-0.5, 1.5] on [0, 1]) over the last 10% of pretraining, or that diverged while pretraining; of the cells the rule reads on (harness/value_range.py)",
+    "unstable online": "cells whose batch Q left the true interval widened by its width ([-1, 2] on [0, 1]) at some online log interval, or that diverged online",
     "done / diverged / budget_exceeded / failed / in_progress": "how cells ended (harness/store.py); in_progress = pending, running or interrupted",
 }
 PRETRAIN_VIEW = [
@@ -50,6 +55,9 @@ PRETRAIN_VIEW = [
 ]
 PRETRAIN_NOTE = ("Batch Q min/max over all pretraining log points (both critics); final = the last pretraining log point; "
                  "random = critic 1 on fresh random pairs from the demonstrations' box (K = 1 for every cell). Mean ± sd over seeds.")
+DATA_NOTE = ("What the cells learnt from (each cell's dataset.json): demos, samples, the share of demos that succeed, mean demo length, "
+             "the content digest (content: our generator's, over every array and attribute; file: sha256 of the bytes); "
+             "public_* = the public robomimic dataset of that name (robomimic v0.1 documentation; mg rollouts are 150 steps).")
 CELL_VIEW = ["cell", "label", "dataset", "seed", "status", "final_success", "best_success", "final_return", "best_return", "env_steps", "env_steps_to_100"]
 
 
@@ -201,6 +209,9 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     pre = pretraining(run)
     if not pre.empty:
         pre.to_csv(out / "pretrain.csv", index=False, float_format=FLOAT)
+    data = datasets(run)
+    if not data.empty:
+        data.to_csv(out / "datasets.csv", index=False, float_format=FLOAT)
 
     holds = {c["config"].get("task", {}).get("hold_steps") for c in run.manifest.get("cells", {}).values()}
     hold = holds.pop() if len(holds) == 1 else None
@@ -221,12 +232,16 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         md += ["## Pretraining (demonstrations only)", "",
                PRETRAIN_NOTE, "",
                markdown_table(_view(pre, PRETRAIN_VIEW)), ""]
+    if not data.empty:
+        md += ["## Datasets", "", DATA_NOTE, "", markdown_table(data), ""]
     md += ["## Figures", ""]
     parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", "<h2>Findings</h2>",
              "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
              "<h2>Summary per variant x dataset</h2>", *_tables_html(summ), *across_html, "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
     if not pre.empty:
         parts += ["<h2>Pretraining (demonstrations only)</h2>", f"<p>{html.escape(PRETRAIN_NOTE)}</p>", _html_table(_view(pre, PRETRAIN_VIEW))]
+    if not data.empty:
+        parts += ["<h2>Datasets</h2>", f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data)]
     parts.append("<h2>Figures</h2>")
     for label, spec, files in figures:
         png = next(f for f in files if f.endswith(".png"))

@@ -25,6 +25,19 @@ class SuiteRun:
 GROUP = ["algorithm", "variant", "dataset"]  # what every aggregate keeps apart (reports/variants.py)
 
 
+DATA_FACTS = ("demos", "samples", "success_rate", "mean_length", "sha256")
+
+
+def _dataset_facts(cell_dir: Path) -> dict:
+    """data_<fact> from the cell's dataset.json (harness/datasets.py dataset_facts); absent
+    before the cell started, for online-only cells and for run folders older than the file."""
+    try:
+        facts = json.loads((cell_dir / store.DATASET).read_text())
+    except (OSError, ValueError):
+        return {}
+    return {f"data_{k}": facts.get(k) for k in DATA_FACTS} if isinstance(facts, dict) else {}
+
+
 def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     suite_dir = Path(suite_dir)
     if not (suite_dir / store.MANIFEST).is_file():
@@ -55,6 +68,8 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
             "env_step": st.get("env_step", 0),
             "grad_step": st.get("grad_step", 0),
             "wall_seconds": st.get("wall_seconds"),
+            "q_range": tuple(config["q_range"]) if config.get("q_range") else None,
+            **_dataset_facts(d),
         }
         cell_rows.append(row)
         path = d / store.METRICS

@@ -5,15 +5,58 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from harness.value_range import ONLINE_MARGIN, PRETRAIN_MARGIN, PRETRAIN_TAIL, outside
 from reports.runstore import GROUP
 from reports.stats import aggregate
 
 STATUS_COLUMNS = ("done", "diverged", "budget_exceeded", "failed")
+LEARNED_EVALS, LEARNED_LEVEL = 10, 0.8
+"""'Learned' (fixed before the thesis-scale runs): mean test success over the cell's last
+LEARNED_EVALS evaluations (50 test episodes under the thesis' protocol) >= LEARNED_LEVEL."""
 
 
 def _first_step_reaching(evals: pd.DataFrame, level: float) -> float:
     hit = evals[evals["value"] >= level - 1e-9]
     return float(hit["env_step"].iloc[0]) if len(hit) else float("nan")
+
+
+def _batch_q_range(m: pd.DataFrame) -> tuple[float, float]:
+    """The lowest q*_min and highest q*_max among these rows (both critics); NaN where none."""
+    lo = m[m["metric"].isin(["q1_min", "q2_min"])]["value"]
+    hi = m[m["metric"].isin(["q1_max", "q2_max"])]["value"]
+    return (float(lo.min()), float(hi.max())) if len(lo) and len(hi) else (np.nan, np.nan)
+
+
+def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
+    """The two rules of harness/value_range.py on one cell's logged batch Q: 'could not be
+    pretrained' (the last PRETRAIN_TAIL of pretraining's updates, or diverged there) and
+    'unstable online' (any online log interval, or diverged online). '' where a rule cannot be
+    read: no q_range (reward range unknown), no critic, or the phase has not run."""
+    pre, onl = m[m["phase"] == "pretrain"], m[m["phase"] == "online"]
+    has_q = m["metric"].isin(["q1_min"]).any()
+    diverged = cell["status"] == "diverged"
+    diverged_online = diverged and (onl["metric"] == "q1_min").any()
+    q_range = cell["q_range"] if isinstance(cell["q_range"], tuple) else None  # None reads back as NaN
+    out: dict = {"not_pretrained": "", "unstable_online": ""}
+    if len(pre):
+        tail_from = pre["grad_step"].max() * (1.0 - PRETRAIN_TAIL)
+        lo, hi = _batch_q_range(pre[pre["grad_step"] > tail_from])
+        out.update(pretrain_tail_q_min=lo, pretrain_tail_q_max=hi)
+        if q_range is not None and has_q:
+            bad = (diverged and not diverged_online) or outside(lo, hi, q_range, PRETRAIN_MARGIN)
+            out["not_pretrained"] = "yes" if bad else "no"
+    if len(onl):
+        lo, hi = _batch_q_range(onl)
+        out.update(online_q_min=lo, online_q_max=hi)
+        if q_range is not None and has_q:
+            out["unstable_online"] = "yes" if diverged_online or outside(lo, hi, q_range, ONLINE_MARGIN) else "no"
+    return out
+
+
+def _count_yes(col: pd.Series) -> str:
+    """'k/n' of the cells a rule could be read on; '–' where it could be read on none."""
+    read = col[col != ""]
+    return f"{int((read == 'yes').sum())}/{len(read)}" if len(read) else "–"
 
 
 def per_cell(run) -> pd.DataFrame:
@@ -35,6 +78,9 @@ def per_cell(run) -> pd.DataFrame:
                 "env_steps_to_80": _first_step_reaching(succ, 0.8),
                 "env_steps_to_100": _first_step_reaching(succ, 1.0),
                 "env_steps": cell["env_step"],
+                "last10_success": float(succ["value"].iloc[-LEARNED_EVALS:].mean()) if len(succ) else np.nan,
+                "learned": "" if not len(succ) else "yes" if succ["value"].iloc[-LEARNED_EVALS:].mean() >= LEARNED_LEVEL - 1e-9 else "no",
+                **critic_rules(cell, m[m["cell"] == cell["cell"]]),
             }
         )
     return pd.DataFrame(rows)
@@ -54,6 +100,9 @@ def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
                 row[f"{col}_{k}"] = agg[k]
             row[f"{col}_text"] = _mean_sd(agg)
             row[f"{col}_iqm_ci"] = _ci_text(agg)
+        row["learned"] = _count_yes(g["learned"])
+        row["not_pretrained"] = _count_yes(g["not_pretrained"])
+        row["unstable_online"] = _count_yes(g["unstable_online"])
         for level in ("50", "80", "100"):
             reached = g[f"env_steps_to_{level}"].dropna()
             row[f"reached_{level}"] = f"{len(reached)}/{len(g)}"
@@ -155,3 +204,31 @@ def across_datasets(cells: pd.DataFrame, seed: int = 0) -> tuple[pd.DataFrame, p
             if not np.isnan(p):
                 pairs.append({"X": x, "Y": y, "p_improvement": p, "ci_low": lo, "ci_high": hi, "P(X > Y) [95% CI]": f"{p:.2f} [{lo:.2f}, {hi:.2f}]"})
     return pd.DataFrame(rows), pd.DataFrame(pairs)
+
+
+# The public robomimic datasets our generated names stand in for: demos per the robomimic v0.1
+# documentation's dataset table and the TFDS catalog (robomimic_ph/mh/mg); samples where the
+# figure is known (lift/mh/low_dim_v15.hdf5: 31,127; mg: 150-step rollouts, 1500 x 150 and
+# 3900 x 150).
+PUBLIC_DATASETS = {
+    "lift-ph": {"demos": 200}, "lift-mh": {"demos": 300, "samples": 31_127}, "lift-mg": {"demos": 1500, "samples": 225_000},
+    "can-ph": {"demos": 200}, "can-mh": {"demos": 300}, "can-mg": {"demos": 3900, "samples": 585_000},
+}
+
+
+def datasets(run) -> pd.DataFrame:
+    """Per dataset the facts its cells recorded (dataset.json), one row per distinct file
+    content, beside the public robomimic file's figures for a generated name."""
+    cols = [f"data_{k}" for k in ("demos", "samples", "success_rate", "mean_length", "sha256")]
+    c = run.cells
+    if cols[-1] not in c.columns or c[cols[-1]].isna().all():
+        return pd.DataFrame()
+    rows = []
+    for (ds, digest), g in c[c[cols[-1]].notna()].groupby(["dataset", cols[-1]], sort=False):
+        first = g.iloc[0]
+        public = PUBLIC_DATASETS.get(str(ds), {})
+        rows.append({"dataset": ds, "cells": len(g), "demos": int(first["data_demos"]), "samples": int(first["data_samples"]),
+                     "success_rate": float(first["data_success_rate"]), "mean_length": float(first["data_mean_length"]),
+                     "digest": str(digest)[:20], "public_demos": public.get("demos", np.nan),
+                     "public_samples": public.get("samples", np.nan)})
+    return pd.DataFrame(rows)

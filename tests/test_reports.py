@@ -2,6 +2,7 @@
 
 import contextlib
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -77,6 +78,15 @@ def test_report_files_tables_and_labels(suite_run, tmp_path):
     html = (out / "index.html").read_text()
     assert "data:image/png;base64," in html and "http" not in html.replace("http-equiv", "")  # opens offline
     assert "Suite **rep**" in (out / "report.md").read_text()
+    # The dataset's facts, as each cell recorded them, beside the public file's figures.
+    facts = json.loads((suite_run / "td3__seed0" / store.DATASET).read_text())
+    assert facts["demos"] == 2 and facts["sha256"].startswith("content:") and 0 <= facts["success_rate"] <= 1
+    data = pd.read_csv(out / "datasets.csv")
+    assert len(data) == 1 and data["cells"].iloc[0] == 4 and data["demos"].iloc[0] == 2
+    assert data["samples"].iloc[0] == facts["samples"] and data["public_demos"].iloc[0] == 200
+    assert "## Datasets" in (out / "report.md").read_text()
+    # The critic rules and 'learned', read on every cell with a critic.
+    assert set(summary["not_pretrained"]) <= {"0/2", "1/2", "2/2"} and set(summary["learned"]) <= {"0/2", "1/2", "2/2"}
 
 
 def test_report_labels_unfinished_cells(suite_run, tmp_path):

@@ -1,0 +1,34 @@
+# C4 as a long run: "on lift-mh only UBTD3 learns (full return after ~2500 trials)", with BTD3
+# and standard TD3 failing (thesis, Fig. 7-4 and section 7). The settings of suites/thesis.yaml:
+# 20k pretraining updates, then 500k online env steps (>= 2500 episodes of 200 steps), 5 fresh
+# test episodes after every 5th training episode, the thesis' observation set, the full-size
+# generated lift-mh (300 demos). BTD3 and UBTD3 on the thesis' 4 seeds, TD3 on 2 of them.
+# The critic rules (diverged; could not be pretrained; unstable online) are those of
+# suites/thesis-pretrain.yaml and harness/value_range.py, fixed before this run.
+# "Learned" (fixed before the run, reports/tables.py LEARNED_*): mean test success over the
+# cell's last 10 evaluations (50 test episodes) >= 0.8. Fisher's exact test on learned / not
+# learned per pair; with 4 vs 4 seeds its smallest two-sided p is 0.029 (a 4/4 vs 0/4 split;
+# 4/4 vs 1/4 gives 0.14), and with TD3's 2 seeds no split reaches p < 0.05 (2/2 vs 0/4: 0.067).
+# Cost: ~12 ms per training env step on one core here (env ~3.8, update ~5.3, evaluations ~3),
+# ~100 min per 500k-step cell; 10 cells ~17 core-hours, ~8-9 h with 2 workers. Longer than one
+# sitting: run it from its own clone with --runs-dir outside any work tree and restart the same
+# command to resume exactly. checkpoint_every 50 episodes: a stop costs at most ~2-3 min of work.
+name: thesis-lift-mh
+description: C4 - TD3 (2 seeds) / BTD3 / UBTD3 (4 seeds) on full-size lift-mh, 20k pretraining + 500k env steps, thesis obs and protocol.
+base:
+  dataset: lift-mh
+  task: {horizon: 200, hold_steps: 20, obs_keys: thesis}
+  budget: {pretrain_steps: 20000, env_steps: 500000}
+  eval_every: 5
+  eval_episodes: 5
+  eval_fresh_starts: true
+  log_every: 200
+  checkpoint_every: 50
+matrix:  # seeds first: every algorithm gets seed 0 before any gets seed 15
+  seed: [0, 15, 22, 96]
+  algorithm: [ubtd3, btd3, td3]
+exclude:  # standard TD3 on two seeds only (it is expected to fail; the budget goes to the contrast)
+  - {algorithm: td3, seed: 22}
+  - {algorithm: td3, seed: 96}
+budget: {wall_seconds: 172800, memory_mb: 12000}
+executor: {kind: local, workers: 2, grace_seconds: 60}
