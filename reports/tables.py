@@ -100,9 +100,8 @@ def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
                 row[f"{col}_{k}"] = agg[k]
             row[f"{col}_text"] = _mean_sd(agg)
             row[f"{col}_iqm_ci"] = _ci_text(agg)
-        row["learned"] = _count_yes(g["learned"])
-        row["not_pretrained"] = _count_yes(g["not_pretrained"])
-        row["unstable_online"] = _count_yes(g["unstable_online"])
+        for rule in ("learned", "not_pretrained", "unstable_online"):
+            row[rule] = _count_yes(g[rule]) if rule in g else "–"
         for level in ("50", "80", "100"):
             reached = g[f"env_steps_to_{level}"].dropna()
             row[f"reached_{level}"] = f"{len(reached)}/{len(g)}"
