@@ -26,7 +26,7 @@ Box = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # obs_min, obs_max,
 
 
 class Agent(Protocol):
-    """What the training loop relies on, and all it relies on (harness/training.py types
+    """What the training loop relies on, and all it relies on (harness/train/training.py types
     against this; algorithms/registry.py builds learners by name)."""
 
     batch_size: int

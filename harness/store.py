@@ -3,7 +3,7 @@
     RUNS/<suite>/manifest.json          suite as given, resolved cells, versions, host, times
     RUNS/<suite>/<cell>/config.yaml     the resolved config: the cell's only input
     RUNS/<suite>/<cell>/status.json     status, stop reason, exit code, counters, timings
-    RUNS/<suite>/<cell>/metrics.csv     tidy metrics (see harness/metrics.py)
+    RUNS/<suite>/<cell>/metrics.csv     tidy metrics (see harness/train/metrics.py)
     RUNS/<suite>/<cell>/train.log       the cell's stdout and stderr
     RUNS/<suite>/<cell>/checkpoint.pt   the latest checkpoint
     RUNS/<suite>/<cell>/recording.rrd   the Rerun recording
@@ -34,6 +34,7 @@ DATASET = "dataset.json"  # the demonstrations' facts: file, demos, samples, suc
 LOG = "train.log"
 RECORDING = "recording.rrd"
 CELL_LOCK = ".cell.lock"  # held by the one `harness train` writing the cell
+LIVE_FILE = ".live-viewer"  # in a suite folder while `harness view --live` runs: where to stream
 
 
 class FolderInUse(HarnessError):

@@ -29,7 +29,7 @@ DATA_FACTS = ("demos", "samples", "success_rate", "mean_length", "sha256")
 
 
 def _dataset_facts(cell_dir: Path) -> dict:
-    """data_<fact> from the cell's dataset.json (harness/datasets.py dataset_facts); absent
+    """data_<fact> from the cell's dataset.json (harness/data/datasets.py dataset_facts); absent
     before the cell started, for online-only cells and for run folders older than the file."""
     try:
         facts = json.loads((cell_dir / store.DATASET).read_text())

@@ -18,7 +18,6 @@ from pathlib import Path
 
 from harness import store
 from harness.errors import HarnessError
-from harness.recording import LIVE_FILE
 
 
 def _rerun_cli() -> str:
@@ -83,8 +82,8 @@ def view_cli(args) -> int:
         if args.web:
             cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port)]
             print(f"open {web_url(args.port, grpc)} (the web viewer with the recording; Ctrl-C to stop)", flush=True)
-        live_file = target / LIVE_FILE
-        if live:  # running cells see it at their next flush and stream here too (harness/recording.py)
+        live_file = target / store.LIVE_FILE
+        if live:  # running cells see it at their next flush and stream here too (harness/train/recording.py)
             live_file.write_text(proxy_url(grpc) + "\n")
             print(f"live: running cells of {target.name} stream into this viewer as they train", flush=True)
         # SIGTERM ends us through `finally`, so the viewer never outlives the command.

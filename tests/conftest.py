@@ -14,7 +14,7 @@ torch.set_num_threads(1)
 @pytest.fixture(scope="session", params=["fast", "robosuite"])
 def lift_task(request):
     """The task tests run on both step engines: the task layer's semantics are the same."""
-    from harness.tasks import TaskConfig, make_task
+    from harness.env.tasks import TaskConfig, make_task
 
     task = make_task(TaskConfig(name="lift", engine=request.param))
     yield task
@@ -23,7 +23,7 @@ def lift_task(request):
 
 @pytest.fixture(scope="session", params=["fast", "robosuite"])
 def can_task(request):
-    from harness.tasks import TaskConfig, make_task
+    from harness.env.tasks import TaskConfig, make_task
 
     task = make_task(TaskConfig(name="can", engine=request.param))
     yield task

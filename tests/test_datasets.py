@@ -9,11 +9,11 @@ import h5py
 import numpy as np
 import pytest
 
-from harness import demos as demos_mod
-from harness.datasets import Episode, load_demonstrations, write_dataset
-from harness.demos import GENERATOR_VERSION, generate, make_dataset
+from harness.data import demos as demos_mod
+from harness.data.datasets import Episode, load_demonstrations, write_dataset
+from harness.data.demos import GENERATOR_VERSION, generate, make_dataset
 from harness.errors import HarnessError
-from harness.tasks import DEFAULT_OBS_KEYS, TaskConfig, default_env_args, make_task
+from harness.env.tasks import DEFAULT_OBS_KEYS, TaskConfig, default_env_args, make_task
 
 KEYS = DEFAULT_OBS_KEYS
 
@@ -237,7 +237,7 @@ def _flip_sweep(path: Path, tmp_path: Path, flips: int) -> dict[str, int]:
 
 
 def test_no_byte_flip_changes_what_training_reads_unseen(lift_ph, tmp_path):
-    from harness.datasets import DIGEST_ATTR
+    from harness.data.datasets import DIGEST_ATTR
 
     with h5py.File(lift_ph[0]) as f:
         assert len(f["data"].attrs[DIGEST_ATTR]) == 64
@@ -274,7 +274,7 @@ def test_writer_leaves_no_file_when_killed_midway(tmp_path, monkeypatch):
             raise Boom()
         return real(x, *a, **k)
 
-    monkeypatch.setattr("harness.datasets.np.asarray", explode_on_states)
+    monkeypatch.setattr("harness.data.datasets.np.asarray", explode_on_states)
     with pytest.raises(Boom):
         write_dataset(tmp_path / "out.hdf5", [ep], {"env_name": "Lift"})
     assert not (tmp_path / "out.hdf5").exists()
@@ -302,7 +302,7 @@ def test_cache_generates_once_even_when_asked_concurrently(tmp_path, monkeypatch
 
 
 def test_unknown_dataset_name_suggests_nearest():
-    from harness.demos import resolve_dataset
+    from harness.data.demos import resolve_dataset
 
     with pytest.raises(HarnessError, match="unknown dataset 'lfit-mh'.*did you mean 'lift-mh'"):
         resolve_dataset("lfit-mh")

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from harness.evaluation import discounted_returns, estimation_bias
+from harness.train.evaluation import discounted_returns, estimation_bias
 
 
 def test_discounted_returns_stop_at_success_and_count_nothing_past_the_end():

@@ -1,4 +1,4 @@
-"""The fast step computes what robosuite's own step computes (harness/fast_step.py).
+"""The fast step computes what robosuite's own step computes (harness/env/fast_step.py).
 
 From the same MuJoCo state, controller state and observable clock, one fast env step and one
 robosuite `env.step` must give the same qpos, qvel, ctrl and observation dict to round-off: the
@@ -11,8 +11,8 @@ import h5py
 import numpy as np
 import pytest
 
-from harness.demos import make_dataset
-from harness.tasks import (
+from harness.data.demos import make_dataset
+from harness.env.tasks import (
     OSC_POSE_WORLD,
     TaskConfig,
     default_env_args,
@@ -181,7 +181,7 @@ def test_unsupported_controllers_fall_back_to_robosuite(capsys):
 
 
 def test_resolved_config_records_the_engine(tmp_path):
-    from harness.training import TrainConfig, resolve
+    from harness.train.training import TrainConfig, resolve
 
     cfg = resolve(TrainConfig(dataset="lift-ph"))
     assert cfg.task.engine == "fast"

@@ -15,8 +15,8 @@ from test_runner import harness, metrics, suite_file, wait_for_checkpoints
 
 from harness import store
 from harness.cli import main
-from harness.demos import resolve_dataset
-from harness.suites import load_suite
+from harness.data.demos import resolve_dataset
+from harness.run.suites import load_suite
 
 BASE = """\
 name: f

@@ -4,7 +4,7 @@ learner, evaluation with the hold rule) can learn Lift when the objective allows
 import pytest
 
 from harness import store
-from harness.training import train
+from harness.train.training import train
 
 pytestmark = pytest.mark.slow
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from harness.cli import main
-from harness.demos import DATASET_NAMES, make_dataset
-from harness.obs_check import check_observations
+from harness.data.demos import DATASET_NAMES, make_dataset
+from harness.data.obs_check import check_observations
 
 
 @pytest.mark.parametrize("name", DATASET_NAMES)
@@ -37,7 +37,7 @@ def test_check_finds_a_stale_feature_and_names_its_dims(tmp_path, capsys):
 
 @pytest.mark.parametrize("name", ["lift", "can"])
 def test_step_and_reset_observations_are_recomputable_from_the_state(name):
-    from harness.tasks import TaskConfig, make_task
+    from harness.env.tasks import TaskConfig, make_task
 
     task = make_task(TaskConfig(name=name))
     rng = np.random.default_rng(0)

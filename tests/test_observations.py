@@ -5,13 +5,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from harness.datasets import load_demonstrations
-from harness.demos import make_dataset
+from harness.data.datasets import load_demonstrations
+from harness.data.demos import make_dataset
 from harness.errors import HarnessError
-from harness.obs_from_states import recompute, with_obs_keys
-from harness.observations import DEFAULT_OBS_KEYS, OBS_PRESETS, object_in_eef_quat
-from harness.tasks import TaskConfig, make_task
-from harness.training import load_config, resolve
+from harness.data.obs_from_states import recompute, with_obs_keys
+from harness.env.observations import DEFAULT_OBS_KEYS, OBS_PRESETS, object_in_eef_quat
+from harness.env.tasks import TaskConfig, make_task
+from harness.train.training import load_config, resolve
 
 S = np.sqrt(0.5)
 ORIGIN = np.zeros(3)
@@ -126,7 +126,7 @@ def test_dataset_obs_recomputed_from_states_equal_the_stored_and_the_online_ones
 
 def test_a_cell_on_the_thesis_preset_pretrains_on_recomputed_obs_and_runs_online(tmp_path):
     from harness import store
-    from harness.training import train
+    from harness.train.training import train
 
     path = tmp_path / "c.yaml"
     path.write_text(
@@ -145,7 +145,7 @@ def test_a_copy_keeps_demo_names_and_masks_and_recomputes_a_public_files_compute
     """A public-style file: gaps in its demo numbering, a train mask, and a stored key of the
     same name as one we compute (robomimic's robot0_eef_vel_lin, here zeros): the copy keeps
     names and masks and replaces the stored key with ours."""
-    from harness.datasets import write_dataset
+    from harness.data.datasets import write_dataset
 
     source = make_dataset("lift-ph", 3, 0)
     episodes, env_args, attrs, _ = recompute(source, DEFAULT_OBS_KEYS)

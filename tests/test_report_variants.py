@@ -7,9 +7,9 @@ import pytest
 
 from harness import store
 from harness.config import to_mapping, write_yaml
-from harness.demos import resolve_dataset
-from harness.runner import _write_manifest
-from harness.suites import load_suite
+from harness.data.demos import resolve_dataset
+from harness.run.runner import _write_manifest
+from harness.run.suites import load_suite
 from reports.report import write_report
 from reports.variants import dataset_labels, variant_labels
 

@@ -247,7 +247,7 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
     trains there finds it at its next flush and streams to it as well as to its file."""
     import socket
 
-    from harness.recording import LIVE_FILE
+    LIVE_FILE = store.LIVE_FILE
 
     (tmp_path / "l.yaml").write_text("name: l\nbase:\n  algorithm: td3\n  dataset: null\n  task: {name: Pendulum-v1, horizon: 50}\n"
                                      "  learner: {hidden: [16]}\n  budget: {env_steps: 100}\n  log_every: 10\nmatrix:\n  seed: [0]\n")

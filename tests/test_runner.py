@@ -140,12 +140,12 @@ def test_a_setting_added_since_a_run_does_not_make_its_suite_changed(tmp_path):
 
 
 def test_second_runner_on_the_same_folder_refuses_and_dead_holders_leave_no_lock(tmp_path):
-    from harness.runner import suite_lock
+    from harness.run.runner import suite_lock
 
     d = tmp_path / "runs" / "p"
     with suite_lock(d), pytest.raises(HarnessError, match="in use by another `harness run`"), suite_lock(d):
         pass
-    holder = subprocess.Popen([sys.executable, "-c", f"from harness.runner import suite_lock\nimport time\nwith suite_lock(__import__('pathlib').Path('{d}')):\n    print('held', flush=True); time.sleep(60)"], stdout=subprocess.PIPE)
+    holder = subprocess.Popen([sys.executable, "-c", f"from harness.run.runner import suite_lock\nimport time\nwith suite_lock(__import__('pathlib').Path('{d}')):\n    print('held', flush=True); time.sleep(60)"], stdout=subprocess.PIPE)
     assert holder.stdout.readline().strip() == b"held"
     with pytest.raises(HarnessError), suite_lock(d):
         pass
@@ -190,7 +190,7 @@ def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
 
 def test_progress_names_the_phase_a_cell_is_in(tmp_path):
     """A cell without demos never pretrains: its progress is env steps from the start."""
-    from harness.status import cell_progress
+    from harness.run.status import cell_progress
 
     cell = tmp_path / "c"
     cell.mkdir()
@@ -207,7 +207,7 @@ def test_progress_names_the_phase_a_cell_is_in(tmp_path):
 def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):
     """A resubmitted cell still held by its old process stays resumable (not failed); a kill by
     a signal without a name (a real-time one) is still a resumable interruption."""
-    from harness.executors import CellResult, settle_status
+    from harness.run.executors import CellResult, settle_status
 
     cell = tmp_path / "c"
     cell.mkdir()

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from harness.errors import HarnessError
-from harness.suites import load_suite
+from harness.run.suites import load_suite
 
 GOOD = {
     "name": "t",

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from harness.errors import HarnessError
-from harness.tasks import TaskConfig, make_task
+from harness.env.tasks import TaskConfig, make_task
 
 
 def _scripted_success(task, pattern):

@@ -12,8 +12,8 @@ import yaml
 
 from harness import store
 from harness.errors import HarnessError
-from harness.tasks import TaskConfig
-from harness.training import train
+from harness.env.tasks import TaskConfig
+from harness.train.training import train
 
 
 def rows(run_dir, drop=("env_steps_per_s",)):
@@ -154,7 +154,7 @@ def _pendulum(tmp_path, name, extra=""):
 
 
 def test_warm_up_defaults_resolve_by_whether_there_are_demos():
-    from harness.training import TrainConfig, resolve
+    from harness.train.training import TrainConfig, resolve
 
     online = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1")))
     assert (online.start_steps, online.update_after) == (10_000, 1_000)  # Spinning Up's
@@ -191,7 +191,7 @@ def test_fresh_eval_starts_draw_new_start_states(tmp_path):
 
 def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_path):
     from harness.config import read_yaml, write_yaml
-    from harness.training import TrainConfig, read_run_config, resolve
+    from harness.train.training import TrainConfig, read_run_config, resolve
 
     run = tmp_path / "old"
     run.mkdir()

@@ -10,7 +10,7 @@ import torch
 from algorithms.agent import Batch
 from algorithms.q_window import QWindow
 from algorithms.td3 import TD3, preset
-from harness.tasks import TaskConfig
+from harness.env.tasks import TaskConfig
 from harness.value_range import default_q_bound, outside, q_interval, widened
 from reports.tables import critic_rules
 
@@ -43,7 +43,7 @@ def test_widened_and_outside():
 
 
 def test_resolved_configs_carry_the_interval_and_bound():
-    from harness.training import TrainConfig, resolve
+    from harness.train.training import TrainConfig, resolve
 
     lift = resolve(TrainConfig(dataset="lift-ph"))
     assert lift.q_range == (0.0, 1.0) and lift.q_bound == 100.0 and lift.q_bound <= 1000

@@ -45,7 +45,7 @@ def _warm(task, steps=30):
 
 @pytest.mark.parametrize("name", ["lift", "can"])
 def test_task_layer_vs_raw_robosuite_step(benchmark, name):
-    from harness.tasks import TaskConfig, make_task
+    from harness.env.tasks import TaskConfig, make_task
 
     task = make_task(TaskConfig(name=name, horizon=10**6, hold_steps=10**6))
     _warm(task)
@@ -74,7 +74,7 @@ def test_task_layer_vs_raw_robosuite_step(benchmark, name):
 def test_thesis_obs_preset_vs_robomimic_step(benchmark, name):
     """What the thesis' observation set costs per step beside robomimic's (its two computed keys
     and the observables it keeps on)."""
-    from harness.tasks import TaskConfig, make_task
+    from harness.env.tasks import TaskConfig, make_task
 
     tasks = {p: make_task(TaskConfig(name=name, obs_keys=p, horizon=10**6, hold_steps=10**6)) for p in ("robomimic", "thesis")}
     for t in tasks.values():
@@ -99,7 +99,7 @@ def test_episode_vs_robosuite_default_config(benchmark):
     observables (what a harness without our task layer would run)."""
     import copy
 
-    from harness.tasks import OSC_POSE_WORLD, TaskConfig, import_robosuite, make_task
+    from harness.env.tasks import OSC_POSE_WORLD, TaskConfig, import_robosuite, make_task
 
     robosuite = import_robosuite()
     common = dict(robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, horizon=200)
@@ -129,8 +129,8 @@ def test_episode_vs_robosuite_default_config(benchmark):
 
 
 def test_demonstration_generation_rate(benchmark):
-    from harness.demos import generate
-    from harness.tasks import TaskConfig, make_task
+    from harness.data.demos import generate
+    from harness.env.tasks import TaskConfig, make_task
 
     task = make_task(TaskConfig(name="lift", horizon=10**6, hold_steps=10**6))
     _warm(task)
@@ -176,7 +176,7 @@ def _sb3_td3(batch_size: int, obs_dim=19, act_dim=7):
 
 def _ours(preset_name: str, batch_size: int, obs_dim=19, act_dim=7):
     from algorithms.td3 import TD3, preset
-    from harness.replay import ReplayBuffer
+    from harness.data.replay import ReplayBuffer
 
     rng = np.random.default_rng(0)
     buf = ReplayBuffer(obs_dim, act_dim, 20_000)
@@ -222,8 +222,8 @@ def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
     from robosuite.wrappers import GymWrapper
     from stable_baselines3 import TD3 as SB3TD3
 
-    from harness.tasks import import_robosuite
-    from harness.training import train
+    from harness.env.tasks import import_robosuite
+    from harness.train.training import train
 
     torch.set_num_threads(1)
     steps = 1200
@@ -299,8 +299,8 @@ def test_fast_step_vs_robosuite_step(benchmark, name):
     25 substeps with zero Python in between)."""
     import mujoco
 
-    import harness.fast_step as F
-    from harness.tasks import TaskConfig, make_task
+    import harness.env.fast_step as F
+    from harness.env.tasks import TaskConfig, make_task
 
     fast = make_task(TaskConfig(name=name, horizon=10**6, hold_steps=10**6, engine="fast"))
     slow = make_task(TaskConfig(name=name, horizon=10**6, hold_steps=10**6, engine="robosuite"))
@@ -377,7 +377,7 @@ def test_fast_step_vs_robosuite_step(benchmark, name):
 def test_end_to_end_cell_fast_vs_robosuite_engine(benchmark, tmp_path):
     """ms per env step of a whole online cell on Lift, evaluations included (td3, 1 update per
     step, batch 256, eval every 5 episodes x 5 test episodes), robosuite engine vs fast engine."""
-    from harness.training import train
+    from harness.train.training import train
 
     torch.set_num_threads(1)
     os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
@@ -408,8 +408,8 @@ def test_thesis_cell_cost_per_env_step(benchmark, tmp_path, dataset):
     core: thesis settings (horizon 200, hold 20, 5 test episodes after every 5th episode, MLP
     256x256, batch 100, 1 update per step), 2000 online env steps with the demos in the buffer
     (pretraining, 20k updates, is costed apart: about its share of learner time)."""
-    from harness.demos import make_dataset
-    from harness.training import train
+    from harness.data.demos import make_dataset
+    from harness.train.training import train
 
     torch.set_num_threads(1)
     os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))

@@ -4,7 +4,7 @@ on PYTHONPATH. A cell whose seed is 101 raises, 102 hangs, 103 allocates memory 
 import os
 
 if os.environ.get("HARNESS_FAULTS") == "1":
-    import harness.training as training
+    import harness.train.training as training
 
     _run = training.Trainer.run
 

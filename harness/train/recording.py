@@ -23,7 +23,6 @@ from harness import store
 from harness.palette import FAILURE_RGB, SUCCESS_RGB, algorithm_color, rgb
 
 APP_ID = "o2o-harness"
-LIVE_FILE = ".live-viewer"  # in a suite folder while `harness view --live` runs: where to stream
 PANELS: dict[str, tuple[str, ...]] = {
     "batch_q_minmax": ("q1_min", "q1_max", "q2_min", "q2_max"),  # Fig. 7-1
     "batch_q_mean": ("q1_mean", "q2_mean"),  # Fig. 7-2
@@ -94,7 +93,7 @@ class CellRecorder:
         self._buf: dict[str, list[tuple[int, int, float]]] = defaultdict(list)
         self._rows = 0
         self.flush_every = flush_every
-        self._live_file = run_dir.parent / LIVE_FILE
+        self._live_file = run_dir.parent / store.LIVE_FILE
         self._live: tuple[str, object] | None = None  # (url, stream) while a live viewer listens
         self._metrics_csv = run_dir / store.METRICS
 

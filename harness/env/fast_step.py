@@ -16,7 +16,7 @@ with lite_physics False robosuite runs `mj_forward` twice and then `mj_step`, wh
 and velocity stages give the same numbers (the equivalence tests in tests/test_fast_step.py
 check qpos, qvel, ctrl and observations against robosuite's own step).
 
-What is covered exactly, and checked by `harness.tasks.fast_step_unsupported`: one Panda arm on a fixed base,
+What is covered exactly, and checked by `harness.env.tasks.fast_step_unsupported`: one Panda arm on a fixed base,
 the BASIC composite controller with an OSC_POSE arm (fixed impedance, delta input, world
 frame, no interpolation, uncoupled position/orientation, no position/orientation limits) and
 a GRIP gripper, observables sampled at one rate without delay. Anything else returns a reason
@@ -33,7 +33,7 @@ import mujoco
 import numba
 import numpy as np
 
-from harness.robosuite_import import import_robosuite
+from harness.env.robosuite_import import import_robosuite
 
 import_robosuite()  # before robosuite's own modules, so its start-up warnings stay quiet
 # robosuite's own compiled OSC helpers: called from our kernel, they run the same code.

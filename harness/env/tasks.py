@@ -23,8 +23,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from harness.errors import HarnessError
-from harness.observations import DEFAULT_OBS_KEYS, OBJECT_SENSOR_NEEDS, derived_for, preset_keys
-from harness.robosuite_import import import_robosuite
+from harness.env.observations import DEFAULT_OBS_KEYS, OBJECT_SENSOR_NEEDS, derived_for, preset_keys
+from harness.env.robosuite_import import import_robosuite
 
 ROBOSUITE_TASKS = {"lift": "Lift", "can": "PickPlaceCan"}
 ENGINES = ("fast", "robosuite")
@@ -80,7 +80,7 @@ class TaskConfig:
     obs_keys: tuple[str, ...] | str = DEFAULT_OBS_KEYS
     """Observation keys, concatenated in this order (robomimic names; `object` is robosuite's
     `object-state`), or a preset: `robomimic` (these defaults) or `thesis` (the thesis' set,
-    harness/observations.py). Ignored for Gymnasium tasks."""
+    harness/env/observations.py). Ignored for Gymnasium tasks."""
     horizon: int = 200
     """Steps before the episode is cut (a truncation, not a terminal)."""
     hold_steps: int = 20
@@ -90,7 +90,7 @@ class TaskConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra robosuite/Gymnasium kwargs; they win over the defaults and the dataset's."""
     engine: str = "fast"
-    """How a robosuite env steps: `fast` (harness/fast_step.py: compiled OSC controller, the
+    """How a robosuite env steps: `fast` (harness/env/fast_step.py: compiled OSC controller, the
     same physics to round-off, ~4x the steps/s) or `robosuite` (its own `env.step`). A config
     is resolved to `robosuite` where the fast step does not cover the env's controller."""
 
@@ -234,7 +234,7 @@ class RobosuiteTask:
         self.engine = config.engine
         self._step_env: Callable[[np.ndarray], dict]
         if self.engine == "fast":
-            from harness.fast_step import FastStep
+            from harness.env.fast_step import FastStep
 
             self._step_env = FastStep(self.env)
         else:

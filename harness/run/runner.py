@@ -20,9 +20,9 @@ from pathlib import Path
 from harness import store
 from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
-from harness.executors import Job, LocalExecutor, RayExecutor, settle_status
-from harness.status import cell_progress
-from harness.suites import Suite, load_suite
+from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
+from harness.run.status import cell_progress
+from harness.run.suites import Suite, load_suite
 
 LOCK = ".lock"
 PACKAGES = ("torch", "numpy", "robosuite", "mujoco", "h5py", "pandas", "rerun-sdk", "gymnasium", "ray")
@@ -85,7 +85,7 @@ def _stored_config(cell_dir: Path) -> dict | None:
     """A cell's stored config as today's code reads it: a key added since it was written takes
     the value that reproduces how it ran (training.read_run_config), so a new setting alone
     does not make an old suite 'changed'."""
-    from harness.training import read_run_config
+    from harness.train.training import read_run_config
 
     try:
         return to_mapping(read_run_config(None, cell_dir))
@@ -192,7 +192,7 @@ def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
     """Generate the suite's generated datasets up front, then recompute the obs of those whose
     files lack a cell's obs keys, `workers` at a time, so that no cell waits on another's work
     (cells would serialise on the cache locks otherwise)."""
-    from harness.demos import DATASET_NAMES, cache_path
+    from harness.data.demos import DATASET_NAMES, cache_path
 
     specs = {(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) for c in suite.cells if c.config.dataset in DATASET_NAMES}
     queue = sorted((s for s in specs if not cache_path(*s).exists()), key=lambda s: (s[0], s[1] or 0, s[2]))
@@ -202,7 +202,7 @@ def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
         jobs.append((f"dataset {name} ({demos if demos is not None else 'full size'})", cmd + ([] if demos is None else ["--demos", str(demos)])))
     _run_before_cells(jobs, workers, suite_dir / "datasets.log", "generating")
 
-    from harness.obs_from_states import needs_recompute
+    from harness.data.obs_from_states import needs_recompute
 
     recompute = {}
     for c in suite.cells:

@@ -16,10 +16,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from harness.datasets import _open, demo_sort_key, read_obs_keys
+from harness.data.datasets import _open, demo_sort_key, read_obs_keys
 from harness.errors import HarnessError
-from harness.observations import derived_for
-from harness.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
+from harness.env.observations import derived_for
+from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 
 
 def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[dict[str, np.ndarray], list[str], int]:
@@ -35,7 +35,7 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
     assert isinstance(probe, RobosuiteTask)  # env_args name a robosuite env
     observables = probe.env._observables
     produced = set(observables) | {"object" if o.modality == "object" else f"{o.modality}-state" for o in observables.values()}
-    produced |= set(derived_for(env_args["env_name"]))  # keys harness/observations.py computes
+    produced |= set(derived_for(env_args["env_name"]))  # keys harness/env/observations.py computes
     probe.close()
     keys = tuple(k for k in stored_keys if k in produced)
     missing = [k for k in stored_keys if k not in produced]
@@ -69,7 +69,7 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
 
 
 def check_cli(args) -> int:
-    from harness.demos import resolve_dataset
+    from harness.data.demos import resolve_dataset
 
     path = resolve_dataset(args.file, generate=False)
     worst, missing, samples = check_observations(path, args.demos)

@@ -27,11 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.datasets import Episode, write_dataset
+from harness.data.datasets import Episode, write_dataset
 from harness.errors import HarnessError
-from harness.tasks import TaskConfig, default_env_args, make_task
+from harness.env.tasks import TaskConfig, default_env_args, make_task
 
-# 2: the fast step (harness/fast_step.py), and Can observations that match `states` (each
+# 2: the fast step (harness/env/fast_step.py), and Can observations that match `states` (each
 # observation is recomputed from the state after the step, with a fresh observation cache).
 GENERATOR_VERSION = 2
 # Public sizes: demos per dataset (mg: checkpoints x rollouts).
@@ -376,8 +376,8 @@ def make_dataset_cli(args) -> int:
 
 
 def dataset_info_cli(args) -> int:
-    from harness.datasets import load_demonstrations, read_obs_keys, summarize
-    from harness.tasks import DEFAULT_OBS_KEYS
+    from harness.data.datasets import load_demonstrations, read_obs_keys, summarize
+    from harness.env.tasks import DEFAULT_OBS_KEYS
 
     path = resolve_dataset(args.file, generate=False)
     keys = [k for k in DEFAULT_OBS_KEYS if k in read_obs_keys(path)] or read_obs_keys(path)

@@ -22,7 +22,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from harness.datasets import (
+from harness.data.datasets import (
     COMPLETE_ATTR,
     DIGEST_ATTR,
     Episode,
@@ -31,12 +31,12 @@ from harness.datasets import (
     read_obs_keys,
     write_dataset,
 )
-from harness.demos import _file_lock, cache_dir
+from harness.data.demos import _file_lock, cache_dir
 from harness.errors import HarnessError
-from harness.observations import DERIVED
-from harness.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
+from harness.env.observations import DERIVED
+from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 
-# Bump when the maths of a computed key (harness/observations.py) or of this copy changes: the
+# Bump when the maths of a computed key (harness/env/observations.py) or of this copy changes: the
 # cache must not go on serving copies made the old way.
 RECOMPUTE_VERSION = 1
 _SOURCE_ATTR = "obs_from_states_of"
@@ -53,7 +53,7 @@ def derived_path(source: Path, obs_keys: tuple[str, ...], env_kwargs: dict | Non
 
 def _must_recompute(source: Path, obs_keys: tuple[str, ...]) -> list[str]:
     """The keys that make a copy necessary: those the file lacks, and those we compute
-    (harness/observations.py) unless we wrote the file: a public file's key of the same name
+    (harness/env/observations.py) unless we wrote the file: a public file's key of the same name
     (robomimic's robot0_eef_vel_lin) is another definition than the one the task uses online."""
     stored = read_obs_keys(source)
     with _open(source) as f:

@@ -28,10 +28,10 @@ from typing import Any, Literal, get_type_hints
 import yaml
 
 from algorithms.registry import LEARNERS, learner_keys
-from harness.budgets import Budget
+from harness.train.budgets import Budget
 from harness.config import from_mapping, nearest, parse_yaml, read_text, to_mapping
 from harness.errors import HarnessError
-from harness.training import TrainConfig, resolve
+from harness.train.training import TrainConfig, resolve
 
 SEED_KEY = "seed"
 
@@ -305,7 +305,7 @@ def _deep_copy(d: Any) -> Any:
 
 
 def _check_dataset(cfg: TrainConfig, loc: _Located, where: tuple) -> None:
-    from harness.demos import DATASET_NAMES
+    from harness.data.demos import DATASET_NAMES
 
     spec = cfg.dataset
     if spec is None or spec in DATASET_NAMES:

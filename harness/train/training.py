@@ -30,16 +30,16 @@ import torch
 from algorithms.agent import Agent
 from algorithms.registry import LEARNERS
 from harness import store
-from harness.budgets import Budget
-from harness.checkpoint import load_checkpoint, save_checkpoint
+from harness.train.budgets import Budget
+from harness.train.checkpoint import load_checkpoint, save_checkpoint
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
-from harness.datasets import Demonstrations, dataset_facts, load_demonstrations
+from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
 from harness.errors import HarnessError
-from harness.evaluation import estimation_bias
-from harness.metrics import MetricsWriter
-from harness.observations import preset_keys
-from harness.replay import ReplayBuffer
-from harness.tasks import (
+from harness.train.evaluation import estimation_bias
+from harness.train.metrics import MetricsWriter
+from harness.env.observations import preset_keys
+from harness.data.replay import ReplayBuffer
+from harness.env.tasks import (
     ROBOSUITE_TASKS,
     TaskConfig,
     make_task,
@@ -193,7 +193,7 @@ def load_config(path: str | Path) -> TrainConfig:
 def resolve_dataset_path(cfg: TrainConfig) -> Path | None:
     if cfg.dataset is None:
         return None
-    from harness.demos import resolve_dataset
+    from harness.data.demos import resolve_dataset
 
     return resolve_dataset(cfg.dataset, cfg.dataset_demos, cfg.dataset_seed)
 
@@ -206,7 +206,7 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
     task = cfg.task
     env_args = None
     if cfg.dataset is not None:
-        from harness.demos import dataset_env_args
+        from harness.data.demos import dataset_env_args
 
         env_args = dataset_env_args(cfg.dataset)
         task = replace(task, name=task_name_for_env(env_args["env_name"]))
@@ -262,7 +262,7 @@ class Trainer:
         self.metrics = MetricsWriter(run_dir / store.METRICS)
         self.recorder = None
         if cfg.record:
-            from harness.recording import CellRecorder
+            from harness.train.recording import CellRecorder
 
             self.recorder = CellRecorder(run_dir, cfg.algorithm)
         self.c = Counters()
@@ -576,7 +576,7 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
     source = resolve_dataset_path(cfg)
     demos = None
     if source is not None:
-        from harness.obs_from_states import with_obs_keys
+        from harness.data.obs_from_states import with_obs_keys
 
         obs_keys = preset_keys(cfg.task.obs_keys, cfg.task.name)  # already the list, once resolved
         demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)  # keys the file lacks: from its states

@@ -17,7 +17,7 @@ MuJoCo state, exactly as robosuite computes its own neighbours:
   PickPlaceCan builds its `Can_to_robot0_eef_quat` (robosuite's transform utilities, same
   quaternion convention, xyzw).
 A dataset file without a key of the chosen set gets it recomputed from its stored MuJoCo
-`states` (harness/obs_from_states.py).
+`states` (harness/data/obs_from_states.py).
 """
 
 from __future__ import annotations
