@@ -12,8 +12,8 @@ import pytest
 from harness.data import demos as demos_mod
 from harness.data.datasets import Episode, load_demonstrations, write_dataset
 from harness.data.demos import GENERATOR_VERSION, generate, make_dataset
-from harness.errors import HarnessError
 from harness.env.tasks import DEFAULT_OBS_KEYS, TaskConfig, default_env_args, make_task
+from harness.errors import HarnessError
 
 KEYS = DEFAULT_OBS_KEYS
 

@@ -5,8 +5,8 @@ import itertools
 import numpy as np
 import pytest
 
-from harness.errors import HarnessError
 from harness.env.tasks import TaskConfig, make_task
+from harness.errors import HarnessError
 
 
 def _scripted_success(task, pattern):

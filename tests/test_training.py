@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from harness import store
-from harness.errors import HarnessError
 from harness.env.tasks import TaskConfig
+from harness.errors import HarnessError
 from harness.train.training import train
 
 

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from harness.data.datasets import Episode, write_dataset
-from harness.errors import HarnessError
 from harness.env.tasks import TaskConfig, default_env_args, make_task
+from harness.errors import HarnessError
 
 # 2: the fast step (harness/env/fast_step.py), and Can observations that match `states` (each
 # observation is recomputed from the state after the step, with a fresh observation cache).

@@ -17,9 +17,9 @@ import h5py
 import numpy as np
 
 from harness.data.datasets import _open, demo_sort_key, read_obs_keys
-from harness.errors import HarnessError
 from harness.env.observations import derived_for
 from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
+from harness.errors import HarnessError
 
 
 def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[dict[str, np.ndarray], list[str], int]:

@@ -32,9 +32,9 @@ from harness.data.datasets import (
     write_dataset,
 )
 from harness.data.demos import _file_lock, cache_dir
-from harness.errors import HarnessError
 from harness.env.observations import DERIVED
 from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
+from harness.errors import HarnessError
 
 # Bump when the maths of a computed key (harness/env/observations.py) or of this copy changes: the
 # cache must not go on serving copies made the old way.

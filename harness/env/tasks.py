@@ -22,9 +22,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from harness.errors import HarnessError
 from harness.env.observations import DEFAULT_OBS_KEYS, OBJECT_SENSOR_NEEDS, derived_for, preset_keys
 from harness.env.robosuite_import import import_robosuite
+from harness.errors import HarnessError
 
 ROBOSUITE_TASKS = {"lift": "Lift", "can": "PickPlaceCan"}
 ENGINES = ("fast", "robosuite")

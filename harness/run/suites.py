@@ -28,9 +28,9 @@ from typing import Any, Literal, get_type_hints
 import yaml
 
 from algorithms.registry import LEARNERS, learner_keys
-from harness.train.budgets import Budget
 from harness.config import from_mapping, nearest, parse_yaml, read_text, to_mapping
 from harness.errors import HarnessError
+from harness.train.budgets import Budget
 from harness.train.training import TrainConfig, resolve
 
 SEED_KEY = "seed"

@@ -30,15 +30,10 @@ import torch
 from algorithms.agent import Agent
 from algorithms.registry import LEARNERS
 from harness import store
-from harness.train.budgets import Budget
-from harness.train.checkpoint import load_checkpoint, save_checkpoint
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
 from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
-from harness.errors import HarnessError
-from harness.train.evaluation import estimation_bias
-from harness.train.metrics import MetricsWriter
-from harness.env.observations import preset_keys
 from harness.data.replay import ReplayBuffer
+from harness.env.observations import preset_keys
 from harness.env.tasks import (
     ROBOSUITE_TASKS,
     TaskConfig,
@@ -47,6 +42,11 @@ from harness.env.tasks import (
     reward_range,
     task_name_for_env,
 )
+from harness.errors import HarnessError
+from harness.train.budgets import Budget
+from harness.train.checkpoint import load_checkpoint, save_checkpoint
+from harness.train.evaluation import estimation_bias
+from harness.train.metrics import MetricsWriter
 from harness.value_range import default_q_bound, q_interval
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
