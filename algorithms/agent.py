@@ -22,7 +22,14 @@ class Batch(NamedTuple):
     done: torch.Tensor
 
 
-Box = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # obs_min, obs_max, act_min, act_max (raw)
+class Box(NamedTuple):
+    """Per-dimension bounding box of the data's raw observations and actions (UBTD3's random
+    pairs, the random-pair diagnostics); a tuple, so `set_box(*box)` takes it as it is."""
+
+    obs_min: np.ndarray
+    obs_max: np.ndarray
+    act_min: np.ndarray
+    act_max: np.ndarray
 
 
 class Agent(Protocol):

@@ -24,6 +24,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from algorithms.agent import Box
 from harness.errors import HarnessError
 
 COMPLETE_ATTR = "harness_complete"  # written last by our writer: a file without it is half-written
@@ -43,16 +44,6 @@ class Transitions:
 
     def __len__(self) -> int:
         return int(self.obs.shape[0])
-
-
-@dataclass(frozen=True)
-class Box:
-    """Per-dimension bounding box of the demonstrations' observations and actions (UBTD3)."""
-
-    obs_min: np.ndarray
-    obs_max: np.ndarray
-    act_min: np.ndarray
-    act_max: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from algorithms.agent import Batch
+from algorithms.agent import Batch, Box
 
 
 class ReplayBuffer:
@@ -53,9 +53,9 @@ class ReplayBuffer:
         self.ptr = i + 1 if i + 1 < self.capacity else self.fixed
         self.size = min(self.size + 1, self.capacity)
 
-    def box(self):
+    def box(self) -> Box:
         """Bounding box of everything the buffer has seen (UBTD3's `box_from: replay`)."""
-        return self.obs_min.copy(), self.obs_max.copy(), self.act_min.copy(), self.act_max.copy()
+        return Box(self.obs_min.copy(), self.obs_max.copy(), self.act_min.copy(), self.act_max.copy())
 
     def sample(self, n: int) -> Batch:
         idx = self.rng.integers(0, self.size, n)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.agent import Agent
+from algorithms.agent import Agent, Box
 from algorithms.registry import LEARNERS
 from harness import store
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
@@ -45,8 +45,9 @@ from harness.env.tasks import (
 from harness.errors import HarnessError
 from harness.train.budgets import Budget
 from harness.train.checkpoint import load_checkpoint, save_checkpoint
-from harness.train.evaluation import estimation_bias
+from harness.train.evaluation import eval_episode, evaluation_row
 from harness.train.metrics import MetricsWriter
+from harness.train.progress import Reporter
 from harness.value_range import default_q_bound, q_interval
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
@@ -165,7 +166,6 @@ class TrainConfig:
         return from_mapping(spec.config, {**base, **self.learner}, where=f"{where}.learner")
 
 
-PROGRESS_SECONDS = float(os.environ.get("HARNESS_PROGRESS_SECONDS", "30"))  # a progress line at most this often
 STARTED_ENV = "HARNESS_CELL_STARTED"  # the runner's time.time() when it started this process
 
 
@@ -239,7 +239,7 @@ class Trainer:
         lc = cfg.learner_config()
         mean: np.ndarray | None = None
         std: np.ndarray | None = None
-        box: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        box: Box | None = None
         if demos is not None:
             t = demos.transitions
             if t.obs.shape[1] != obs_dim or t.actions.shape[1] != act_dim:
@@ -247,8 +247,7 @@ class Trainer:
                     f"{demos.path}: demos have obs/action dims {t.obs.shape[1]}/{t.actions.shape[1]}, "
                     f"the task gives {obs_dim}/{act_dim}: check task.obs_keys"
                 )
-            b = demos.box
-            mean, std, box = demos.obs_mean, demos.obs_std, (b.obs_min, b.obs_max, b.act_min, b.act_max)
+            mean, std, box = demos.obs_mean, demos.obs_std, demos.box
         try:
             self.agent: Agent = LEARNERS[cfg.algorithm].make(lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device)
         except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
@@ -272,8 +271,7 @@ class Trainer:
         self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
         self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
-        self._last_progress: tuple[float, int, bool | None] = (time.monotonic(), 0, None)
-        self._last_eval: tuple[float, float] | None = None
+        self.reporter = Reporter(run_dir, cfg.budget.pretrain_steps, cfg.budget.env_steps)
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _elapsed(self) -> float:
@@ -318,39 +316,8 @@ class Trainer:
         self._elapsed0 = float(self.c.elapsed)
         return True
 
-    def _progress(self, phase: str | None) -> None:
-        """One plain line on stdout (train.log under the runner) every PROGRESS_SECONDS."""
-        now, c, b = time.monotonic(), self.c, self.cfg.budget
-        steps = c.env_step if c.pretrain_done else c.grad_step
-        last_t, last_steps, last_phase = self._last_progress
-        if last_phase != c.pretrain_done:  # a start, a resume or the switch to online: a new baseline
-            self._last_progress = (now, steps, c.pretrain_done)
-            return
-        if now - last_t < PROGRESS_SECONDS:
-            return
-        unit = "env steps/s" if c.pretrain_done else "grad steps/s"
-        ev = self._last_eval
-        line = (f"[{phase or 'start'}] grad {c.grad_step}/{b.pretrain_steps} pretraining | env {c.env_step}/{b.env_steps or '-'} | "
-                f"episode {c.episode} | {(steps - last_steps) / max(now - last_t, 1e-9):.0f} {unit} | "
-                f"last eval: {'-' if ev is None else f'return {ev[0]:.2f}, success {ev[1]:.0%}'} | {self._elapsed():.0f} s")
-        print(line, flush=True)
-        self._last_progress = (now, steps, c.pretrain_done)
-
     def _status(self, status: str, **extra) -> None:
-        if "last_eval" in extra:
-            self._last_eval = (extra["last_eval"]["eval_return"], extra["last_eval"]["eval_success"])
-        self._progress(extra.get("phase"))
-        store.write_status(
-            self.dir,
-            status=status,
-            grad_step=self.c.grad_step,
-            env_step=self.c.env_step,
-            episode=self.c.episode,
-            wall_seconds=round(self._elapsed(), 3),
-            time_env_s=round(self.t_env, 3),
-            time_learner_s=round(self.t_learn, 3),
-            **extra,
-        )
+        self.reporter.status(status, self.c, self._elapsed(), self.t_env, self.t_learn, **extra)
 
     def _log(self, phase: str, metrics: dict[str, torch.Tensor]) -> str | None:
         """Write batch + random-pair metrics; return a divergence reason, if any."""
@@ -379,46 +346,19 @@ class Trainer:
 
     # -- evaluation -----------------------------------------------------------------------------
     def evaluate(self) -> dict[str, float] | None:
-        cfg, gamma = self.cfg, self.agent.gamma
-        returns, held, lengths, biases, paths = [], [], [], [], []
+        cfg, episodes = self.cfg, []
         for i in range(cfg.eval_episodes):
             if self._wall_exceeded():
                 return None  # no partial evaluation is logged; the phase loop stops the cell next
             # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest continue it.
             seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.evaluations == 0)
-            obs, info = self.eval_task.reset(seed=cfg.seed + EVAL_SEED_OFFSET if seeded else None)
-            rows_o, rows_a, rews, terms = [], [], [], []
-            path = {"eef_pos": [info.get("eef_pos")], "object_pos": [info.get("object_pos")]}
-            while True:
-                a = self.agent.act(obs, explore=False)
-                nobs, r, term, _trunc, info = self.eval_task.step(a)
-                rows_o.append(obs)
-                rows_a.append(a)
-                rews.append(r)
-                terms.append(term)
-                path["eef_pos"].append(info.get("eef_pos"))
-                path["object_pos"].append(info.get("object_pos"))
-                obs = nobs
-                if info["episode_over"]:
-                    break
-            if self.agent.has_critic:
-                biases.append(estimation_bias(self.agent.q_value(np.stack(rows_o), np.stack(rows_a)), rews, terms, gamma))
-            returns.append(float(np.sum(rews)))
-            held.append(float(info["success_steps"] >= cfg.task.hold_steps))
-            lengths.append(len(rews))
-            paths.append(path)
-        row = {
-            "eval_return": float(np.mean(returns)),
-            "eval_success": float(np.mean(held)),
-            "eval_length": float(np.mean(lengths)),
-        }
-        if biases:
-            bias = np.concatenate(biases)
-            row.update(bias_mean=float(bias.mean()), bias_std=float(bias.std()))
+            seed = cfg.seed + EVAL_SEED_OFFSET if seeded else None
+            episodes.append(eval_episode(self.agent, self.eval_task, cfg.task.hold_steps, seed))
+        row = evaluation_row(episodes)
         self.c.evaluations += 1
         self._write("eval", row)
         if self.recorder:
-            self.recorder.trajectories(self.c.grad_step, self.c.env_step, paths, [h > 0 for h in held])
+            self.recorder.trajectories(self.c.grad_step, self.c.env_step, [e.path for e in episodes], [e.held for e in episodes])
         self._status("running", phase="eval", last_eval=row)
         return row
 
@@ -456,24 +396,20 @@ class Trainer:
         return None
 
     def _online(self) -> tuple[str, str]:
-        cfg, budget = self.cfg, self.cfg.budget
-        start_steps, update_after = cfg.start_steps or 0, cfg.update_after or 0  # resolved: ints
-        obs, _ = self.task.reset(seed=cfg.seed)
-        if self._pending_task_rng is not None and self.c.episode > 0:
-            self.task.set_rng_state(self._pending_task_rng)  # the model is rebuilt as in the first run
-            obs, _ = self.task.reset()
+        """Spinning Up's loop: act, step, store, learn; at each episode's end log it, evaluate
+        and checkpoint. Returns (status, reason) at the first budget bound, signal or divergence."""
+        cfg = self.cfg
+        obs = self._first_observation()
         ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
         while True:
-            planned = budget.planned_stop(self.c.env_step, self.c.grad_step)
+            planned = cfg.budget.planned_stop(self.c.env_step, self.c.grad_step)
             if planned:
                 return "done", planned
             if self._wall_exceeded():
                 return "budget_exceeded", "wall_seconds"
+            # Act and step; `term` is success, the done of the TD target (a horizon cut is not).
             t0 = time.perf_counter()
-            if self.c.env_step < start_steps:  # a function of the step index: resumes exactly
-                a = np.random.default_rng([cfg.seed, RANDOM_ACTION_SEED, self.c.env_step]).uniform(-1.0, 1.0, self.task.act_dim)
-            else:
-                a = self.agent.act(obs, explore=True)
+            a = self._act(obs)
             next_obs, r, term, _trunc, info = self.task.step(a)
             self.buffer.add(obs, a, r, next_obs, float(term))
             t1 = time.perf_counter()
@@ -481,30 +417,18 @@ class Trainer:
             self.c.env_step += 1
             ep_return += r
             ep_len += 1
-            for _ in range(cfg.updates_per_step if self.agent.learns_online and self.c.env_step > update_after else 0):
-                reason = self._update("online")
-                if reason:
-                    return "diverged", reason
+            # Learn: updates_per_step gradient steps per env step, once update_after steps are in.
+            reason = self._learn()
             self.t_learn += time.perf_counter() - t1
+            if reason:
+                return "diverged", reason
             obs = next_obs
             if cfg.eval_every_steps and self.c.env_step % cfg.eval_every_steps == 0:
                 self.evaluate()  # its own env: the training episode goes on where it was
             if not info["episode_over"]:
                 continue
-            self.c.episode += 1
-            self._write(
-                "online",
-                {
-                    "train_return": ep_return,
-                    "train_success": float(info["success_steps"] >= cfg.task.hold_steps),
-                    "train_length": float(ep_len),
-                    "env_steps_per_s": ep_len / max(time.perf_counter() - ep_t0, 1e-9),
-                },
-            )
-            if self.box_from_replay:
-                self.agent.set_box(*self.buffer.box())
-            if cfg.eval_every and self.c.episode % cfg.eval_every == 0:
-                self.evaluate()
+            # The episode is over (success held for hold_steps, or the horizon).
+            self._end_episode(ep_return, ep_len, info, time.perf_counter() - ep_t0)
             if self.stop_signal:
                 self._checkpoint()
                 return "interrupted", self.stop_signal
@@ -512,6 +436,43 @@ class Trainer:
                 self._checkpoint()
             obs, _ = self.task.reset()
             ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
+
+    def _first_observation(self) -> np.ndarray:
+        obs, _ = self.task.reset(seed=self.cfg.seed)
+        if self._pending_task_rng is not None and self.c.episode > 0:
+            self.task.set_rng_state(self._pending_task_rng)  # the model is rebuilt as in the first run
+            obs, _ = self.task.reset()
+        return obs
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        """Uniform random actions for the first start_steps env steps, then the noisy policy."""
+        if self.c.env_step < (self.cfg.start_steps or 0):  # a function of the step index: resumes exactly
+            rng = np.random.default_rng([self.cfg.seed, RANDOM_ACTION_SEED, self.c.env_step])
+            return rng.uniform(-1.0, 1.0, self.task.act_dim)
+        return self.agent.act(obs, explore=True)
+
+    def _learn(self) -> str | None:
+        """The online gradient steps of one env step; a divergence reason, if any."""
+        learning = self.agent.learns_online and self.c.env_step > (self.cfg.update_after or 0)
+        for _ in range(self.cfg.updates_per_step if learning else 0):
+            reason = self._update("online")
+            if reason:
+                return reason
+        return None
+
+    def _end_episode(self, ep_return: float, ep_len: int, info: dict, seconds: float) -> None:
+        """Log the training episode, refresh a replay box, evaluate every eval_every episodes."""
+        self.c.episode += 1
+        self._write("online", {
+            "train_return": ep_return,
+            "train_success": float(info["success_steps"] >= self.cfg.task.hold_steps),
+            "train_length": float(ep_len),
+            "env_steps_per_s": ep_len / max(seconds, 1e-9),
+        })
+        if self.box_from_replay:
+            self.agent.set_box(*self.buffer.box())
+        if self.cfg.eval_every and self.c.episode % self.cfg.eval_every == 0:
+            self.evaluate()
 
     def run(self) -> str:
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
@@ -578,7 +539,7 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
     if source is not None:
         from harness.data.obs_from_states import with_obs_keys
 
-        obs_keys = preset_keys(cfg.task.obs_keys, cfg.task.name)  # already the list, once resolved
+        obs_keys = tuple(cfg.task.obs_keys)  # resolved: the preset's keys for this task
         demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)  # keys the file lacks: from its states
         demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
