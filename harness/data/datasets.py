@@ -153,94 +153,22 @@ def load_demonstrations(
 
 
 def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demonstrations:
+    """The file's checks, then each demo's, then the transitions; every check is one line."""
     with _open(path) as f:
-        if "data" not in f:
-            raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
+        env_args = _check_file(path, f)
         data = f["data"]
-        if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
-            raise HarnessError(f"{path}: incomplete (its writer was stopped); delete it and generate it again")
-        if DIGEST_ATTR in data.attrs and content_digest(path, f) != data.attrs[DIGEST_ATTR]:
-            raise HarnessError(f"{path}: corrupted (its content no longer matches the digest it was written with); delete it and generate it again")
-        if "env_args" not in data.attrs:
-            raise HarnessError(f"{path}: missing attribute data.env_args (robomimic env metadata)")
-        try:
-            env_args = json.loads(data.attrs["env_args"])
-        except (TypeError, ValueError):
-            raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
-        if not isinstance(env_args, dict) or not isinstance(env_args.get("env_name"), str) or not isinstance(env_args.get("env_kwargs", {}), dict):
-            raise HarnessError(f"{path}: data.env_args must be a JSON object with env_name (text) and env_kwargs (an object), as robomimic writes")
-        names = sorted((k for k in data if k.startswith("demo_")), key=demo_sort_key)
-        if filter_key is not None:
-            mask = f.get(f"mask/{filter_key}")
-            if mask is None:
-                have = list(f["mask"]) if "mask" in f else []
-                raise HarnessError(
-                    f"{path}: no filter key '{filter_key}' (mask/{filter_key}); available: {', '.join(have) or 'none'}"
-                )
-            wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
-            names = [n for n in names if n in wanted]
-        if not names:
-            raise HarnessError(f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})")
-
         cols: dict[str, list[np.ndarray]] = {"obs": [], "next_obs": [], "actions": [], "rewards": []}
         lengths, operators, kept = [], [], []
-        for name in names:
+        for name in _demo_names(path, f, filter_key):
             demo = data[name]
-            for key in (*_REQUIRED, "obs", "next_obs"):
-                if key not in demo:
-                    raise HarnessError(f"{path}: data/{name} is missing '{key}'")
-                if isinstance(demo[key], h5py.Group) != (key in ("obs", "next_obs")):
-                    kind = "a group of per-key arrays" if key in ("obs", "next_obs") else "an array"
-                    raise HarnessError(f"{path}: data/{name}/{key} must be {kind}")
-            for group in ("obs", "next_obs"):
-                missing = [k for k in obs_keys if k not in demo[group]]
-                if missing:
-                    raise HarnessError(
-                        f"{path}: obs key '{missing[0]}' not in data/{name}/{group}; "
-                        f"available: {', '.join(demo[group])} (set task.obs_keys to match)"
-                    )
-            # Every dataset is read, so a flipped byte anywhere is caught (checksums where present).
-            for key in demo:
-                item = demo[key]
-                if isinstance(item, h5py.Group):
-                    for sub in item:
-                        arr = _read(path, item[sub])
-                        if sub in obs_keys:
-                            _check_finite(path, item[sub].name, arr)
-                else:
-                    arr = _read(path, item)
-                    if key in _REQUIRED:
-                        _check_finite(path, item.name, arr)
-            actions = demo["actions"][()]
-            if actions.ndim != 2 or actions.dtype.kind not in "fiu":
-                raise HarnessError(f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, got {actions.dtype} of shape {actions.shape}")
-            if demo["rewards"].dtype.kind not in "fiub":
-                raise HarnessError(f"{path}: data/{name}/rewards must be numbers, got {demo['rewards'].dtype}")
-            rewards = demo["rewards"][()].astype(np.float32).reshape(-1)
-            n = actions.shape[0]
-            if n == 0:
+            _check_layout(path, name, demo, obs_keys)
+            _read_everything(path, demo, obs_keys)
+            arrays = _demo_arrays(path, name, demo, obs_keys)
+            if arrays is None:  # an empty demo
                 continue
-            if rewards.shape[0] != n:
-                raise HarnessError(f"{path}: data/{name} has {n} actions but {rewards.shape[0]} rewards")
-            if rewards.min() < 0 or rewards.max() > 1:
-                raise HarnessError(f"{path}: data/{name}/rewards lie outside [0, 1] (the sparse task reward is 0 or 1)")
-            for group in ("obs", "next_obs"):
-                for k in obs_keys:
-                    item = demo[group][k]
-                    if item.dtype.kind not in "fiub" or item.ndim < 1 or item.shape[0] != n:
-                        raise HarnessError(f"{path}: data/{name}/{group}/{k} must be {n} rows of numbers (one per action), got {item.dtype} of shape {item.shape}")
-            if np.abs(actions).max() > 1.0 + 1e-6:
-                raise HarnessError(
-                    f"{path}: data/{name}/actions has values outside [-1, 1] (max |a| = {np.abs(actions).max():.3g}); "
-                    "the harness expects normalised OSC actions"
-                )
-            obs = np.concatenate([demo["obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
-            nobs = np.concatenate([demo["next_obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
-            cols["obs"].append(obs.astype(np.float32))
-            cols["next_obs"].append(nobs.astype(np.float32))
-            cols["actions"].append(actions.astype(np.float32))
-            cols["rewards"].append(rewards)
-            lengths.append(n)
+            for col, arr in zip(("obs", "next_obs", "actions", "rewards"), arrays):
+                cols[col].append(arr)
+            lengths.append(arrays[2].shape[0])
             kept.append(name)
             operators.append(str(demo.attrs.get("operator", "")))
         if not lengths:
@@ -268,6 +196,119 @@ def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demo
             operators=tuple(operators) if any(operators) else None,
             attrs=attrs,
         )
+
+
+def _check_file(path: Path, f: h5py.File) -> dict:
+    """The file as a whole: a robomimic `data` group, complete, matching its digest, with
+    env_args as robomimic writes them; returns env_args."""
+    if "data" not in f:
+        raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
+    data = f["data"]
+    if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
+        raise HarnessError(f"{path}: incomplete (its writer was stopped); delete it and generate it again")
+    if DIGEST_ATTR in data.attrs and content_digest(path, f) != data.attrs[DIGEST_ATTR]:
+        raise HarnessError(
+            f"{path}: corrupted (its content no longer matches the digest it was written with); "
+            "delete it and generate it again"
+        )
+    if "env_args" not in data.attrs:
+        raise HarnessError(f"{path}: missing attribute data.env_args (robomimic env metadata)")
+    try:
+        env_args = json.loads(data.attrs["env_args"])
+    except (TypeError, ValueError):
+        raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
+    if (not isinstance(env_args, dict) or not isinstance(env_args.get("env_name"), str)
+            or not isinstance(env_args.get("env_kwargs", {}), dict)):
+        raise HarnessError(
+            f"{path}: data.env_args must be a JSON object with env_name (text) and env_kwargs "
+            "(an object), as robomimic writes"
+        )
+    return env_args
+
+
+def _demo_names(path: Path, f: h5py.File, filter_key: str | None) -> list[str]:
+    """data/demo_N in numeric order, only those in mask/<filter_key> when one is given."""
+    names = sorted((k for k in f["data"] if k.startswith("demo_")), key=demo_sort_key)
+    if filter_key is not None:
+        mask = f.get(f"mask/{filter_key}")
+        if mask is None:
+            have = list(f["mask"]) if "mask" in f else []
+            raise HarnessError(
+                f"{path}: no filter key '{filter_key}' (mask/{filter_key}); available: {', '.join(have) or 'none'}"
+            )
+        wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
+        names = [n for n in names if n in wanted]
+    if not names:
+        raise HarnessError(f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})")
+    return names
+
+
+def _check_layout(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, ...]) -> None:
+    """The arrays and groups a demo must have, and the obs keys asked for in both obs groups."""
+    for key in (*_REQUIRED, "obs", "next_obs"):
+        if key not in demo:
+            raise HarnessError(f"{path}: data/{name} is missing '{key}'")
+        if isinstance(demo[key], h5py.Group) != (key in ("obs", "next_obs")):
+            kind = "a group of per-key arrays" if key in ("obs", "next_obs") else "an array"
+            raise HarnessError(f"{path}: data/{name}/{key} must be {kind}")
+    for group in ("obs", "next_obs"):
+        missing = [k for k in obs_keys if k not in demo[group]]
+        if missing:
+            raise HarnessError(
+                f"{path}: obs key '{missing[0]}' not in data/{name}/{group}; "
+                f"available: {', '.join(demo[group])} (set task.obs_keys to match)"
+            )
+
+
+def _read_everything(path: Path, demo: h5py.Group, obs_keys: tuple[str, ...]) -> None:
+    """Every dataset is read, so a flipped byte anywhere is caught (checksums where present);
+    what the learner reads must be finite."""
+    for key in demo:
+        item = demo[key]
+        if isinstance(item, h5py.Group):
+            for sub in item:
+                arr = _read(path, item[sub])
+                if sub in obs_keys:
+                    _check_finite(path, item[sub].name, arr)
+        else:
+            arr = _read(path, item)
+            if key in _REQUIRED:
+                _check_finite(path, item.name, arr)
+
+
+def _demo_arrays(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, ...]):
+    """(obs, next_obs, actions, rewards) as float32 after the value checks; None for an empty demo."""
+    actions = demo["actions"][()]
+    if actions.ndim != 2 or actions.dtype.kind not in "fiu":
+        raise HarnessError(
+            f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, got {actions.dtype} of shape {actions.shape}"
+        )
+    if demo["rewards"].dtype.kind not in "fiub":
+        raise HarnessError(f"{path}: data/{name}/rewards must be numbers, got {demo['rewards'].dtype}")
+    rewards = demo["rewards"][()].astype(np.float32).reshape(-1)
+    n = actions.shape[0]
+    if n == 0:
+        return None
+    if rewards.shape[0] != n:
+        raise HarnessError(f"{path}: data/{name} has {n} actions but {rewards.shape[0]} rewards")
+    if rewards.min() < 0 or rewards.max() > 1:
+        raise HarnessError(f"{path}: data/{name}/rewards lie outside [0, 1] (the sparse task reward is 0 or 1)")
+    for group in ("obs", "next_obs"):
+        for k in obs_keys:
+            item = demo[group][k]
+            if item.dtype.kind not in "fiub" or item.ndim < 1 or item.shape[0] != n:
+                raise HarnessError(
+                    f"{path}: data/{name}/{group}/{k} must be {n} rows of numbers (one per action), "
+                    f"got {item.dtype} of shape {item.shape}"
+                )
+    if np.abs(actions).max() > 1.0 + 1e-6:
+        raise HarnessError(
+            f"{path}: data/{name}/actions has values outside [-1, 1] (max |a| = {np.abs(actions).max():.3g}); "
+            "the harness expects normalised OSC actions"
+        )
+    obs = np.concatenate([demo["obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
+    nobs = np.concatenate([demo["next_obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
+    return obs.astype(np.float32), nobs.astype(np.float32), actions.astype(np.float32), rewards
 
 
 def read_obs_keys(path: str | Path) -> list[str]:

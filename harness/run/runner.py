@@ -243,19 +243,14 @@ def _run_before_cells(jobs: list[tuple[str, list[str]]], workers: int, log_path:
 
 
 def run_suite(args) -> int:
+    """`harness run`: every cell of the suite not yet finished, each as its own process."""
     suite = load_suite(args.suite)
     suite_dir = Path(args.runs_dir) / suite.name
     executor_cfg = suite.executor
     kind = args.executor or executor_cfg.kind
     workers = args.workers or executor_cfg.workers or os.cpu_count() or 1
     if args.dry_run:
-        print(f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ (executor {kind}, {workers} workers)")
-        for cell in suite.cells:
-            b = cell.config.budget
-            print(
-                f"  {cell.id}: pretrain {b.pretrain_steps}, env_steps {b.env_steps}, grad_steps {b.grad_steps}, "
-                f"wall {b.wall_seconds}s, memory {b.memory_mb} MB"
-            )
+        _print_plan(suite, suite_dir, kind, workers)
         return 0
     # Before anything is written: a missing Ray, or no cluster, leaves the store as it was.
     executor: LocalExecutor | RayExecutor
@@ -267,54 +262,11 @@ def run_suite(args) -> int:
     with suite_lock(suite_dir):
         _check_store(suite, suite_dir, args.force_new)
         _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
-        todo, skipped = [], 0
-        for cell in suite.cells:
-            d = suite_dir / cell.id
-            d.mkdir(parents=True, exist_ok=True)
-            if not (d / store.CONFIG).exists():
-                write_yaml(d / store.CONFIG, cell.config)
-            status = store.read_status(d).get("status", "pending")
-            if status in store.FINISHED or (status == "failed" and not args.retry_failed):
-                skipped += 1
-                continue
-            holder = _wait_for_release(d, executor_cfg.grace_seconds + 5)
-            if holder:  # a hand-run `harness train`, most likely
-                print(f"harness: skipping {cell.id}: {holder}; rerun `harness run` once it has stopped", file=sys.stderr)
-                continue
-            if status == "pending":
-                store.write_status(d, status="pending")
-            b = cell.config.budget
-            todo.append(Job(str(d), b.wall_seconds, b.memory_mb))
-        if skipped:
-            print(f"harness: {skipped} cells already finished or failed (see `harness status {suite_dir}`; --retry-failed reruns failed ones)", file=sys.stderr)
+        todo, skipped = _cells_to_run(suite, suite_dir, args.retry_failed, executor_cfg.grace_seconds)
         view = ProgressView(suite_dir, [c.id for c in suite.cells], len(suite.cells), skipped)
         if todo and kind == "local":
             prepare_datasets(suite, suite_dir, workers)
-
-        def on_start(job: Job) -> None:
-            view.start(Path(job.cell_dir).name)
-            try:
-                store.write_status(job.cell_dir, status="running")
-            except OSError as err:  # the cell itself will fail on it; the other cells go on
-                print(f"harness: {job.cell_dir}: cannot write its status ({err.strerror})", file=sys.stderr)
-
-        def on_done(job: Job, result) -> None:
-            try:
-                status = settle_status(result, job.memory_mb)["status"]
-            except OSError as err:
-                status = f"unrecorded ({err.strerror}: {err.filename})"
-            view.done(Path(job.cell_dir).name, status)
-
-        def on_sigint(_sig, _frame) -> None:
-            print("\nharness: stopping; cells checkpoint and a later `harness run` continues them", file=sys.stderr)
-            executor.stop.set()
-
-        handlers = {s: signal.signal(s, on_sigint) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}  # SIGHUP: a closed terminal
-        try:
-            executor.map(todo, on_start, on_done, lambda: view.tick(workers))
-        finally:
-            for s, old in handlers.items():
-                signal.signal(s, old)
+        _execute(executor, todo, view, workers)
         _write_manifest(suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3))
     statuses = [store.read_status(suite_dir / c.id).get("status") for c in suite.cells]
     summary = ", ".join(f"{s} {statuses.count(s)}" for s in store.STATUSES if statuses.count(s))
@@ -322,3 +274,69 @@ def run_suite(args) -> int:
     if executor.stop.is_set():
         return 130
     return 0 if all(s in store.FINISHED for s in statuses) else 1
+
+
+def _print_plan(suite: Suite, suite_dir: Path, kind: str, workers: int) -> None:
+    print(f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ (executor {kind}, {workers} workers)")
+    for cell in suite.cells:
+        b = cell.config.budget
+        print(
+            f"  {cell.id}: pretrain {b.pretrain_steps}, env_steps {b.env_steps}, grad_steps {b.grad_steps}, "
+            f"wall {b.wall_seconds}s, memory {b.memory_mb} MB"
+        )
+
+
+def _cells_to_run(suite: Suite, suite_dir: Path, retry_failed: bool, grace_seconds: float) -> tuple[list[Job], int]:
+    """Each cell's folder and config written; the jobs of those not finished (nor failed,
+    unless retried) and not held by another process; and how many were skipped as finished."""
+    todo, skipped = [], 0
+    for cell in suite.cells:
+        d = suite_dir / cell.id
+        d.mkdir(parents=True, exist_ok=True)
+        if not (d / store.CONFIG).exists():
+            write_yaml(d / store.CONFIG, cell.config)
+        status = store.read_status(d).get("status", "pending")
+        if status in store.FINISHED or (status == "failed" and not retry_failed):
+            skipped += 1
+            continue
+        holder = _wait_for_release(d, grace_seconds + 5)
+        if holder:  # a hand-run `harness train`, most likely
+            print(f"harness: skipping {cell.id}: {holder}; rerun `harness run` once it has stopped", file=sys.stderr)
+            continue
+        if status == "pending":
+            store.write_status(d, status="pending")
+        b = cell.config.budget
+        todo.append(Job(str(d), b.wall_seconds, b.memory_mb))
+    if skipped:
+        print(f"harness: {skipped} cells already finished or failed (see `harness status {suite_dir}`; --retry-failed reruns failed ones)", file=sys.stderr)
+    return todo, skipped
+
+
+def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> None:
+    """Run the jobs; each settles its status as it ends. SIGINT, SIGTERM and SIGHUP (a closed
+    terminal) stop the executor: cells checkpoint and a later `harness run` continues them."""
+
+    def on_start(job: Job) -> None:
+        view.start(Path(job.cell_dir).name)
+        try:
+            store.write_status(job.cell_dir, status="running")
+        except OSError as err:  # the cell itself will fail on it; the other cells go on
+            print(f"harness: {job.cell_dir}: cannot write its status ({err.strerror})", file=sys.stderr)
+
+    def on_done(job: Job, result) -> None:
+        try:
+            status = settle_status(result, job.memory_mb)["status"]
+        except OSError as err:
+            status = f"unrecorded ({err.strerror}: {err.filename})"
+        view.done(Path(job.cell_dir).name, status)
+
+    def on_sigint(_sig, _frame) -> None:
+        print("\nharness: stopping; cells checkpoint and a later `harness run` continues them", file=sys.stderr)
+        executor.stop.set()
+
+    handlers = {s: signal.signal(s, on_sigint) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        executor.map(todo, on_start, on_done, lambda: view.tick(workers))
+    finally:
+        for s, old in handlers.items():
+            signal.signal(s, old)

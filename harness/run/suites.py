@@ -207,6 +207,8 @@ def _cell_id(keys: dict[str, Any], varying: list[str]) -> str:
 # Loading.
 # ---------------------------------------------------------------------------------------------
 def load_suite(path: str | Path) -> Suite:
+    """Read, check and expand a suite file: its cells, each with its resolved config. Every
+    error is one line naming the file, the line and the fix."""
     path = Path(path)
     text = read_text(path, what="suite file")
     data = parse_yaml(text, path)
@@ -218,10 +220,40 @@ def load_suite(path: str | Path) -> Suite:
         sf = from_mapping(SuiteFile, data, where="suite")
     except HarnessError as err:
         raise loc.wrap((), err) from None
-    name = sf.name or path.stem
+    name = _check_name(sf.name or path.stem, loc)
+    _check_keys(sf, loc)
+    shared_budget = _shared_budget(sf, loc)
+    combos = _combos(sf, loc)
+    varying = _varying_keys(sf, combos)
+    cells: list[Cell] = []
+    seen: dict[str, int] = {}
+    resolved_seen: dict[str, str] = {}
+    first_include = len(combos) - len(sf.include)
+    for i, combo in enumerate(combos):
+        where_path = ("include", i - first_include) if i >= first_include else ("matrix",)
+        resolved = _cell_config(sf, combo, where_path, loc)
+        fingerprint = repr(to_mapping(resolved))
+        if fingerprint in resolved_seen:
+            if i >= first_include:
+                raise loc.error(where_path, f"duplicate cells: {_describe(combo)} is the same run as {resolved_seen[fingerprint]}")
+            continue  # e.g. ubtd3.k_state values on a td3 cell: one run, not several
+        resolved_seen[fingerprint] = _describe(combo)
+        cid = _cell_id(combo, varying)
+        if cid in seen:
+            cid = f"{cid}__{seen[cid]}"
+        seen[cid] = seen.get(cid, 0) + 1
+        cells.append(Cell(cid, combo, resolved))
+    return Suite(name, path, text, sf.description, tuple(cells), sf.executor, shared_budget)
+
+
+def _check_name(name: str, loc: _Located) -> str:
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", name):
         raise loc.error(("name",), f"name '{name}' must start with a letter or digit, then letters, digits, '.', '_' or '-' (it names a folder under --runs-dir)")
+    return name
 
+
+def _check_keys(sf: SuiteFile, loc: _Located) -> None:
+    """Every matrix, include and exclude key is a config key, and no matrix axis is empty."""
     for key, values in sf.matrix.items():
         reason = _valid_key(key)
         if reason:
@@ -234,62 +266,61 @@ def load_suite(path: str | Path) -> Suite:
                 reason = _valid_key(key)
                 if reason:
                     raise loc.error((section, i, key), f"{section}[{i}]: {reason}")
+
+
+def _shared_budget(sf: SuiteFile, loc: _Located) -> Budget:
+    """The budget every cell shares: base.budget under the suite's own budget."""
     try:
         budget_map = {**to_mapping(Budget()), **sf.base.get("budget", {}), **sf.budget} if isinstance(sf.base.get("budget", {}), dict) else None
-        shared_budget = from_mapping(Budget, budget_map, where="suite.budget")
+        return from_mapping(Budget, budget_map, where="suite.budget")
     except HarnessError as err:
         raise loc.wrap((), err) from None
     except TypeError:
         raise loc.error(("base", "budget"), "base.budget must be a mapping") from None
 
+
+def _combos(sf: SuiteFile, loc: _Located) -> list[dict]:
+    """The matrix's product less the exclude rules, then the include rules."""
     matrix_keys = list(sf.matrix)
     combos = [dict(zip(matrix_keys, vals)) for vals in itertools.product(*sf.matrix.values())] if matrix_keys else ([] if sf.include else [{}])
     combos = [c for c in combos if not any(all(c.get(k) == v for k, v in rule.items()) for rule in sf.exclude)]
     combos += [dict(rule) for rule in sf.include]
     if not combos or (not matrix_keys and not sf.include):
         raise loc.error(("matrix",) if matrix_keys else (), "the suite has no cells: give a matrix (or include rules) that some cell survives")
+    return combos
 
-    varying = [k for k in dict.fromkeys(matrix_keys + [k for r in sf.include for k in r]) if len({repr(c.get(k)) for c in combos}) > 1]
+
+def _varying_keys(sf: SuiteFile, combos: list[dict]) -> list[str]:
+    """The keys whose values differ between cells (they name the cells), the seed last."""
+    keys = list(sf.matrix) + [k for r in sf.include for k in r]
+    varying = [k for k in dict.fromkeys(keys) if len({repr(c.get(k)) for c in combos}) > 1]
     if not varying:  # one cell: name it by all its keys rather than nothing
         varying = list(dict.fromkeys(k for c in combos for k in c))
-    varying = [k for k in varying if k != SEED_KEY] + ([SEED_KEY] if SEED_KEY in varying else [])
-    cells: list[Cell] = []
-    seen: dict[str, int] = {}
-    resolved_seen: dict[str, str] = {}
-    for i, combo in enumerate(combos):
-        where_path = ("include", i - (len(combos) - len(sf.include))) if i >= len(combos) - len(sf.include) else ("matrix",)
-        mapping = _deep_copy(sf.base)
-        mapping.setdefault("budget", {})
-        if not isinstance(mapping["budget"], dict):
-            raise loc.error(("base", "budget"), "base.budget must be a mapping")
-        mapping["budget"].update(sf.budget)
-        algorithm = combo.get("algorithm", mapping.get("algorithm", TrainConfig.algorithm))
-        try:
-            for key, value in combo.items():
-                _set(mapping, key, value, algorithm)
-            cfg = from_mapping(TrainConfig, mapping, where="cell")
-            cfg.learner_config(where="cell")
-        except HarnessError as err:
-            keyed = [k for k in combo if k.split(".")[0] in str(err)]
-            anchor = where_path + ((keyed[0],) if keyed and where_path[0] == "matrix" else ())
-            raise loc.error(anchor, f"cell {_describe(combo)}: {str(err).removeprefix('cell.').removeprefix('cell: ')}") from None
-        _check_dataset(cfg, loc, where_path)
-        try:
-            resolved = resolve(cfg)
-        except HarnessError as err:
-            raise loc.error(where_path, f"cell {_describe(combo)}: {err}") from None
-        fingerprint = repr(to_mapping(resolved))
-        if fingerprint in resolved_seen:
-            if i >= len(combos) - len(sf.include):
-                raise loc.error(where_path, f"duplicate cells: {_describe(combo)} is the same run as {resolved_seen[fingerprint]}")
-            continue  # e.g. ubtd3.k_state values on a td3 cell: one run, not several
-        resolved_seen[fingerprint] = _describe(combo)
-        cid = _cell_id(combo, varying)
-        if cid in seen:
-            cid = f"{cid}__{seen[cid]}"
-        seen[cid] = seen.get(cid, 0) + 1
-        cells.append(Cell(cid, combo, resolved))
-    return Suite(name, path, text, sf.description, tuple(cells), sf.executor, shared_budget)
+    return [k for k in varying if k != SEED_KEY] + ([SEED_KEY] if SEED_KEY in varying else [])
+
+
+def _cell_config(sf: SuiteFile, combo: dict, where_path: tuple, loc: _Located) -> TrainConfig:
+    """base, the suite budget and the combo's keys, checked and resolved."""
+    mapping = _deep_copy(sf.base)
+    mapping.setdefault("budget", {})
+    if not isinstance(mapping["budget"], dict):
+        raise loc.error(("base", "budget"), "base.budget must be a mapping")
+    mapping["budget"].update(sf.budget)
+    algorithm = combo.get("algorithm", mapping.get("algorithm", TrainConfig.algorithm))
+    try:
+        for key, value in combo.items():
+            _set(mapping, key, value, algorithm)
+        cfg = from_mapping(TrainConfig, mapping, where="cell")
+        cfg.learner_config(where="cell")
+    except HarnessError as err:
+        keyed = [k for k in combo if k.split(".")[0] in str(err)]
+        anchor = where_path + ((keyed[0],) if keyed and where_path[0] == "matrix" else ())
+        raise loc.error(anchor, f"cell {_describe(combo)}: {str(err).removeprefix('cell.').removeprefix('cell: ')}") from None
+    _check_dataset(cfg, loc, where_path)
+    try:
+        return resolve(cfg)
+    except HarnessError as err:
+        raise loc.error(where_path, f"cell {_describe(combo)}: {err}") from None
 
 
 def _describe(combo: dict) -> str:
