@@ -40,7 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
     demos_sub = demos.add_subparsers(dest="demos_command", required=True, metavar="ACTION")
     make = demos_sub.add_parser("make", help="generate a dataset with scripted demonstrators")
     make.add_argument("name", help="lift-ph, lift-mh, lift-mg, can-ph, can-mh or can-mg")
-    make.add_argument("--demos", type=_positive_int, default=None, help="number of episodes (default: the public dataset's size)")
+    make.add_argument(
+        "--demos",
+        type=_positive_int,
+        default=None,
+        help="number of episodes (default: the public dataset's size)",
+    )
     make.add_argument("--seed", type=int, default=0, help="generator seed (same seed, same data)")
     make.add_argument("--out", default=None, help="output file (default: the dataset cache)")
     make.set_defaults(handler=_lazy("harness.data.demos", "make_dataset_cli"))
@@ -48,12 +53,23 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
     info.add_argument("--filter-key", default=None, help="only the demos in mask/<filter-key>")
     info.set_defaults(handler=_lazy("harness.data.demos", "dataset_info_cli"))
-    check = demos_sub.add_parser("check", help="recompute a file's observations from its states and compare, key by key")
+    check = demos_sub.add_parser(
+        "check", help="recompute a file's observations from its states and compare, key by key"
+    )
     check.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
-    check.add_argument("--demos", type=_positive_int, default=None, help="only the first N demos (default: all)")
-    check.add_argument("--tolerance", type=float, default=1e-6, help="largest difference that passes (default 1e-6)")
+    check.add_argument(
+        "--demos", type=_positive_int, default=None, help="only the first N demos (default: all)"
+    )
+    check.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-6,
+        help="largest difference that passes (default 1e-6)",
+    )
     check.set_defaults(handler=_lazy("harness.data.obs_check", "check_cli"))
-    obs = demos_sub.add_parser("obs", help="a copy of a file with other obs keys, recomputed from its states (cached)")
+    obs = demos_sub.add_parser(
+        "obs", help="a copy of a file with other obs keys, recomputed from its states (cached)"
+    )
     obs.add_argument("file", help="a robomimic low-dim HDF5 file")
     obs.add_argument("--keys", required=True, help="obs keys, comma-separated, in order")
     obs.set_defaults(handler=_lazy("harness.data.obs_from_states", "recompute_cli"))
@@ -66,30 +82,75 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a suite: every cell of its matrix, under budgets")
     run.add_argument("suite", help="suite YAML (see suites/)")
-    run.add_argument("--runs-dir", default="runs", help="run store root (default: runs/); cells go to RUNS/<suite name>/")
-    run.add_argument("--dry-run", action="store_true", help="print the cells and their budgets, run nothing")
-    run.add_argument("--workers", type=_positive_int, default=None, help="local executor: cells at a time (default: the suite's, else the number of cores)")
-    run.add_argument("--executor", choices=("local", "ray"), default=None, help="where cells run (default: the suite's, else local)")
-    run.add_argument("--address", default=None, help="ray executor: cluster address (auto or HOST:PORT)")
-    run.add_argument("--retry-failed", action="store_true", help="rerun cells that failed (finished ones are always skipped)")
-    run.add_argument("--force-new", action="store_true", help="the suite changed: move the old runs aside and start anew")
+    run.add_argument(
+        "--runs-dir",
+        default="runs",
+        help="run store root (default: runs/); cells go to RUNS/<suite name>/",
+    )
+    run.add_argument(
+        "--dry-run", action="store_true", help="print the cells and their budgets, run nothing"
+    )
+    run.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="local executor: cells at a time (default: the suite's, else the number of cores)",
+    )
+    run.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default=None,
+        help="where cells run (default: the suite's, else local)",
+    )
+    run.add_argument(
+        "--address", default=None, help="ray executor: cluster address (auto or HOST:PORT)"
+    )
+    run.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="rerun cells that failed (finished ones are always skipped)",
+    )
+    run.add_argument(
+        "--force-new",
+        action="store_true",
+        help="the suite changed: move the old runs aside and start anew",
+    )
     run.set_defaults(handler=_lazy("harness.run.runner", "run_suite"))
 
-    status = sub.add_parser("status", help="show every cell of a suite run: status, progress, last evaluation")
+    status = sub.add_parser(
+        "status", help="show every cell of a suite run: status, progress, last evaluation"
+    )
     status.add_argument("suite_dir", help="RUNS/<suite> (or one cell's folder)")
     status.set_defaults(handler=_lazy("harness.run.status", "status_cli"))
 
-    report = sub.add_parser("report", help="tables, figures, index.html and report.md from a suite's run store")
+    report = sub.add_parser(
+        "report", help="tables, figures, index.html and report.md from a suite's run store"
+    )
     report.add_argument("suite_dir", help="RUNS/<suite>")
     report.add_argument("--out", default=None, help="report folder (default: RUNS/<suite>/report)")
     report.set_defaults(handler=_lazy("reports.report", "report_cli"))
 
-    view = sub.add_parser("view", help="merge a suite's (or one cell's) Rerun recordings and open the viewer")
+    view = sub.add_parser(
+        "view", help="merge a suite's (or one cell's) Rerun recordings and open the viewer"
+    )
     view.add_argument("target", help="RUNS/<suite> or one cell's folder")
-    view.add_argument("--save", default=None, metavar="FILE", help="write the merged recording to FILE instead of opening it")
-    view.add_argument("--web", action="store_true", help="serve the web viewer on localhost instead of a native window")
+    view.add_argument(
+        "--save",
+        default=None,
+        metavar="FILE",
+        help="write the merged recording to FILE instead of opening it",
+    )
+    view.add_argument(
+        "--web",
+        action="store_true",
+        help="serve the web viewer on localhost instead of a native window",
+    )
     view.add_argument("--port", type=int, default=9090, help="--web: the HTTP port (default 9090)")
-    view.add_argument("--live", action="store_true", help="also stream the suite's running cells into the viewer as they train")
+    view.add_argument(
+        "--live",
+        action="store_true",
+        help="also stream the suite's running cells into the viewer as they train",
+    )
     view.set_defaults(handler=_lazy("reports.view", "view_cli"))
     return parser
 
@@ -108,7 +169,10 @@ def main(argv: list[str] | None = None) -> int:
         if err.filename is None:
             raise
         # An unwritable or vanished path, met where no check named it first: still one line.
-        print(f"harness: error: {err.filename}: {err.strerror or err}; check the path and its permissions", file=sys.stderr)
+        print(
+            f"harness: error: {err.filename}: {err.strerror or err}; check the path and its permissions",
+            file=sys.stderr,
+        )
         return 2
     except KeyboardInterrupt:
         print("harness: interrupted", file=sys.stderr)

@@ -53,12 +53,16 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
                 return _coerce(value, arg, where)
             except HarnessError as err:
                 errors.append(str(err))
-        raise HarnessError(errors[0] if len(errors) == 1 else f"{where}: {value!r} is not {_type_name(tp)}")
+        raise HarnessError(
+            errors[0] if len(errors) == 1 else f"{where}: {value!r} is not {_type_name(tp)}"
+        )
     if origin is Literal:
         if value in get_args(tp):
             return value
         options = [str(a) for a in get_args(tp)]
-        raise HarnessError(f"{where}: {value!r} is not one of {', '.join(options)}{nearest(value, options)}")
+        raise HarnessError(
+            f"{where}: {value!r} is not one of {', '.join(options)}{nearest(value, options)}"
+        )
     if origin in (tuple, list):
         if not isinstance(value, (list, tuple)):
             raise HarnessError(f"{where}: expected a list, got {value!r}")
@@ -88,8 +92,12 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         raise HarnessError(f"{where}: expected a whole number, got {value!r}")
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if not math.isfinite(value):  # .nan would switch a bound off silently (nan > x is False)
-                raise HarnessError(f"{where}: expected a finite number, got {value!r} (use null where the key allows no bound)")
+            if not math.isfinite(
+                value
+            ):  # .nan would switch a bound off silently (nan > x is False)
+                raise HarnessError(
+                    f"{where}: expected a finite number, got {value!r} (use null where the key allows no bound)"
+                )
             return float(value)
         raise HarnessError(f"{where}: expected a number, got {value!r}")
     if tp is str:
@@ -117,8 +125,11 @@ def from_mapping(cls: type[T], data: Any, *, where: str = "config") -> T:
     for name, value in data.items():
         kwargs[name] = _coerce(value, hints[name], f"{where}.{name}")
     missing = [
-        n for n, f in fields.items()
-        if n not in kwargs and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+        n
+        for n, f in fields.items()
+        if n not in kwargs
+        and f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
     ]
     if missing:
         raise HarnessError(f"{where}: missing required key '{missing[0]}'")
@@ -174,7 +185,9 @@ def parse_yaml(text: str, path: str | Path) -> Any:
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
         if node is not None and _expanded_size(node, {}) > MAX_YAML_NODES:
-            raise HarnessError(f"{path}: more than {MAX_YAML_NODES:,} values once its aliases (*name) are expanded; write the values out")
+            raise HarnessError(
+                f"{path}: more than {MAX_YAML_NODES:,} values once its aliases (*name) are expanded; write the values out"
+            )
         return yaml.safe_load(text)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)

@@ -4,7 +4,13 @@ is a colour-blind-safe palette."""
 
 from __future__ import annotations
 
-ALGORITHM_COLORS = {"td3": "#1f77b4", "btd3": "#ff7f0e", "ubtd3": "#2ca02c", "td3bc": "#d62728", "bc": "#9467bd"}
+ALGORITHM_COLORS = {
+    "td3": "#1f77b4",
+    "btd3": "#ff7f0e",
+    "ubtd3": "#2ca02c",
+    "td3bc": "#d62728",
+    "bc": "#9467bd",
+}
 EXTRA_COLORS = ("#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#393b79")
 SUCCESS_RGB, FAILURE_RGB = (40, 170, 80), (220, 90, 40)  # test-episode paths in the recordings
 

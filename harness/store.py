@@ -1,12 +1,12 @@
 """The run store: the contract between training, the runner and reports.
 
-    RUNS/<suite>/manifest.json          suite as given, resolved cells, versions, host, times
-    RUNS/<suite>/<cell>/config.yaml     the resolved config: the cell's only input
-    RUNS/<suite>/<cell>/status.json     status, stop reason, exit code, counters, timings
-    RUNS/<suite>/<cell>/metrics.csv     tidy metrics (see harness/train/metrics.py)
-    RUNS/<suite>/<cell>/train.log       the cell's stdout and stderr
-    RUNS/<suite>/<cell>/checkpoint.pt   the latest checkpoint
-    RUNS/<suite>/<cell>/recording.rrd   the Rerun recording
+RUNS/<suite>/manifest.json          suite as given, resolved cells, versions, host, times
+RUNS/<suite>/<cell>/config.yaml     the resolved config: the cell's only input
+RUNS/<suite>/<cell>/status.json     status, stop reason, exit code, counters, timings
+RUNS/<suite>/<cell>/metrics.csv     tidy metrics (see harness/train/metrics.py)
+RUNS/<suite>/<cell>/train.log       the cell's stdout and stderr
+RUNS/<suite>/<cell>/checkpoint.pt   the latest checkpoint
+RUNS/<suite>/<cell>/recording.rrd   the Rerun recording
 """
 
 from __future__ import annotations
@@ -52,10 +52,14 @@ def folder_lock(folder: Path, name: str, what: str) -> Iterator[None]:
         fh.seek(0)
         holder = fh.read().strip() or "another process"
         fh.close()
-        raise FolderInUse(f"{folder} is in use by {what} ({holder}); wait for it to finish or stop it") from None
+        raise FolderInUse(
+            f"{folder} is in use by {what} ({holder}); wait for it to finish or stop it"
+        ) from None
     fh.seek(0)
     fh.truncate()
-    fh.write(f"pid {os.getpid()} on {socket.gethostname()} since {time.strftime('%Y-%m-%d %H:%M:%S')}")
+    fh.write(
+        f"pid {os.getpid()} on {socket.gethostname()} since {time.strftime('%Y-%m-%d %H:%M:%S')}"
+    )
     fh.flush()
     try:
         yield

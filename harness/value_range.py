@@ -31,7 +31,9 @@ ONLINE_MARGIN = 1.0
 widths outside the true interval ([-1, 2] on [0, 1]), or the cell diverged online."""
 
 
-def q_interval(r_min: float, r_max: float, gamma: float, terminal_on_reward: bool) -> tuple[float, float]:
+def q_interval(
+    r_min: float, r_max: float, gamma: float, terminal_on_reward: bool
+) -> tuple[float, float]:
     """[min(0, r_min) / (1 - gamma), max(0, r_max) / (1 - gamma)]; the upper end is max(0, r_max)
     where every positive reward is terminal."""
     if not 0.0 <= gamma < 1.0:

@@ -47,19 +47,101 @@ class Figure:
 
 
 FIGURES = (
-    Figure("fig_7_1_batch_q_minmax", "Q min (dashed) and max (solid) on replay batches", ("q1_max", "q1_min"), "grad_step", ("pretrain", "online"), "critic 1: Q(s, a)", unit_band=True),
-    Figure("fig_7_2_batch_q_mean", "Mean Q on replay batches", ("q1_mean",), "grad_step", ("pretrain", "online"), "critic 1: mean Q(s, a)", unit_band=True),
-    Figure("fig_7_3_random_q_pretrain", "Q on random box pairs during pretraining: max (solid), min (dashed)", ("rand_q1_max", "rand_q1_min"), "grad_step", ("pretrain",), "critic 1: Q on random pairs", unit_band=True),
-    Figure("fig_7_4_test_return", "Average test return", ("eval_return",), "episode", ("eval",), "mean return of test episodes", band="ci95"),
-    Figure("fig_7_4_test_return_env_steps", "Average test return against online env steps", ("eval_return",), "env_step", ("eval",), "mean return of test episodes", band="ci95"),
-    Figure("fig_test_success", "Test success rate", ("eval_success",), "episode", ("eval",), "fraction of test episodes held for hold_steps", band="ci95"),
-    Figure("fig_test_success_env_steps", "Test success rate against online env steps", ("eval_success",), "env_step", ("eval",), "fraction of test episodes held for hold_steps", band="ci95"),
-    Figure("fig_bias", "Estimation bias on test episodes", ("bias_mean",), "episode", ("eval",), "mean of Q1(s, pi(s)) - G", hline=0.0),
+    Figure(
+        "fig_7_1_batch_q_minmax",
+        "Q min (dashed) and max (solid) on replay batches",
+        ("q1_max", "q1_min"),
+        "grad_step",
+        ("pretrain", "online"),
+        "critic 1: Q(s, a)",
+        unit_band=True,
+    ),
+    Figure(
+        "fig_7_2_batch_q_mean",
+        "Mean Q on replay batches",
+        ("q1_mean",),
+        "grad_step",
+        ("pretrain", "online"),
+        "critic 1: mean Q(s, a)",
+        unit_band=True,
+    ),
+    Figure(
+        "fig_7_3_random_q_pretrain",
+        "Q on random box pairs during pretraining: max (solid), min (dashed)",
+        ("rand_q1_max", "rand_q1_min"),
+        "grad_step",
+        ("pretrain",),
+        "critic 1: Q on random pairs",
+        unit_band=True,
+    ),
+    Figure(
+        "fig_7_4_test_return",
+        "Average test return",
+        ("eval_return",),
+        "episode",
+        ("eval",),
+        "mean return of test episodes",
+        band="ci95",
+    ),
+    Figure(
+        "fig_7_4_test_return_env_steps",
+        "Average test return against online env steps",
+        ("eval_return",),
+        "env_step",
+        ("eval",),
+        "mean return of test episodes",
+        band="ci95",
+    ),
+    Figure(
+        "fig_test_success",
+        "Test success rate",
+        ("eval_success",),
+        "episode",
+        ("eval",),
+        "fraction of test episodes held for hold_steps",
+        band="ci95",
+    ),
+    Figure(
+        "fig_test_success_env_steps",
+        "Test success rate against online env steps",
+        ("eval_success",),
+        "env_step",
+        ("eval",),
+        "fraction of test episodes held for hold_steps",
+        band="ci95",
+    ),
+    Figure(
+        "fig_bias",
+        "Estimation bias on test episodes",
+        ("bias_mean",),
+        "episode",
+        ("eval",),
+        "mean of Q1(s, pi(s)) - G",
+        hline=0.0,
+    ),
 )
-XLABELS = {"grad_step": "gradient steps", "env_step": "online env steps", "episode": "training episodes (0 = after pretraining)"}
+XLABELS = {
+    "grad_step": "gradient steps",
+    "env_step": "online env steps",
+    "episode": "training episodes (0 = after pretraining)",
+}
 # Student-t 0.975 quantiles by degrees of freedom (seeds - 1); 1.96 beyond the table.
-T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
-        12: 2.179, 15: 2.131, 20: 2.086, 30: 2.042}
+T975 = {
+    1: 12.706,
+    2: 4.303,
+    3: 3.182,
+    4: 2.776,
+    5: 2.571,
+    6: 2.447,
+    7: 2.365,
+    8: 2.306,
+    9: 2.262,
+    10: 2.228,
+    12: 2.179,
+    15: 2.131,
+    20: 2.086,
+    30: 2.042,
+}
 BAND_TEXT = {"sd": "band = ±1 sd", "ci95": "band = 95% CI of the mean (Student t)"}
 
 
@@ -74,7 +156,9 @@ def held(curve: pd.DataFrame, xs: np.ndarray) -> np.ndarray:
     return np.where(i >= 0, curve["value"].to_numpy()[np.maximum(i, 0)], np.nan)
 
 
-def over_seeds(part: pd.DataFrame, x: str, band: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def over_seeds(
+    part: pd.DataFrame, x: str, band: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """x, mean, low, high over seeds, only where every seed has a value: a seed that learns has
     shorter episodes and so more of them, and a mean over the seeds still going would rise by
     survivorship alone. Evaluations fall at different env steps in different seeds, so on env
@@ -87,7 +171,11 @@ def over_seeds(part: pd.DataFrame, x: str, band: str) -> tuple[np.ndarray, np.nd
         xs = xs[(xs >= start) & (xs <= end)]
         vals = np.stack([held(c, xs) for c in curves])
     else:
-        wide = part.pivot_table(index=x, columns="seed", values="value", aggfunc="last").sort_index().dropna()
+        wide = (
+            part.pivot_table(index=x, columns="seed", values="value", aggfunc="last")
+            .sort_index()
+            .dropna()
+        )
         xs, vals = wide.index.to_numpy(), wide.to_numpy().T
     n = vals.shape[0]
     mean = vals.mean(axis=0)
@@ -102,12 +190,16 @@ def series_colors(metrics: pd.DataFrame) -> dict[str, str]:
     palette for every further variant (never two alike)."""
     pairs = metrics[["algorithm", "label"]].drop_duplicates()  # in the suite's cell order
     rank = {a: i for i, a in enumerate(ALGORITHM_ORDER)}
-    pairs = sorted(zip(pairs["algorithm"], pairs["label"]), key=lambda p: (rank.get(p[0], len(rank)), p[0]))  # stable
+    pairs = sorted(
+        zip(pairs["algorithm"], pairs["label"]), key=lambda p: (rank.get(p[0], len(rank)), p[0])
+    )  # stable
     colors: dict[str, str] = {}
     for alg, label in pairs:
         own = algorithm_color(alg)
         taken = set(colors.values())
-        colors[label] = own if own not in taken else next((c for c in EXTRA_COLORS * 10 if c not in taken), own)
+        colors[label] = (
+            own if own not in taken else next((c for c in EXTRA_COLORS * 10 if c not in taken), own)
+        )
     return colors
 
 
@@ -129,16 +221,31 @@ def _save(fig, out: Path, name: str) -> list[str]:
     return files
 
 
-def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = False, hold_steps: float | None = None, pretrain_steps: float | None = None) -> list[str] | None:
+def draw(
+    metrics: pd.DataFrame,
+    fig_spec: Figure,
+    out: Path,
+    per_seed: bool = False,
+    hold_steps: float | None = None,
+    pretrain_steps: float | None = None,
+) -> list[str] | None:
     """One figure; returns the files written (None if the suite has no such metric)."""
     df = metrics[metrics["metric"].isin(fig_spec.metrics) & metrics["phase"].isin(fig_spec.phase)]
     if df.empty:
         return None
     present = list(dict.fromkeys(df["dataset"]))
-    datasets = [d for d in DATASET_ORDER if d in present] + sorted(d for d in present if d not in DATASET_ORDER)
+    datasets = [d for d in DATASET_ORDER if d in present] + sorted(
+        d for d in present if d not in DATASET_ORDER
+    )
     colors = series_colors(metrics)
     with plt.rc_context(RC):
-        fig, axes = plt.subplots(1, len(datasets), figsize=(4.6 * len(datasets), 3.4), squeeze=False, layout="constrained")
+        fig, axes = plt.subplots(
+            1,
+            len(datasets),
+            figsize=(4.6 * len(datasets), 3.4),
+            squeeze=False,
+            layout="constrained",
+        )
         for ax, ds in zip(axes[0], datasets):
             sub = df[df["dataset"] == ds]
             for series, color in colors.items():
@@ -151,19 +258,41 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
                     if per_seed:
                         for j, (_seed, s) in enumerate(part.groupby("seed", sort=True)):
                             s = s.sort_values(fig_spec.x)
-                            ax.plot(s[fig_spec.x], s["value"], style, color=color, lw=0.8, alpha=0.8, label=label if j == 0 else None)
+                            ax.plot(
+                                s[fig_spec.x],
+                                s["value"],
+                                style,
+                                color=color,
+                                lw=0.8,
+                                alpha=0.8,
+                                label=label if j == 0 else None,
+                            )
                     else:
                         xs, mean, lo, hi = over_seeds(part, fig_spec.x, fig_spec.band)
                         ax.plot(xs, mean, style, color=color, lw=1.5, label=label)
                         ax.fill_between(xs, lo, hi, color=color, alpha=0.18, lw=0)
             if fig_spec.unit_band:
                 ax.axhspan(0.0, 1.0, color="0.85", alpha=0.5, zorder=0, label="[0, 1]")
-            if pretrain_steps and fig_spec.x == "grad_step" and "online" in fig_spec.phase and sub["grad_step"].max() > pretrain_steps:
-                ax.axvline(pretrain_steps, color="0.3", lw=0.8, ls=":", zorder=0, label="end of pretraining")
+            if (
+                pretrain_steps
+                and fig_spec.x == "grad_step"
+                and "online" in fig_spec.phase
+                and sub["grad_step"].max() > pretrain_steps
+            ):
+                ax.axvline(
+                    pretrain_steps,
+                    color="0.3",
+                    lw=0.8,
+                    ls=":",
+                    zorder=0,
+                    label="end of pretraining",
+                )
             if fig_spec.hline is not None:
                 ax.axhline(fig_spec.hline, color="0.3", lw=0.8, zorder=0)
             if fig_spec.metrics == ("eval_return",) and hold_steps:
-                ax.axhline(hold_steps, color="0.3", lw=0.8, ls=":", zorder=0, label=f"max ({hold_steps:g})")
+                ax.axhline(
+                    hold_steps, color="0.3", lw=0.8, ls=":", zorder=0, label=f"max ({hold_steps:g})"
+                )
             ax.set_title(ds)
             ax.set_xlabel(XLABELS[fig_spec.x])
             ax.set_ylabel(fig_spec.ylabel)
@@ -179,12 +308,18 @@ def draw(metrics: pd.DataFrame, fig_spec: Figure, out: Path, per_seed: bool = Fa
                 by_label.setdefault(lab, h)
         labels = list(by_label)
         handles = [by_label[lab] for lab in labels]
-        fig.suptitle(("Per seed: " if per_seed else "") + fig_spec.title + ("" if per_seed else f" (mean over seeds, {BAND_TEXT[fig_spec.band]})"))
+        fig.suptitle(
+            ("Per seed: " if per_seed else "")
+            + fig_spec.title
+            + ("" if per_seed else f" (mean over seeds, {BAND_TEXT[fig_spec.band]})")
+        )
         fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
         return _save(fig, out, fig_spec.name)
 
 
-def draw_all(metrics: pd.DataFrame, out: Path, hold_steps: float | None, pretrain_steps: float | None = None) -> list[tuple[str, Figure, list[str]]]:
+def draw_all(
+    metrics: pd.DataFrame, out: Path, hold_steps: float | None, pretrain_steps: float | None = None
+) -> list[tuple[str, Figure, list[str]]]:
     """Main figures, then the per-seed appendix (A-1, A-2, ...)."""
     written = []
     for spec in FIGURES:
@@ -193,13 +328,22 @@ def draw_all(metrics: pd.DataFrame, out: Path, hold_steps: float | None, pretrai
             written.append(("main", spec, files))
     for i, spec in enumerate(FIGURES, start=1):
         appendix = replace(spec, name=f"appendix_A{i}_{spec.name.split('_', 1)[1]}")
-        files = draw(metrics, appendix, out, per_seed=True, hold_steps=hold_steps, pretrain_steps=pretrain_steps)
+        files = draw(
+            metrics,
+            appendix,
+            out,
+            per_seed=True,
+            hold_steps=hold_steps,
+            pretrain_steps=pretrain_steps,
+        )
         if files:
             written.append((f"A-{i}", appendix, files))
     return written
 
 
-def draw_across_datasets(cells: pd.DataFrame, metrics: pd.DataFrame, out: Path) -> list[tuple[str, list[str]]]:
+def draw_across_datasets(
+    cells: pd.DataFrame, metrics: pd.DataFrame, out: Path
+) -> list[tuple[str, list[str]]]:
     """Performance profiles of final test success and the IQM of test success against env
     steps, each over every dataset a variant ran on (stratified bootstrap 95% CI bands)."""
     from reports.stats import iqm, performance_profile, stratified_bootstrap_ci
@@ -214,21 +358,38 @@ def draw_across_datasets(cells: pd.DataFrame, metrics: pd.DataFrame, out: Path) 
             point, lo, hi = performance_profile(by_ds, taus)
             if np.isnan(point).all():
                 continue
-            ax.plot(taus, point, color=colors.get(label, "0.3"), lw=1.5, label=label, drawstyle="steps-post")
-            ax.fill_between(taus, lo, hi, color=colors.get(label, "0.3"), alpha=0.18, lw=0, step="post")
+            ax.plot(
+                taus,
+                point,
+                color=colors.get(label, "0.3"),
+                lw=1.5,
+                label=label,
+                drawstyle="steps-post",
+            )
+            ax.fill_between(
+                taus, lo, hi, color=colors.get(label, "0.3"), alpha=0.18, lw=0, step="post"
+            )
         ax.set_xlabel("final test success τ")
         ax.set_ylabel("fraction of runs with success > τ")
         ax.set_ylim(-0.03, 1.03)
         ax.legend(frameon=False)
         fig.suptitle("Performance profiles over all datasets (band = 95% stratified-bootstrap CI)")
-        written.append(("Performance profiles of final test success, all datasets", _save(fig, out, "fig_performance_profile")))
+        written.append(
+            (
+                "Performance profiles of final test success, all datasets",
+                _save(fig, out, "fig_performance_profile"),
+            )
+        )
 
         ev = metrics[(metrics["phase"] == "eval") & (metrics["metric"] == "eval_success")]
         if not ev.empty:
             fig, ax = plt.subplots(figsize=(5.2, 3.6), layout="constrained")
             for label in colors:
                 part = ev[ev["label"] == label]
-                runs = [(ds, c.sort_values("env_step")) for (ds, _), c in part.groupby(["dataset", "cell"], sort=True)]
+                runs = [
+                    (ds, c.sort_values("env_step"))
+                    for (ds, _), c in part.groupby(["dataset", "cell"], sort=True)
+                ]
                 if not runs:
                     continue
                 end = min(c["env_step"].iloc[-1] for _, c in runs)
@@ -250,6 +411,13 @@ def draw_across_datasets(cells: pd.DataFrame, metrics: pd.DataFrame, out: Path) 
             ax.set_ylabel("IQM of test success over runs")
             ax.set_ylim(-0.03, 1.03)
             ax.legend(frameon=False)
-            fig.suptitle("IQM test success over all datasets (band = 95% stratified-bootstrap CI, 500 resamples)")
-            written.append(("IQM of test success against online env steps, all datasets", _save(fig, out, "fig_iqm_success_env_steps")))
+            fig.suptitle(
+                "IQM test success over all datasets (band = 95% stratified-bootstrap CI, 500 resamples)"
+            )
+            written.append(
+                (
+                    "IQM of test success against online env steps, all datasets",
+                    _save(fig, out, "fig_iqm_success_env_steps"),
+                )
+            )
     return written

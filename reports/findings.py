@@ -10,7 +10,9 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     clear of every other variant's), then divergences and cells that have not finished."""
     lines = []
     for ds, g in summary.groupby("dataset", sort=False):
-        scored = g[g["final_success_iqm"].notna()].sort_values(["final_success_iqm", "final_success_mean"], ascending=False, kind="stable")
+        scored = g[g["final_success_iqm"].notna()].sort_values(
+            ["final_success_iqm", "final_success_mean"], ascending=False, kind="stable"
+        )
         if scored.empty:
             lines.append(f"{ds}: no variant has been evaluated yet.")
             continue
@@ -22,8 +24,10 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
             text = f"{ds}: no cell succeeds at its last evaluation (final test success 0 for all {len(scored)} variants)"
         elif best["final_success_iqm"] == 0:
             some = in_ds[in_ds["final_success"] > 0]
-            text = (f"{ds}: every variant's final test success IQM is 0; cells with some final success: "
-                    + ", ".join(f"{r['cell']} ({r['final_success']:.2f})" for _, r in some.iterrows()))
+            text = (
+                f"{ds}: every variant's final test success IQM is 0; cells with some final success: "
+                + ", ".join(f"{r['cell']} ({r['final_success']:.2f})" for _, r in some.iterrows())
+            )
         elif rest.empty:
             text += " (the only variant)"
         elif min(int(str(s).split("/")[0]) for s in scored["scored"]) < 2:
@@ -31,25 +35,39 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         else:
             clear = rest[rest["final_success_iqm_ci_high"] < best["final_success_iqm_ci_low"]]
             ties = [r["label"] for _, r in rest.iterrows() if r["label"] not in set(clear["label"])]
-            text += "; its 95% CI is clear of every other variant's" if not ties else f"; its 95% CI overlaps {', '.join(ties)}'s"
+            text += (
+                "; its 95% CI is clear of every other variant's"
+                if not ties
+                else f"; its 95% CI overlaps {', '.join(ties)}'s"
+            )
         reached = g[g["env_steps_to_50_median"].notna()]  # a median exists once one cell got there
         text += "."
         if not reached.empty:
-            firsts = ", ".join(f"{r['label']} {r['reached_50']} cells (median {r['env_steps_to_50_median']:.0f} env steps)" for _, r in reached.iterrows())
+            firsts = ", ".join(
+                f"{r['label']} {r['reached_50']} cells (median {r['env_steps_to_50_median']:.0f} env steps)"
+                for _, r in reached.iterrows()
+            )
             text += f" Reached 50% test success at some evaluation: {firsts}."
         else:
             text += " No cell reached 50% test success at any evaluation."
         lines.append(text)
     diverged = cells[cells["status"] == "diverged"]
     if len(diverged):
-        lines.append(f"Diverged (critic beyond q_bound or not finite): {len(diverged)} of {len(cells)} cells: {', '.join(diverged['cell'])}.")
+        lines.append(
+            f"Diverged (critic beyond q_bound or not finite): {len(diverged)} of {len(cells)} cells: {', '.join(diverged['cell'])}."
+        )
     unfinished = cells[~cells["status"].isin(["done", "diverged", "budget_exceeded"])]
     if len(unfinished):
         counts = unfinished["status"].value_counts()
-        lines.append(f"Not finished: {len(unfinished)} of {len(cells)} cells ({', '.join(f'{n} {s}' for s, n in counts.items())}); their numbers are partial.")
-    missing = cells[cells["final_success"].isna() & cells["status"].isin(["done", "diverged", "budget_exceeded", "failed"])]
+        lines.append(
+            f"Not finished: {len(unfinished)} of {len(cells)} cells ({', '.join(f'{n} {s}' for s, n in counts.items())}); their numbers are partial."
+        )
+    missing = cells[
+        cells["final_success"].isna()
+        & cells["status"].isin(["done", "diverged", "budget_exceeded", "failed"])
+    ]
     if len(missing):
-        lines.append(f"Ended without any evaluation, so left out of the aggregates (see cells): {', '.join(missing['cell'])}.")
+        lines.append(
+            f"Ended without any evaluation, so left out of the aggregates (see cells): {', '.join(missing['cell'])}."
+        )
     return lines or ["No cells."]
-
-

@@ -22,18 +22,53 @@ from reports.runstore import read_suite_run
 from reports.tables import across_datasets, datasets, markdown_table, per_cell, pretraining, summary
 
 FLOAT = "%.6g"
-STATUS_VIEW = ["label", "dataset", "cells", "scored", "done", "diverged", "budget_exceeded", "failed", "in_progress"]
-RESULT_VIEW = ["label", "dataset", "final_success_text", "final_success_iqm_ci", "final_return_text", "best_return_text"]
-SPEED_VIEW = ["label", "dataset", "reached_50", "env_steps_to_50_median", "reached_80", "env_steps_to_80_median", "reached_100", "env_steps_to_100_median"]
+STATUS_VIEW = [
+    "label",
+    "dataset",
+    "cells",
+    "scored",
+    "done",
+    "diverged",
+    "budget_exceeded",
+    "failed",
+    "in_progress",
+]
+RESULT_VIEW = [
+    "label",
+    "dataset",
+    "final_success_text",
+    "final_success_iqm_ci",
+    "final_return_text",
+    "best_return_text",
+]
+SPEED_VIEW = [
+    "label",
+    "dataset",
+    "reached_50",
+    "env_steps_to_50_median",
+    "reached_80",
+    "env_steps_to_80_median",
+    "reached_100",
+    "env_steps_to_100_median",
+]
 CRITIC_VIEW = ["label", "dataset", "learned", "not_pretrained", "unstable_online"]
 SUMMARY_VIEWS = (RESULT_VIEW, SPEED_VIEW, CRITIC_VIEW, STATUS_VIEW)
 HEADERS = {
-    "batch_q_min_text": "batch Q min", "batch_q_max_text": "batch Q max", "batch_q_mean_final_text": "batch Q mean, final",
-    "random_q_min_final_text": "random Q min, final", "random_q_mean_final_text": "random Q mean, final", "random_q_max_final_text": "random Q max, final",
-    "final_success_text": "final success (mean ± sd)", "final_success_iqm_ci": "final success IQM [95% CI]",
-    "final_return_text": "final return (mean ± sd)", "best_return_text": "best return (mean ± sd)",
-    "not_pretrained": "could not be pretrained", "unstable_online": "unstable online",
-    "env_steps_to_50_median": "env steps to 50% (median)", "env_steps_to_80_median": "env steps to 80% (median)", "env_steps_to_100_median": "env steps to 100% (median)",
+    "batch_q_min_text": "batch Q min",
+    "batch_q_max_text": "batch Q max",
+    "batch_q_mean_final_text": "batch Q mean, final",
+    "random_q_min_final_text": "random Q min, final",
+    "random_q_mean_final_text": "random Q mean, final",
+    "random_q_max_final_text": "random Q max, final",
+    "final_success_text": "final success (mean ± sd)",
+    "final_success_iqm_ci": "final success IQM [95% CI]",
+    "final_return_text": "final return (mean ± sd)",
+    "best_return_text": "best return (mean ± sd)",
+    "not_pretrained": "could not be pretrained",
+    "unstable_online": "unstable online",
+    "env_steps_to_50_median": "env steps to 50% (median)",
+    "env_steps_to_80_median": "env steps to 80% (median)",
+    "env_steps_to_100_median": "env steps to 100% (median)",
 }
 GLOSSARY = {
     "label": "the variant: algorithm, then [the config keys that set it apart from the suite's other cells of that algorithm and dataset]; seeds are the only thing averaged over",
@@ -50,15 +85,39 @@ GLOSSARY = {
     "done / diverged / budget_exceeded / failed / in_progress": "how cells ended (harness/store.py); in_progress = pending, running or interrupted",
 }
 PRETRAIN_VIEW = [
-    "label", "dataset", "cells", "grad_steps", "batch_q_min_text", "batch_q_max_text", "batch_q_mean_final_text",
-    "random_q_min_final_text", "random_q_mean_final_text", "random_q_max_final_text",
+    "label",
+    "dataset",
+    "cells",
+    "grad_steps",
+    "batch_q_min_text",
+    "batch_q_max_text",
+    "batch_q_mean_final_text",
+    "random_q_min_final_text",
+    "random_q_mean_final_text",
+    "random_q_max_final_text",
 ]
-PRETRAIN_NOTE = ("Batch Q min/max over all pretraining log points (both critics); final = the last pretraining log point; "
-                 "random = critic 1 on fresh random pairs from the demonstrations' box (K = 1 for every cell). Mean ± sd over seeds.")
-DATA_NOTE = ("What the cells learnt from (each cell's dataset.json): demos, samples, the share of demos that succeed, mean demo length, "
-             "the content digest (content: our generator's, over every array and attribute; file: sha256 of the bytes); "
-             "public_* = the public robomimic dataset of that name (robomimic v0.1 documentation; mg rollouts are 150 steps).")
-CELL_VIEW = ["cell", "label", "dataset", "seed", "status", "final_success", "best_success", "final_return", "best_return", "env_steps", "env_steps_to_100"]
+PRETRAIN_NOTE = (
+    "Batch Q min/max over all pretraining log points (both critics); final = the last pretraining log point; "
+    "random = critic 1 on fresh random pairs from the demonstrations' box (K = 1 for every cell). Mean ± sd over seeds."
+)
+DATA_NOTE = (
+    "What the cells learnt from (each cell's dataset.json): demos, samples, the share of demos that succeed, mean demo length, "
+    "the content digest (content: our generator's, over every array and attribute; file: sha256 of the bytes); "
+    "public_* = the public robomimic dataset of that name (robomimic v0.1 documentation; mg rollouts are 150 steps)."
+)
+CELL_VIEW = [
+    "cell",
+    "label",
+    "dataset",
+    "seed",
+    "status",
+    "final_success",
+    "best_success",
+    "final_return",
+    "best_return",
+    "env_steps",
+    "env_steps_to_100",
+]
 
 
 def _describe(run, cells: pd.DataFrame) -> list[str]:
@@ -84,8 +143,13 @@ def _view(df: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
     return df[columns].rename(columns=HEADERS)
 
 
-BUDGET_TEXT = {"pretrain_steps": "{} pretraining steps", "env_steps": "{} online env steps", "grad_steps": "{} gradient steps in all",
-               "wall_seconds": "wall limit {} s", "memory_mb": "memory limit {} MB"}
+BUDGET_TEXT = {
+    "pretrain_steps": "{} pretraining steps",
+    "env_steps": "{} online env steps",
+    "grad_steps": "{} gradient steps in all",
+    "wall_seconds": "wall limit {} s",
+    "memory_mb": "memory limit {} MB",
+}
 
 
 def _budget_line(budgets: list[dict]) -> str:
@@ -100,24 +164,37 @@ def _budget_line(budgets: list[dict]) -> str:
 
 def _html_table(df: pd.DataFrame, columns: list[str] | None = None) -> str:
     columns = list(df.columns) if columns is None else columns
+
     def fmt(v):
         if isinstance(v, (float, np.floating)):
             return "–" if np.isnan(v) else format(float(v), ".3g")
         return html.escape(str(v))
 
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
-    body = "".join("<tr>" + "".join(f"<td>{fmt(r[c])}</td>" for c in columns) + "</tr>" for _, r in df[columns].iterrows())
+    body = "".join(
+        "<tr>" + "".join(f"<td>{fmt(r[c])}</td>" for c in columns) + "</tr>"
+        for _, r in df[columns].iterrows()
+    )
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
 def _tables_md(summ: pd.DataFrame) -> list[str]:
     views = [_view(summ, v) for v in SUMMARY_VIEWS]
-    return [markdown_table(v) + "\n" for v in views] + ["Columns:", ""] + [f"- **{k}**: {v}" for k, v in GLOSSARY.items()]
+    return (
+        [markdown_table(v) + "\n" for v in views]
+        + ["Columns:", ""]
+        + [f"- **{k}**: {v}" for k, v in GLOSSARY.items()]
+    )
 
 
 def _tables_html(summ: pd.DataFrame) -> list[str]:
-    glossary = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in GLOSSARY.items())
-    return [*(_html_table(_view(summ, v)) for v in SUMMARY_VIEWS), f"<details><summary>Columns</summary><dl>{glossary}</dl></details>"]
+    glossary = "".join(
+        f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in GLOSSARY.items()
+    )
+    return [
+        *(_html_table(_view(summ, v)) for v in SUMMARY_VIEWS),
+        f"<details><summary>Columns</summary><dl>{glossary}</dl></details>",
+    ]
 
 
 MARK = ".harness-report"  # in every folder the report writer made: the only folders it replaces
@@ -128,13 +205,19 @@ def _check_out(out: Path, run) -> None:
     target, suite = out.resolve(), run.dir.resolve()
     cells = {(suite / c).resolve() for c in run.cells["cell"]}
     if target == suite or target in cells or any(p in cells for p in target.parents):
-        raise HarnessError(f"{out}: is the suite's run folder or one of its cells; give --out a new folder (default: {run.dir / 'report'})")
+        raise HarnessError(
+            f"{out}: is the suite's run folder or one of its cells; give --out a new folder (default: {run.dir / 'report'})"
+        )
     if target in suite.parents or target == Path.home().resolve() or target == Path.cwd().resolve():
-        raise HarnessError(f"{out}: holds the run store (or is your home or current folder); give --out a new folder")
+        raise HarnessError(
+            f"{out}: holds the run store (or is your home or current folder); give --out a new folder"
+        )
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise HarnessError(f"{out}: exists and is not a folder; give another --out")
     if out.is_dir() and any(out.iterdir()) and not (out / MARK).is_file():
-        raise HarnessError(f"{out}: not empty and not a report folder (no {MARK}); give a new or empty folder, or remove it yourself")
+        raise HarnessError(
+            f"{out}: not empty and not a report folder (no {MARK}); give a new or empty folder, or remove it yourself"
+        )
 
 
 def _swap_in(staging: Path, out: Path) -> None:
@@ -150,14 +233,18 @@ def _swap_in(staging: Path, out: Path) -> None:
 
 def _remove_ours(path: Path) -> None:
     if path.is_symlink() or (path.exists() and not (path / MARK).is_file()):
-        raise HarnessError(f"{path}: in the way of the report and not made by it; move it, then rerun")
+        raise HarnessError(
+            f"{path}: in the way of the report and not made by it; move it, then rerun"
+        )
     if path.exists():
         shutil.rmtree(path)
 
 
-ACROSS_NOTE = ("Each variant over every dataset it ran on (Agarwal et al. 2021): the IQM of final test success over all its runs, "
-               "with a 95% CI from a bootstrap stratified by dataset; P(X > Y) is the chance that a run of X ends with higher final "
-               "test success than a run of Y on the same dataset (ties count half), averaged over the datasets both ran.")
+ACROSS_NOTE = (
+    "Each variant over every dataset it ran on (Agarwal et al. 2021): the IQM of final test success over all its runs, "
+    "with a 95% CI from a bootstrap stratified by dataset; P(X > Y) is the chance that a run of X ends with higher final "
+    "test success than a run of Y on the same dataset (ties count half), averaged over the datasets both ran."
+)
 
 
 def _img(out: Path, png: str, caption: str) -> str:
@@ -165,10 +252,14 @@ def _img(out: Path, png: str, caption: str) -> str:
     return f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(caption)}'><figcaption>{html.escape(caption)}</figcaption></figure>"
 
 
-def _across_sections(overall: pd.DataFrame, improvement: pd.DataFrame, figs: list, out: Path) -> tuple[list[str], list[str]]:
+def _across_sections(
+    overall: pd.DataFrame, improvement: pd.DataFrame, figs: list, out: Path
+) -> tuple[list[str], list[str]]:
     if overall.empty:
         return [], []
-    o = overall[["label", "datasets", "scored", "final_success_iqm_ci"]].rename(columns={"final_success_iqm_ci": "final success IQM [95% CI]"})
+    o = overall[["label", "datasets", "scored", "final_success_iqm_ci"]].rename(
+        columns={"final_success_iqm_ci": "final success IQM [95% CI]"}
+    )
     md = ["## Across datasets", "", ACROSS_NOTE, "", markdown_table(o), ""]
     parts = ["<h2>Across datasets</h2>", f"<p>{html.escape(ACROSS_NOTE)}</p>", _html_table(o)]
     if not improvement.empty:
@@ -188,18 +279,31 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     out = Path(os.path.abspath(run.dir / "report" if out is None else out))
     old = out.with_name(out.name + ".old")
     if not out.exists() and (old / MARK).is_file():
-        old.rename(out)  # killed between the two renames of _swap_in: the previous report comes back
-    if default and out.is_dir() and not (out / MARK).exists() and {"index.html", "report.md"} <= {p.name for p in out.iterdir()}:
-        (out / MARK).write_text("made by an earlier harness version\n")  # the default report folder is ours
+        old.rename(
+            out
+        )  # killed between the two renames of _swap_in: the previous report comes back
+    if (
+        default
+        and out.is_dir()
+        and not (out / MARK).exists()
+        and {"index.html", "report.md"} <= {p.name for p in out.iterdir()}
+    ):
+        (out / MARK).write_text(
+            "made by an earlier harness version\n"
+        )  # the default report folder is ours
     _check_out(out, run)
     final = out
     out = final.with_name(final.name + ".new")
     _remove_ours(out)  # a half-made report of a killed run
     out.mkdir(parents=True)
-    (out / MARK).write_text(f"report of suite {run.manifest.get('suite')} at {run.dir}; `harness report` replaces this folder\n")
+    (out / MARK).write_text(
+        f"report of suite {run.manifest.get('suite')} at {run.dir}; `harness report` replaces this folder\n"
+    )
     (out / "figures").mkdir()
 
-    tidy = run.metrics.sort_values(["cell", "phase", "grad_step", "env_step", "metric"], kind="stable").reset_index(drop=True)
+    tidy = run.metrics.sort_values(
+        ["cell", "phase", "grad_step", "env_step", "metric"], kind="stable"
+    ).reset_index(drop=True)
     tidy.to_csv(out / "metrics.csv", index=False, float_format=FLOAT)
     tidy.to_parquet(out / "metrics.parquet", index=False)
     cells = per_cell(run)
@@ -213,45 +317,97 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     if not data.empty:
         data.to_csv(out / "datasets.csv", index=False, float_format=FLOAT)
 
-    holds = {c["config"].get("task", {}).get("hold_steps") for c in run.manifest.get("cells", {}).values()}
+    holds = {
+        c["config"].get("task", {}).get("hold_steps")
+        for c in run.manifest.get("cells", {}).values()
+    }
     hold = holds.pop() if len(holds) == 1 else None
-    pres = {c["config"].get("budget", {}).get("pretrain_steps") for c in run.manifest.get("cells", {}).values()}
+    pres = {
+        c["config"].get("budget", {}).get("pretrain_steps")
+        for c in run.manifest.get("cells", {}).values()
+    }
     figures = draw_all(run.metrics, out / "figures", hold, pres.pop() if len(pres) == 1 else None)
     overall, improvement = across_datasets(cells)
     overall.to_csv(out / "across_datasets.csv", index=False, float_format=FLOAT)
     improvement.to_csv(out / "probability_of_improvement.csv", index=False, float_format=FLOAT)
-    overall_figs = draw_across_datasets(cells, run.metrics, out / "figures") if cells["final_success"].notna().any() else []
+    overall_figs = (
+        draw_across_datasets(cells, run.metrics, out / "figures")
+        if cells["final_success"].notna().any()
+        else []
+    )
     across_md, across_html = _across_sections(overall, improvement, overall_figs, out)
 
     desc = _describe(run, run.cells)
     found = findings(summ, cells)
-    md = ["# Report: " + str(run.manifest.get("suite")), "", "## Findings", "", *[f"- {f}" for f in found], "", *[f"{d}  " for d in desc], "",
-          "## Summary per variant x dataset", "", *_tables_md(summ), "",
-          *across_md, "## Cells", "", markdown_table(cells, CELL_VIEW), ""]
+    md = [
+        "# Report: " + str(run.manifest.get("suite")),
+        "",
+        "## Findings",
+        "",
+        *[f"- {f}" for f in found],
+        "",
+        *[f"{d}  " for d in desc],
+        "",
+        "## Summary per variant x dataset",
+        "",
+        *_tables_md(summ),
+        "",
+        *across_md,
+        "## Cells",
+        "",
+        markdown_table(cells, CELL_VIEW),
+        "",
+    ]
     if not pre.empty:
-        md += ["## Pretraining (demonstrations only)", "",
-               PRETRAIN_NOTE, "",
-               markdown_table(_view(pre, PRETRAIN_VIEW)), ""]
+        md += [
+            "## Pretraining (demonstrations only)",
+            "",
+            PRETRAIN_NOTE,
+            "",
+            markdown_table(_view(pre, PRETRAIN_VIEW)),
+            "",
+        ]
     if not data.empty:
         md += ["## Datasets", "", DATA_NOTE, "", markdown_table(data), ""]
     md += ["## Figures", ""]
-    parts = [f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>", "<h2>Findings</h2>",
-             "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>", *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
-             "<h2>Summary per variant x dataset</h2>", *_tables_html(summ), *across_html, "<h2>Cells</h2>", _html_table(cells, CELL_VIEW)]
+    parts = [
+        f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>",
+        "<h2>Findings</h2>",
+        "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>",
+        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+        "<h2>Summary per variant x dataset</h2>",
+        *_tables_html(summ),
+        *across_html,
+        "<h2>Cells</h2>",
+        _html_table(cells, CELL_VIEW),
+    ]
     if not pre.empty:
-        parts += ["<h2>Pretraining (demonstrations only)</h2>", f"<p>{html.escape(PRETRAIN_NOTE)}</p>", _html_table(_view(pre, PRETRAIN_VIEW))]
+        parts += [
+            "<h2>Pretraining (demonstrations only)</h2>",
+            f"<p>{html.escape(PRETRAIN_NOTE)}</p>",
+            _html_table(_view(pre, PRETRAIN_VIEW)),
+        ]
     if not data.empty:
         parts += ["<h2>Datasets</h2>", f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data)]
     parts.append("<h2>Figures</h2>")
     for label, spec, files in figures:
         png = next(f for f in files if f.endswith(".png"))
-        caption = spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
+        caption = (
+            spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
+        )
         md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
         parts.append(_img(out, png, caption))
-    md += ["## Files", "", "metrics.csv / metrics.parquet (tidy, every logged value), cells.csv, summary.csv, figures/*.png|svg", ""]
+    md += [
+        "## Files",
+        "",
+        "metrics.csv / metrics.parquet (tidy, every logged value), cells.csv, summary.csv, figures/*.png|svg",
+        "",
+    ]
     (out / "report.md").write_text("\n".join(md))
-    style = ("body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;font-size:12px;margin:1em 0}"
-             "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}img{max-width:100%}figure{margin:2em 0}")
+    style = (
+        "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;font-size:12px;margin:1em 0}"
+        "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}img{max-width:100%}figure{margin:2em 0}"
+    )
     page = f"<!doctype html><html><head><meta charset='utf-8'><title>Report: {html.escape(str(run.manifest.get('suite')))}</title><style>{style}</style></head><body>{''.join(parts)}</body></html>"
     (out / "index.html").write_text(page)
     _swap_in(out, final)

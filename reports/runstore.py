@@ -18,11 +18,17 @@ from reports.variants import dataset_labels, series_label, variant_labels
 class SuiteRun:
     dir: Path
     manifest: dict
-    cells: pd.DataFrame  # one row per cell: cell, algorithm, variant, label, dataset, seed, status, ...
+    cells: (
+        pd.DataFrame
+    )  # one row per cell: cell, algorithm, variant, label, dataset, seed, status, ...
     metrics: pd.DataFrame  # tidy: cell, algorithm, variant, label, dataset, seed, status, phase, grad_step, env_step, episode, metric, value
 
 
-GROUP = ["algorithm", "variant", "dataset"]  # what every aggregate keeps apart (reports/variants.py)
+GROUP = [
+    "algorithm",
+    "variant",
+    "dataset",
+]  # what every aggregate keeps apart (reports/variants.py)
 
 
 DATA_FACTS = ("demos", "samples", "success_rate", "mean_length", "sha256")
@@ -41,7 +47,9 @@ def _dataset_facts(cell_dir: Path) -> dict:
 def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     suite_dir = Path(suite_dir)
     if not (suite_dir / store.MANIFEST).is_file():
-        raise HarnessError(f"{suite_dir}: not a run store (no {store.MANIFEST}); give RUNS/<suite> as written by `harness run`")
+        raise HarnessError(
+            f"{suite_dir}: not a run store (no {store.MANIFEST}); give RUNS/<suite> as written by `harness run`"
+        )
     manifest = json.loads((suite_dir / store.MANIFEST).read_text())
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
     configs = {}
@@ -74,11 +82,42 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
         cell_rows.append(row)
         path = d / store.METRICS
         if path.is_file() and path.stat().st_size > 0:
-            m = pd.read_csv(path, dtype={"phase": str, "metric": str, "grad_step": "int64", "env_step": "int64", "episode": "int64", "value": "float64"})
-            m = m.assign(**{k: row[k] for k in ("cell", "algorithm", "variant", "label", "dataset", "seed", "status")})
+            m = pd.read_csv(
+                path,
+                dtype={
+                    "phase": str,
+                    "metric": str,
+                    "grad_step": "int64",
+                    "env_step": "int64",
+                    "episode": "int64",
+                    "value": "float64",
+                },
+            )
+            m = m.assign(
+                **{
+                    k: row[k]
+                    for k in ("cell", "algorithm", "variant", "label", "dataset", "seed", "status")
+                }
+            )
             frames.append(m)
     if not frames or sum(len(f) for f in frames) == 0:
-        raise HarnessError(f"{suite_dir}: no metrics yet (no cell has logged anything); run `harness run` first, or wait")
-    cols = ["cell", "algorithm", "variant", "label", "dataset", "seed", "status", "phase", "grad_step", "env_step", "episode", "metric", "value"]
+        raise HarnessError(
+            f"{suite_dir}: no metrics yet (no cell has logged anything); run `harness run` first, or wait"
+        )
+    cols = [
+        "cell",
+        "algorithm",
+        "variant",
+        "label",
+        "dataset",
+        "seed",
+        "status",
+        "phase",
+        "grad_step",
+        "env_step",
+        "episode",
+        "metric",
+        "value",
+    ]
     metrics = pd.concat(frames, ignore_index=True)[cols]
     return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics)

@@ -28,7 +28,13 @@ def iqm(x) -> float:
     return float(x[cut : x.size - cut].mean())
 
 
-def stratified_bootstrap_ci(runs_by_task: dict[str, np.ndarray], statistic=iqm, reps: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+def stratified_bootstrap_ci(
+    runs_by_task: dict[str, np.ndarray],
+    statistic=iqm,
+    reps: int = 2000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
     """Percentile CI of `statistic` over all runs, resampling runs with replacement within each
     task (stratum) independently; deterministic for a given seed."""
     rng = np.random.default_rng(seed)
@@ -58,7 +64,13 @@ def aggregate(values, seed: int = 0) -> dict[str, float]:
     }
 
 
-def performance_profile(runs_by_task: dict[str, np.ndarray], taus: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def performance_profile(
+    runs_by_task: dict[str, np.ndarray],
+    taus: np.ndarray,
+    reps: int = 2000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fraction of runs scoring above each tau (the mean over tasks of each task's fraction,
     rliable's run-score distribution), with a stratified-bootstrap CI band."""
     tasks = _strata(runs_by_task)
@@ -71,12 +83,20 @@ def performance_profile(runs_by_task: dict[str, np.ndarray], taus: np.ndarray, r
         return np.mean([(t[:, None] > taus[None, :]).mean(axis=0) for t in ts], axis=0)
 
     rng = np.random.default_rng(seed)
-    boot = np.stack([stat([t[rng.integers(0, t.size, t.size)] for t in tasks]) for _ in range(reps)])
+    boot = np.stack(
+        [stat([t[rng.integers(0, t.size, t.size)] for t in tasks]) for _ in range(reps)]
+    )
     alpha = (1.0 - level) / 2
     return stat(tasks), np.quantile(boot, alpha, axis=0), np.quantile(boot, 1 - alpha, axis=0)
 
 
-def probability_of_improvement(x_by_task: dict[str, np.ndarray], y_by_task: dict[str, np.ndarray], reps: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+def probability_of_improvement(
+    x_by_task: dict[str, np.ndarray],
+    y_by_task: dict[str, np.ndarray],
+    reps: int = 2000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float, float]:
     """P(X > Y): per task, the chance a random run of X beats a random run of Y (ties count
     half: the Mann-Whitney U statistic over n*m), averaged over the tasks both ran; with a
     stratified-bootstrap CI resampling each algorithm's runs within each task."""
@@ -86,10 +106,25 @@ def probability_of_improvement(x_by_task: dict[str, np.ndarray], y_by_task: dict
         return float("nan"), float("nan"), float("nan")
 
     def stat(ps) -> float:
-        return float(np.mean([((a[:, None] > b[None, :]) + 0.5 * (a[:, None] == b[None, :])).mean() for a, b in ps]))
+        return float(
+            np.mean(
+                [
+                    ((a[:, None] > b[None, :]) + 0.5 * (a[:, None] == b[None, :])).mean()
+                    for a, b in ps
+                ]
+            )
+        )
 
     rng = np.random.default_rng(seed)
-    boot = [stat([(a[rng.integers(0, a.size, a.size)], b[rng.integers(0, b.size, b.size)]) for a, b in pairs]) for _ in range(reps)]
+    boot = [
+        stat(
+            [
+                (a[rng.integers(0, a.size, a.size)], b[rng.integers(0, b.size, b.size)])
+                for a, b in pairs
+            ]
+        )
+        for _ in range(reps)
+    ]
     alpha = (1.0 - level) / 2
     lo, hi = np.quantile(boot, [alpha, 1 - alpha])
     return stat(pairs), float(lo), float(hi)

@@ -36,7 +36,9 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
     has_q = m["metric"].isin(["q1_min"]).any()
     diverged = cell["status"] == "diverged"
     diverged_online = diverged and (onl["metric"] == "q1_min").any()
-    q_range = cell["q_range"] if isinstance(cell["q_range"], tuple) else None  # None reads back as NaN
+    q_range = (
+        cell["q_range"] if isinstance(cell["q_range"], tuple) else None
+    )  # None reads back as NaN
     out: dict = {"not_pretrained": "", "unstable_online": ""}
     if len(pre):
         tail_from = pre["grad_step"].max() * (1.0 - PRETRAIN_TAIL)
@@ -49,7 +51,9 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
         lo, hi = _batch_q_range(onl)
         out.update(online_q_min=lo, online_q_max=hi)
         if q_range is not None and has_q:
-            out["unstable_online"] = "yes" if diverged_online or outside(lo, hi, q_range, ONLINE_MARGIN) else "no"
+            out["unstable_online"] = (
+                "yes" if diverged_online or outside(lo, hi, q_range, ONLINE_MARGIN) else "no"
+            )
     return out
 
 
@@ -69,7 +73,10 @@ def per_cell(run) -> pd.DataFrame:
         ret = ev[ev["metric"] == "eval_return"].sort_values(["grad_step", "env_step"])
         rows.append(
             {
-                **{k: cell[k] for k in ("cell", "algorithm", "variant", "label", "dataset", "seed", "status")},
+                **{
+                    k: cell[k]
+                    for k in ("cell", "algorithm", "variant", "label", "dataset", "seed", "status")
+                },
                 "final_success": float(succ["value"].iloc[-1]) if len(succ) else np.nan,
                 "best_success": float(succ["value"].max()) if len(succ) else np.nan,
                 "final_return": float(ret["value"].iloc[-1]) if len(ret) else np.nan,
@@ -78,8 +85,14 @@ def per_cell(run) -> pd.DataFrame:
                 "env_steps_to_80": _first_step_reaching(succ, 0.8),
                 "env_steps_to_100": _first_step_reaching(succ, 1.0),
                 "env_steps": cell["env_step"],
-                "last10_success": float(succ["value"].iloc[-LEARNED_EVALS:].mean()) if len(succ) else np.nan,
-                "learned": "" if not len(succ) else "yes" if succ["value"].iloc[-LEARNED_EVALS:].mean() >= LEARNED_LEVEL - 1e-9 else "no",
+                "last10_success": float(succ["value"].iloc[-LEARNED_EVALS:].mean())
+                if len(succ)
+                else np.nan,
+                "learned": ""
+                if not len(succ)
+                else "yes"
+                if succ["value"].iloc[-LEARNED_EVALS:].mean() >= LEARNED_LEVEL - 1e-9
+                else "no",
                 **critic_rules(cell, m[m["cell"] == cell["cell"]]),
             }
         )
@@ -89,8 +102,14 @@ def per_cell(run) -> pd.DataFrame:
 def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     rows = []
     for (alg, variant, ds), g in cells.groupby(GROUP, sort=False):
-        row = {"algorithm": alg, "variant": variant, "label": g["label"].iloc[0], "dataset": ds, "cells": len(g),
-               "scored": f"{int(g['final_success'].notna().sum())}/{len(g)}"}
+        row = {
+            "algorithm": alg,
+            "variant": variant,
+            "label": g["label"].iloc[0],
+            "dataset": ds,
+            "cells": len(g),
+            "scored": f"{int(g['final_success'].notna().sum())}/{len(g)}",
+        }
         for s in STATUS_COLUMNS:
             row[s] = int((g["status"] == s).sum())
         row["in_progress"] = int((~g["status"].isin(STATUS_COLUMNS)).sum())
@@ -105,7 +124,9 @@ def summary(cells: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
         for level in ("50", "80", "100"):
             reached = g[f"env_steps_to_{level}"].dropna()
             row[f"reached_{level}"] = f"{len(reached)}/{len(g)}"
-            row[f"env_steps_to_{level}_median"] = float(reached.median()) if len(reached) else np.nan
+            row[f"env_steps_to_{level}_median"] = (
+                float(reached.median()) if len(reached) else np.nan
+            )
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -125,7 +146,9 @@ def _ci_text(agg: dict) -> str:
     return f"{agg['iqm']:.3g} [{agg['iqm_ci_low']:.3g}, {agg['iqm_ci_high']:.3g}]"
 
 
-def markdown_table(df: pd.DataFrame, columns: list[str] | None = None, floatfmt: str = ".3g") -> str:
+def markdown_table(
+    df: pd.DataFrame, columns: list[str] | None = None, floatfmt: str = ".3g"
+) -> str:
     """A GitHub markdown table (no tabulate dependency); all of df's columns by default."""
     columns = list(df.columns) if columns is None else columns
 
@@ -150,29 +173,50 @@ def pretraining(run) -> pd.DataFrame:
     for cell, g in m.groupby("cell", sort=False):
         last = g[g["grad_step"] == g["grad_step"].max()].set_index("metric")["value"]
         q = g[g["metric"].isin(["q1_min", "q2_min", "q1_max", "q2_max"])]
-        per.append({
-            "cell": cell, **{k: g[k].iloc[0] for k in ("algorithm", "variant", "label", "dataset")},
-            "grad_steps": int(g["grad_step"].max()),
-            "batch_q_min": float(q[q["metric"].str.endswith("min")]["value"].min()),
-            "batch_q_max": float(q[q["metric"].str.endswith("max")]["value"].max()),
-            "batch_q_mean_final": float(last.get("q1_mean", np.nan)),
-            "random_q_max_final": float(last.get("rand_q1_max", np.nan)),
-            "random_q_mean_final": float(last.get("rand_q1_mean", np.nan)),
-            "random_q_min_final": float(last.get("rand_q1_min", np.nan)),
-        })
+        per.append(
+            {
+                "cell": cell,
+                **{k: g[k].iloc[0] for k in ("algorithm", "variant", "label", "dataset")},
+                "grad_steps": int(g["grad_step"].max()),
+                "batch_q_min": float(q[q["metric"].str.endswith("min")]["value"].min()),
+                "batch_q_max": float(q[q["metric"].str.endswith("max")]["value"].max()),
+                "batch_q_mean_final": float(last.get("q1_mean", np.nan)),
+                "random_q_max_final": float(last.get("rand_q1_max", np.nan)),
+                "random_q_mean_final": float(last.get("rand_q1_mean", np.nan)),
+                "random_q_min_final": float(last.get("rand_q1_min", np.nan)),
+            }
+        )
     per = pd.DataFrame(per)
     rows = []
     for (alg, variant, ds), g in per.groupby(GROUP, sort=False):
-        row = {"algorithm": alg, "variant": variant, "label": g["label"].iloc[0], "dataset": ds, "cells": len(g), "grad_steps": int(g["grad_steps"].max())}
-        for col in ("batch_q_min", "batch_q_max", "batch_q_mean_final", "random_q_min_final", "random_q_mean_final", "random_q_max_final"):
+        row = {
+            "algorithm": alg,
+            "variant": variant,
+            "label": g["label"].iloc[0],
+            "dataset": ds,
+            "cells": len(g),
+            "grad_steps": int(g["grad_steps"].max()),
+        }
+        for col in (
+            "batch_q_min",
+            "batch_q_max",
+            "batch_q_mean_final",
+            "random_q_min_final",
+            "random_q_mean_final",
+            "random_q_max_final",
+        ):
             row[f"{col}_mean"] = float(g[col].mean())
             row[f"{col}_sd"] = float(g[col].std(ddof=1)) if len(g) > 1 else np.nan
-            row[f"{col}_text"] = _mean_sd({"n": len(g), "mean": row[f"{col}_mean"], "sd": row[f"{col}_sd"]})
+            row[f"{col}_text"] = _mean_sd(
+                {"n": len(g), "mean": row[f"{col}_mean"], "sd": row[f"{col}_sd"]}
+            )
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def scores_by_label(cells: pd.DataFrame, column: str = "final_success") -> dict[str, dict[str, np.ndarray]]:
+def scores_by_label(
+    cells: pd.DataFrame, column: str = "final_success"
+) -> dict[str, dict[str, np.ndarray]]:
     """label -> dataset -> the cells' scores (NaN where a cell has none)."""
     out: dict[str, dict[str, np.ndarray]] = {}
     for (label, ds), g in cells.groupby(["label", "dataset"], sort=False):
@@ -192,16 +236,40 @@ def across_datasets(cells: pd.DataFrame, seed: int = 0) -> tuple[pd.DataFrame, p
         scored = int((~np.isnan(allv)).sum())
         lo, hi = stratified_bootstrap_ci(by_ds, seed=seed) if scored > 1 else (np.nan, np.nan)
         point = iqm(allv)
-        text = "–" if scored == 0 else f"{point:.3g}, CI n/a (1 run)" if scored == 1 else f"{point:.3g} [{lo:.3g}, {hi:.3g}]"
-        rows.append({"label": label, "datasets": len(by_ds), "scored": f"{scored}/{allv.size}", "final_success_iqm": point,
-                     "iqm_ci_low": lo, "iqm_ci_high": hi, "final_success_iqm_ci": text})
+        text = (
+            "–"
+            if scored == 0
+            else f"{point:.3g}, CI n/a (1 run)"
+            if scored == 1
+            else f"{point:.3g} [{lo:.3g}, {hi:.3g}]"
+        )
+        rows.append(
+            {
+                "label": label,
+                "datasets": len(by_ds),
+                "scored": f"{scored}/{allv.size}",
+                "final_success_iqm": point,
+                "iqm_ci_low": lo,
+                "iqm_ci_high": hi,
+                "final_success_iqm_ci": text,
+            }
+        )
     pairs = []
     labels = list(scores)
     for i, x in enumerate(labels):
         for y in labels[i + 1 :]:  # P(Y > X) = 1 - P(X > Y)
             p, lo, hi = probability_of_improvement(scores[x], scores[y], seed=seed)
             if not np.isnan(p):
-                pairs.append({"X": x, "Y": y, "p_improvement": p, "ci_low": lo, "ci_high": hi, "P(X > Y) [95% CI]": f"{p:.2f} [{lo:.2f}, {hi:.2f}]"})
+                pairs.append(
+                    {
+                        "X": x,
+                        "Y": y,
+                        "p_improvement": p,
+                        "ci_low": lo,
+                        "ci_high": hi,
+                        "P(X > Y) [95% CI]": f"{p:.2f} [{lo:.2f}, {hi:.2f}]",
+                    }
+                )
     return pd.DataFrame(rows), pd.DataFrame(pairs)
 
 
@@ -210,8 +278,12 @@ def across_datasets(cells: pd.DataFrame, seed: int = 0) -> tuple[pd.DataFrame, p
 # figure is known (lift/mh/low_dim_v15.hdf5: 31,127; mg: 150-step rollouts, 1500 x 150 and
 # 3900 x 150).
 PUBLIC_DATASETS = {
-    "lift-ph": {"demos": 200}, "lift-mh": {"demos": 300, "samples": 31_127}, "lift-mg": {"demos": 1500, "samples": 225_000},
-    "can-ph": {"demos": 200}, "can-mh": {"demos": 300}, "can-mg": {"demos": 3900, "samples": 585_000},
+    "lift-ph": {"demos": 200},
+    "lift-mh": {"demos": 300, "samples": 31_127},
+    "lift-mg": {"demos": 1500, "samples": 225_000},
+    "can-ph": {"demos": 200},
+    "can-mh": {"demos": 300},
+    "can-mg": {"demos": 3900, "samples": 585_000},
 }
 
 
@@ -226,8 +298,17 @@ def datasets(run) -> pd.DataFrame:
     for (ds, digest), g in c[c[cols[-1]].notna()].groupby(["dataset", cols[-1]], sort=False):
         first = g.iloc[0]
         public = PUBLIC_DATASETS.get(str(ds), {})
-        rows.append({"dataset": ds, "cells": len(g), "demos": int(first["data_demos"]), "samples": int(first["data_samples"]),
-                     "success_rate": float(first["data_success_rate"]), "mean_length": float(first["data_mean_length"]),
-                     "digest": str(digest)[:20], "public_demos": public.get("demos", np.nan),
-                     "public_samples": public.get("samples", np.nan)})
+        rows.append(
+            {
+                "dataset": ds,
+                "cells": len(g),
+                "demos": int(first["data_demos"]),
+                "samples": int(first["data_samples"]),
+                "success_rate": float(first["data_success_rate"]),
+                "mean_length": float(first["data_mean_length"]),
+                "digest": str(digest)[:20],
+                "public_demos": public.get("demos", np.nan),
+                "public_samples": public.get("samples", np.nan),
+            }
+        )
     return pd.DataFrame(rows)

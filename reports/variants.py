@@ -53,21 +53,37 @@ def dataset_labels(configs: dict[str, dict]) -> dict[str, str]:
     tasks: dict[str, str] = {}
     for cell, spec in specs.items():
         if spec is not None and _is_file(str(spec)):
-            tasks.setdefault(str(spec), str((configs[cell].get("task") or {}).get("name") or "file"))
+            tasks.setdefault(
+                str(spec), str((configs[cell].get("task") or {}).get("name") or "file")
+            )
     names = {str(s) for s in specs.values() if s is not None and not _is_file(str(s))}
 
     def label(path: str, depth: int) -> str:
         parts = PurePath(path).parts
-        return tasks[path] + ":" + "/".join([*parts[max(0, len(parts) - 1 - depth) : -1], PurePath(path).stem])
+        return (
+            tasks[path]
+            + ":"
+            + "/".join([*parts[max(0, len(parts) - 1 - depth) : -1], PurePath(path).stem])
+        )
 
     file_label = {}
     for f in tasks:
         deepest = len(PurePath(f).parts) - 1
-        depth = next((d for d in range(deepest + 1) if all(label(g, d) != label(f, d) for g in tasks if g != f)), deepest)
+        depth = next(
+            (
+                d
+                for d in range(deepest + 1)
+                if all(label(g, d) != label(f, d) for g in tasks if g != f)
+            ),
+            deepest,
+        )
         file_label[f] = label(f, depth)
         if file_label[f] in names:
             file_label[f] += "#" + hashlib.sha1(f.encode()).hexdigest()[:6]
-    return {cell: "online" if spec is None else file_label.get(str(spec), str(spec)) for cell, spec in specs.items()}
+    return {
+        cell: "online" if spec is None else file_label.get(str(spec), str(spec))
+        for cell, spec in specs.items()
+    }
 
 
 def _is_file(spec: str) -> bool:
@@ -90,7 +106,12 @@ def variant_labels(configs: dict[str, dict], datasets: dict[str, str]) -> dict[s
     out: dict[str, str] = {}
     for cells in groups.values():
         keys = sorted({k for c in cells for k in flats[c]})
-        varying = [k for k in keys if k not in (SEED, "dataset") and len({json.dumps(flats[c].get(k), default=str) for c in cells}) > 1]
+        varying = [
+            k
+            for k in keys
+            if k not in (SEED, "dataset")
+            and len({json.dumps(flats[c].get(k), default=str) for c in cells}) > 1
+        ]
         short = _short_names(varying)
         labelled: dict[str, list[str]] = {}  # label -> the identities that read as it
         for c in cells:

@@ -24,7 +24,9 @@ def _rerun_cli() -> str:
     exe = Path(sys.executable).with_name("rerun")
     found = str(exe) if exe.exists() else shutil.which("rerun")
     if not found:
-        raise HarnessError("the `rerun` command is missing (it comes with rerun-sdk); reinstall the package")
+        raise HarnessError(
+            "the `rerun` command is missing (it comes with rerun-sdk); reinstall the package"
+        )
     return found
 
 
@@ -33,13 +35,20 @@ def recordings(target: Path) -> list[Path]:
         return [target / store.RECORDING]
     found = sorted(target.glob(f"*/{store.RECORDING}"))
     if not found:
-        raise HarnessError(f"{target}: no Rerun recordings (cells write {store.RECORDING} when record: true)")
+        raise HarnessError(
+            f"{target}: no Rerun recordings (cells write {store.RECORDING} when record: true)"
+        )
     return found
 
 
 def merge(files: list[Path], out: Path) -> Path:
     env = {**os.environ, "RERUN_ANALYTICS": "false"}
-    res = subprocess.run([_rerun_cli(), "rrd", "merge", "-o", str(out), *map(str, files)], capture_output=True, text=True, env=env)
+    res = subprocess.run(
+        [_rerun_cli(), "rrd", "merge", "-o", str(out), *map(str, files)],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     if res.returncode != 0:
         last = (res.stderr.strip().splitlines() or ["unknown error"])[-1]
         raise HarnessError(f"could not merge recordings: {last}")
@@ -70,8 +79,14 @@ def view_cli(args) -> int:
         out = merge(files, Path(args.save))
         print(f"merged {len(files)} recordings into {out}")
         return 0
-    if not args.web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise HarnessError("no display here for the native viewer; use `harness view --web` (then open the URL it prints) or --save FILE")
+    if (
+        not args.web
+        and sys.platform.startswith("linux")
+        and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    ):
+        raise HarnessError(
+            "no display here for the native viewer; use `harness view --web` (then open the URL it prints) or --save FILE"
+        )
     live = getattr(args, "live", False)
     if live and not (target / store.MANIFEST).is_file():
         raise HarnessError(f"{target}: --live follows a suite's running cells; give RUNS/<suite>")
@@ -81,15 +96,23 @@ def view_cli(args) -> int:
         cmd = [_rerun_cli(), "--port", str(grpc), str(merged)]
         if args.web:
             cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port)]
-            print(f"open {web_url(args.port, grpc)} (the web viewer with the recording; Ctrl-C to stop)", flush=True)
+            print(
+                f"open {web_url(args.port, grpc)} (the web viewer with the recording; Ctrl-C to stop)",
+                flush=True,
+            )
         live_file = target / store.LIVE_FILE
         if live:  # running cells see it at their next flush and stream here too (harness/train/recording.py)
             live_file.write_text(proxy_url(grpc) + "\n")
-            print(f"live: running cells of {target.name} stream into this viewer as they train", flush=True)
+            print(
+                f"live: running cells of {target.name} stream into this viewer as they train",
+                flush=True,
+            )
         # SIGTERM ends us through `finally`, so the viewer never outlives the command.
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         # Its own process group: the `rerun` wrapper starts the native viewer as a child.
-        viewer = subprocess.Popen(cmd, env={**os.environ, "RERUN_ANALYTICS": "false"}, start_new_session=True)
+        viewer = subprocess.Popen(
+            cmd, env={**os.environ, "RERUN_ANALYTICS": "false"}, start_new_session=True
+        )
         try:
             return viewer.wait()
         finally:

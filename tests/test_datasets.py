@@ -36,8 +36,12 @@ def test_round_trip_reads_back_what_was_written(lift_ph):
     nobs = np.concatenate([np.concatenate([e.next_obs[k] for k in KEYS], axis=1) for e in episodes])
     np.testing.assert_array_equal(d.transitions.obs, obs.astype(np.float32))
     np.testing.assert_array_equal(d.transitions.next_obs, nobs.astype(np.float32))
-    np.testing.assert_array_equal(d.transitions.actions, np.concatenate([e.actions for e in episodes]).astype(np.float32))
-    np.testing.assert_array_equal(d.transitions.dones, (d.transitions.rewards > 0).astype(np.float32))
+    np.testing.assert_array_equal(
+        d.transitions.actions, np.concatenate([e.actions for e in episodes]).astype(np.float32)
+    )
+    np.testing.assert_array_equal(
+        d.transitions.dones, (d.transitions.rewards > 0).astype(np.float32)
+    )
     assert d.demo_success.all() and d.transitions.obs.shape[1] == 19
     assert list(d.demo_lengths) == [len(e.actions) for e in episodes]
     assert d.env_args["env_name"] == "Lift"
@@ -99,10 +103,18 @@ def _minimal_public_like(path: Path, n_demos=3, T=5, dones_mark_last=True):
     """A hand-built file shaped like lift/mh/low_dim_v15.hdf5: extra keys robosuite 1.5.1 does not
     produce (robot0_eef_vel_lin), none of those it adds (robot0_joint_acc), a train/valid mask."""
     rng = np.random.default_rng(0)
-    dims = {"object": 10, "robot0_eef_pos": 3, "robot0_eef_quat": 4, "robot0_gripper_qpos": 2, "robot0_eef_vel_lin": 3}
+    dims = {
+        "object": 10,
+        "robot0_eef_pos": 3,
+        "robot0_eef_quat": 4,
+        "robot0_gripper_qpos": 2,
+        "robot0_eef_vel_lin": 3,
+    }
     with h5py.File(path, "w") as f:
         data = f.create_group("data")
-        data.attrs["env_args"] = json.dumps({"env_name": "Lift", "env_version": "1.5.1", "type": 1, "env_kwargs": {}})
+        data.attrs["env_args"] = json.dumps(
+            {"env_name": "Lift", "env_version": "1.5.1", "type": 1, "env_kwargs": {}}
+        )
         data.attrs["total"] = n_demos * T
         for i in range(n_demos):
             g = data.create_group(f"demo_{i}")
@@ -128,7 +140,10 @@ def test_reader_accepts_public_shaped_file_and_filter_key(tmp_path):
     d = load_demonstrations(path, KEYS)
     assert len(d.transitions) == 15 and d.transitions.obs.shape[1] == 19
     # done is recomputed as reward > 0: both success steps are terminal, not only the last step.
-    assert d.transitions.dones.reshape(3, 5)[:, -2:].all() and not d.transitions.dones.reshape(3, 5)[:, :3].any()
+    assert (
+        d.transitions.dones.reshape(3, 5)[:, -2:].all()
+        and not d.transitions.dones.reshape(3, 5)[:, :3].any()
+    )
     train = load_demonstrations(path, KEYS, filter_key="train")
     assert train.demo_names == ("demo_0", "demo_2")
     with pytest.raises(HarnessError, match="no filter key 'test'.*available: train, valid"):
@@ -159,17 +174,41 @@ def _mutate(tmp_path, fn):
     [
         (lambda f: f["data/demo_1"].__delitem__("actions"), r"data/demo_1 is missing 'actions'"),
         (lambda f: f["data"].attrs.__delitem__("env_args"), r"missing attribute data.env_args"),
-        (lambda f: f["data/demo_0/obs"].__delitem__("object"), r"obs key 'object' not in data/demo_0/obs; available: robot0_eef_pos"),
+        (
+            lambda f: f["data/demo_0/obs"].__delitem__("object"),
+            r"obs key 'object' not in data/demo_0/obs; available: robot0_eef_pos",
+        ),
         (lambda f: f["data/demo_2/actions"].__setitem__((0, 0), 1.5), r"outside \[-1, 1\]"),
         (lambda f: f["data/demo_0/obs/robot0_eef_pos"].__setitem__((1, 1), np.nan), r"NaN/inf"),
         (lambda f: f["data/demo_0/rewards"].__setitem__(0, np.inf), r"NaN/inf"),
-        (lambda f: [f["data"].__delitem__(f"demo_{i}") for i in range(3)], r"holds no demonstrations"),
+        (
+            lambda f: [f["data"].__delitem__(f"demo_{i}") for i in range(3)],
+            r"holds no demonstrations",
+        ),
         (lambda f: f.__delitem__("data"), r"missing group 'data'"),
-        (lambda f: _replace(f, "data/demo_0/obs/object", np.zeros((1, 10))), r"obs/object must be 5 rows of numbers"),
-        (lambda f: _replace(f, "data/demo_0/actions", np.zeros(3)), r"actions must be a \(T, action_dim\) array of numbers"),
-        (lambda f: _replace(f, "data/demo_0/actions", np.array([[b"a"] * 7] * 5)), r"actions must be a \(T, action_dim\) array of numbers"),
-        (lambda f: (f["data/demo_0"].__delitem__("actions"), f["data/demo_0"].create_group("actions")), r"demo_0/actions must be an array"),
-        (lambda f: f["data"].attrs.__setitem__("env_args", "[1, 2]"), r"env_args must be a JSON object"),
+        (
+            lambda f: _replace(f, "data/demo_0/obs/object", np.zeros((1, 10))),
+            r"obs/object must be 5 rows of numbers",
+        ),
+        (
+            lambda f: _replace(f, "data/demo_0/actions", np.zeros(3)),
+            r"actions must be a \(T, action_dim\) array of numbers",
+        ),
+        (
+            lambda f: _replace(f, "data/demo_0/actions", np.array([[b"a"] * 7] * 5)),
+            r"actions must be a \(T, action_dim\) array of numbers",
+        ),
+        (
+            lambda f: (
+                f["data/demo_0"].__delitem__("actions"),
+                f["data/demo_0"].create_group("actions"),
+            ),
+            r"demo_0/actions must be an array",
+        ),
+        (
+            lambda f: f["data"].attrs.__setitem__("env_args", "[1, 2]"),
+            r"env_args must be a JSON object",
+        ),
         (lambda f: f["data/demo_1/rewards"].__setitem__(0, 5.0), r"rewards lie outside \[0, 1\]"),
     ],
 )
@@ -225,13 +264,25 @@ def _flip_sweep(path: Path, tmp_path: Path, flips: int) -> dict[str, int]:
         except HarnessError as err:
             msg = str(err)
             assert "\n" not in msg and str(flipped_path) in msg
-            kind = "digest" if "digest" in msg else "chunk checksum" if "is corrupted and cannot be read" in msg else "malformed" if "corrupted or not" in msg else "other line"
+            kind = (
+                "digest"
+                if "digest" in msg
+                else "chunk checksum"
+                if "is corrupted and cannot be read" in msg
+                else "malformed"
+                if "corrupted or not" in msg
+                else "other line"
+            )
             outcomes[kind] += 1
             continue
         assert got.env_args == original.env_args, offset
         for name in ("obs", "actions", "rewards", "next_obs", "dones"):
-            assert np.array_equal(getattr(got.transitions, name), getattr(original.transitions, name)), (offset, name)
-        assert got.demo_names == original.demo_names and np.array_equal(got.demo_lengths, original.demo_lengths)
+            assert np.array_equal(
+                getattr(got.transitions, name), getattr(original.transitions, name)
+            ), (offset, name)
+        assert got.demo_names == original.demo_names and np.array_equal(
+            got.demo_lengths, original.demo_lengths
+        )
         outcomes["unchanged"] += 1
     return outcomes
 
@@ -262,7 +313,15 @@ def test_half_written_generated_file_is_rejected(lift_ph, tmp_path):
 
 
 def test_writer_leaves_no_file_when_killed_midway(tmp_path, monkeypatch):
-    ep = Episode({"a": np.zeros((2, 1))}, {"a": np.zeros((2, 1))}, np.zeros((2, 7)), np.zeros(2), np.zeros(2), np.zeros((2, 3)), "<mujoco/>")
+    ep = Episode(
+        {"a": np.zeros((2, 1))},
+        {"a": np.zeros((2, 1))},
+        np.zeros((2, 7)),
+        np.zeros(2),
+        np.zeros(2),
+        np.zeros((2, 3)),
+        "<mujoco/>",
+    )
 
     class Boom(Exception):
         pass
@@ -291,13 +350,19 @@ def test_cache_generates_once_even_when_asked_concurrently(tmp_path, monkeypatch
 
     monkeypatch.setattr(demos_mod, "generate", counting)
     paths = []
-    threads = [threading.Thread(target=lambda: paths.append(make_dataset("lift-ph", 1, seed=0))) for _ in range(2)]
+    threads = [
+        threading.Thread(target=lambda: paths.append(make_dataset("lift-ph", 1, seed=0)))
+        for _ in range(2)
+    ]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
     assert len(calls) == 1 and len(set(paths)) == 1 and paths[0].exists()
-    assert paths[0].parent == tmp_path / "datasets" and f"lift-ph-v{GENERATOR_VERSION}-n1-s0" in paths[0].name
+    assert (
+        paths[0].parent == tmp_path / "datasets"
+        and f"lift-ph-v{GENERATOR_VERSION}-n1-s0" in paths[0].name
+    )
     assert not any(p.name.endswith(".tmp") for p in paths[0].parent.iterdir())
 
 

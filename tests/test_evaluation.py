@@ -17,4 +17,6 @@ def test_discounted_returns_stop_at_success_and_count_nothing_past_the_end():
 
 
 def test_estimation_bias_is_q_minus_the_return():
-    assert np.allclose(estimation_bias([0.3, 0.6, 1.2], [0, 0, 1], [0, 0, 1], 0.5), [0.05, 0.1, 0.2])
+    assert np.allclose(
+        estimation_bias([0.3, 0.6, 1.2], [0, 0, 1], [0, 0, 1], 0.5), [0.05, 0.1, 0.2]
+    )

@@ -24,7 +24,9 @@ TOL = 1e-9
 
 
 def _pair(name):
-    return make_task(TaskConfig(name=name, engine="robosuite")), make_task(TaskConfig(name=name, engine="fast"))
+    return make_task(TaskConfig(name=name, engine="robosuite")), make_task(
+        TaskConfig(name=name, engine="fast")
+    )
 
 
 def _arm(task):
@@ -34,9 +36,15 @@ def _arm(task):
 def _sync(src, dst):
     """Give dst the solver warm start, gripper state and observable clock that src has."""
     dst.env.sim.data.qacc_warmstart[:] = src.env.sim.data.qacc_warmstart
-    dst.env.robots[0].gripper["right"].current_action = np.array(src.env.robots[0].gripper["right"].current_action)
+    dst.env.robots[0].gripper["right"].current_action = np.array(
+        src.env.robots[0].gripper["right"].current_action
+    )
     for a, b in zip(src.env._observables.values(), dst.env._observables.values()):
-        b._time_since_last_sample, b._sampled, b._current_delay = a._time_since_last_sample, a._sampled, a._current_delay
+        b._time_since_last_sample, b._sampled, b._current_delay = (
+            a._time_since_last_sample,
+            a._sampled,
+            a._current_delay,
+        )
 
 
 def _nudge_torques(task):
@@ -60,8 +68,12 @@ def _start_like_reset(task, state):
 
 def _differences(a, b, obs_a, obs_b):
     da, db = a.env.sim.data, b.env.sim.data
-    out = {k: float(np.max(np.abs(getattr(da, k) - getattr(db, k)))) for k in ("qpos", "qvel", "ctrl")}
-    out["obs"] = max(float(np.max(np.abs(np.asarray(obs_a[k]) - np.asarray(obs_b[k])))) for k in obs_a)
+    out = {
+        k: float(np.max(np.abs(getattr(da, k) - getattr(db, k)))) for k in ("qpos", "qvel", "ctrl")
+    }
+    out["obs"] = max(
+        float(np.max(np.abs(np.asarray(obs_a[k]) - np.asarray(obs_b[k])))) for k in obs_a
+    )
     assert obs_a.keys() == obs_b.keys()
     return out
 
@@ -108,9 +120,11 @@ def test_one_step_equals_robosuite_from_demo_states(demo_file):
             calm.append(fast_off[-1])
     fast_off, nudge_off = np.array(fast_off), np.array(nudge_off)
     n_fast, n_nudge = int((fast_off > TOL).sum()), int((nudge_off > TOL).sum())
-    print(f"\n{name}: {len(pairs)} (state, action) pairs; |robosuite - fast| <= {TOL:g} on "
-          f"{len(pairs) - n_fast} (max there {max(calm):.2g}, median {np.median(fast_off):.2g}); "
-          f"robosuite with one-ulp larger torques leaves {TOL:g} on {n_nudge}, fast on {n_fast}")
+    print(
+        f"\n{name}: {len(pairs)} (state, action) pairs; |robosuite - fast| <= {TOL:g} on "
+        f"{len(pairs) - n_fast} (max there {max(calm):.2g}, median {np.median(fast_off):.2g}); "
+        f"robosuite with one-ulp larger torques leaves {TOL:g} on {n_nudge}, fast on {n_fast}"
+    )
     assert np.median(fast_off) <= TOL
     assert n_fast <= 1.5 * n_nudge + 5, (n_fast, n_nudge)
     for task in tasks:
@@ -139,7 +153,9 @@ def test_demo_replays_succeed_alike(demo_file):
             fast.step(a)
             drift = max(drift, float(np.max(np.abs(ref.sim_state() - fast.sim_state()))))
         outcomes.append(tuple(succeeded))
-    print(f"\n{name}: replayed {len(demos)} demos, success (robosuite, fast) {outcomes}, max state drift {drift:.3g}")
+    print(
+        f"\n{name}: replayed {len(demos)} demos, success (robosuite, fast) {outcomes}, max state drift {drift:.3g}"
+    )
     assert all(a == b for a, b in outcomes)
     assert all(a for a, _ in outcomes), "open-loop replay of the generated demos should succeed"
     ref.close()
@@ -168,7 +184,12 @@ def test_unsupported_controllers_fall_back_to_robosuite(capsys):
     kwargs = default_env_args("Lift")["env_kwargs"]
     assert fast_step_unsupported(kwargs) is None
     base = OSC_POSE_WORLD["body_parts"]["right"]
-    for key, value in [("input_ref_frame", "base"), ("interpolation", "linear"), ("impedance_mode", "variable"), ("type", "OSC_POSITION")]:
+    for key, value in [
+        ("input_ref_frame", "base"),
+        ("interpolation", "linear"),
+        ("impedance_mode", "variable"),
+        ("type", "OSC_POSITION"),
+    ]:
         cc = {**OSC_POSE_WORLD, "body_parts": {"right": {**base, key: value}}}
         assert key in fast_step_unsupported({**kwargs, "controller_configs": cc})
     assert "robots" in fast_step_unsupported({**kwargs, "robots": ["Sawyer"]})

@@ -33,7 +33,9 @@ matrix:
 
 
 def snapshot(root: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()
+    }
 
 
 def one_line_error(code: int, out: str, *needles: str) -> None:
@@ -81,14 +83,18 @@ def test_values_that_would_break_later_are_refused_up_front(tmp_path, capsys, ed
     else:
         text = BASE + edit + "\n"
     (tmp_path / "s.yaml").write_text(text)
-    code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--dry-run"])
+    code = main(
+        ["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--dry-run"]
+    )
     one_line_error(code, capsys.readouterr().err, needle, str(tmp_path / "s.yaml"))
 
 
 @pytest.mark.parametrize("workers", ["0", "-1", "two"])
 def test_bad_worker_counts_on_the_command_line(tmp_path, workers):
     (tmp_path / "s.yaml").write_text(BASE)
-    code, out = harness("run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--workers", workers)
+    code, out = harness(
+        "run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--workers", workers
+    )
     assert code == 2 and "--workers" in out and "Traceback" not in out, out
     assert not (tmp_path / "runs").exists()
 
@@ -102,23 +108,33 @@ def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path, capsys):
     t0 = time.monotonic()
     code = main(["run", str(tmp_path / "bomb.yaml"), "--dry-run"])
     one_line_error(code, capsys.readouterr().err, "aliases", "bomb.yaml")
-    assert time.monotonic() - t0 < 5  # a correctness bound (billions of nodes otherwise), not a speed target
+    assert (
+        time.monotonic() - t0 < 5
+    )  # a correctness bound (billions of nodes otherwise), not a speed target
 
 
 def test_a_suite_of_include_rules_only_runs_just_those(tmp_path):
-    (tmp_path / "s.yaml").write_text(BASE.replace("matrix:\n  seed: [0]\n", "include:\n  - {seed: 3}\n  - {seed: 4}\n"))
+    (tmp_path / "s.yaml").write_text(
+        BASE.replace("matrix:\n  seed: [0]\n", "include:\n  - {seed: 3}\n  - {seed: 4}\n")
+    )
     assert [c.config.seed for c in load_suite(tmp_path / "s.yaml").cells] == [3, 4]
 
 
 def test_dot_names_never_become_folders_outside_the_store(tmp_path, capsys):
     data = tmp_path / "...hdf5"
     shutil.copy(resolve_dataset("lift-ph", 2), data)
-    text = BASE.replace("dataset: null", f"dataset: '{data}'").replace("task: {name: Pendulum-v1, horizon: 50}", "task: {horizon: 20}")
-    text = text.replace("matrix:\n  seed: [0]", f"matrix:\n  seed: [0]\n  dataset: ['{data}', lift-ph]")
+    text = BASE.replace("dataset: null", f"dataset: '{data}'").replace(
+        "task: {name: Pendulum-v1, horizon: 50}", "task: {horizon: 20}"
+    )
+    text = text.replace(
+        "matrix:\n  seed: [0]", f"matrix:\n  seed: [0]\n  dataset: ['{data}', lift-ph]"
+    )
     (tmp_path / "s.yaml").write_text(text)
     ids = [c.id for c in load_suite(tmp_path / "s.yaml").cells]
     assert all(not i.startswith(".") for i in ids) and len(set(ids)) == 2, ids
-    (tmp_path / "..yaml").write_text(BASE.replace("name: f\n", ""))  # the name defaults to the stem '.'
+    (tmp_path / "..yaml").write_text(
+        BASE.replace("name: f\n", "")
+    )  # the name defaults to the stem '.'
     code = main(["run", str(tmp_path / "..yaml"), "--dry-run"])
     one_line_error(code, capsys.readouterr().err, "must start with a letter or digit")
 
@@ -126,29 +142,37 @@ def test_dot_names_never_become_folders_outside_the_store(tmp_path, capsys):
 def test_ray_missing_leaves_the_store_untouched(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError, as without the extra
     (tmp_path / "s.yaml").write_text(BASE)
-    code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--executor", "ray"])
+    code = main(
+        ["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--executor", "ray"]
+    )
     one_line_error(code, capsys.readouterr().err, "needs Ray")
     assert not (tmp_path / "runs").exists()
 
 
 def test_an_unwritable_runs_dir_is_one_line(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(BASE)
-    (tmp_path / "afile").write_text("not a folder")  # root ignores permission bits: a file in the path fails for everyone
+    (tmp_path / "afile").write_text(
+        "not a folder"
+    )  # root ignores permission bits: a file in the path fails for everyone
     code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "afile" / "runs")])
     one_line_error(code, capsys.readouterr().err, "cannot write the run store")
     assert (tmp_path / "afile").read_text() == "not a folder"
 
 
 def test_bad_device_on_the_command_line_leaves_no_run_folder(tmp_path, tiny_config):
-    code, out = harness("train", str(tiny_config()), "--out", str(tmp_path / "run"), "--device", "gpu")
+    code, out = harness(
+        "train", str(tiny_config()), "--out", str(tmp_path / "run"), "--device", "gpu"
+    )
     assert code == 2 and "--device" in out and "Traceback" not in out, out
     assert not (tmp_path / "run").exists()
 
 
 def test_a_running_cell_refuses_a_second_writer(tmp_path):
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
-                   "budget: {env_steps: 5000}\nrecord: false\n")
+    cfg.write_text(
+        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
+        "budget: {env_steps: 5000}\nrecord: false\n"
+    )
     run = tmp_path / "run"
     first = harness("train", str(cfg), "--out", str(run), wait=False)
     t0 = time.time()
@@ -194,12 +218,21 @@ def test_a_rerun_waits_for_a_cell_still_stopping_and_skips_one_held_by_hand(tmp_
     runs = tmp_path / "runs"
     cell = runs / "p" / "seed0"
     cell.mkdir(parents=True)
-    holder = subprocess.Popen([sys.executable, "-c", f"from harness import store\nimport time, pathlib\nwith store.folder_lock(pathlib.Path('{cell}'), store.CELL_LOCK, 'x'):\n    print('held', flush=True); time.sleep(120)"], stdout=subprocess.PIPE)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"from harness import store\nimport time, pathlib\nwith store.folder_lock(pathlib.Path('{cell}'), store.CELL_LOCK, 'x'):\n    print('held', flush=True); time.sleep(120)",
+        ],
+        stdout=subprocess.PIPE,
+    )
     assert holder.stdout.readline().strip() == b"held"
     try:
         code, out = harness("run", str(suite), "--runs-dir", str(runs), timeout=120)
         assert "skipping seed0" in out and "Traceback" not in out, out
-        assert store.read_status(cell)["status"] == "pending"  # untouched: never started, never marked running
+        assert (
+            store.read_status(cell)["status"] == "pending"
+        )  # untouched: never started, never marked running
     finally:
         holder.kill()
         holder.wait()
@@ -209,9 +242,19 @@ def test_a_rerun_waits_for_a_cell_still_stopping_and_skips_one_held_by_hand(tmp_
 def test_the_wall_budget_counts_the_cells_start_up(tmp_path, tiny_config):
     """The runner's clock starts when it starts the process; the cell's must too."""
     cfg = tiny_config(extra="budget: {pretrain_steps: 200, env_steps: 200, wall_seconds: 600}\n")
-    code, out = harness("train", str(cfg), "--out", str(tmp_path / "run"), env={"HARNESS_CELL_STARTED": repr(time.time() - 700)})
+    code, out = harness(
+        "train",
+        str(cfg),
+        "--out",
+        str(tmp_path / "run"),
+        env={"HARNESS_CELL_STARTED": repr(time.time() - 700)},
+    )
     st = store.read_status(tmp_path / "run")
-    assert (st["status"], st["stop_reason"], st["grad_step"]) == ("budget_exceeded", "wall_seconds", 0), (st, out)
+    assert (st["status"], st["stop_reason"], st["grad_step"]) == (
+        "budget_exceeded",
+        "wall_seconds",
+        0,
+    ), (st, out)
 
 
 @contextlib.contextmanager
@@ -238,7 +281,12 @@ def test_a_read_only_store_or_report_folder_is_one_line_and_nothing_changes(tmp_
     capsys.readouterr()
     with read_only(runs / "f", runs / "f" / "seed0"):
         code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(runs), "--retry-failed"])
-        one_line_error(code, capsys.readouterr().err, "cannot write the run store", "give --runs-dir a folder you can write")
+        one_line_error(
+            code,
+            capsys.readouterr().err,
+            "cannot write the run store",
+            "give --runs-dir a folder you can write",
+        )
         code = main(["report", str(runs / "f")])
         one_line_error(code, capsys.readouterr().err, "Operation not permitted", "permissions")
     out = tmp_path / "out"
@@ -269,6 +317,9 @@ def test_a_cell_folder_made_read_only_mid_run_fails_that_cell_and_the_queue_goes
     with read_only(cells[0], cells[1]):  # seed0 while it trains, seed1 before it starts
         out = proc.communicate(timeout=600)[0].decode()
     assert proc.returncode == 1 and "Traceback" not in out, out
-    assert "seed0: unrecorded (Operation not permitted" in out and "seed1: unrecorded (Operation not permitted" in out, out
+    assert (
+        "seed0: unrecorded (Operation not permitted" in out
+        and "seed1: unrecorded (Operation not permitted" in out
+    ), out
     assert "Operation not permitted" in (cells[0] / store.LOG).read_text().splitlines()[-1]
     assert store.read_status(cells[2])["status"] == "done"

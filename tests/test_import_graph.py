@@ -9,9 +9,18 @@ PACKAGES = ("harness", "algorithms", "reports")
 
 
 def import_graph() -> dict[str, set[str]]:
-    modules = {".".join(p.relative_to(ROOT).with_suffix("").parts): p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")
-               if p.stem != "__init__"}
-    packages = {".".join(p.relative_to(ROOT).parts) for pkg in PACKAGES for p in (ROOT / pkg).rglob("*") if p.is_dir() and (p / "__init__.py").exists()}
+    modules = {
+        ".".join(p.relative_to(ROOT).with_suffix("").parts): p
+        for pkg in PACKAGES
+        for p in (ROOT / pkg).rglob("*.py")
+        if p.stem != "__init__"
+    }
+    packages = {
+        ".".join(p.relative_to(ROOT).parts)
+        for pkg in PACKAGES
+        for p in (ROOT / pkg).rglob("*")
+        if p.is_dir() and (p / "__init__.py").exists()
+    }
     graph: dict[str, set[str]] = {m: set() for m in modules}
     for name, path in modules.items():
         for node in ast.walk(ast.parse(path.read_text())):
@@ -22,7 +31,9 @@ def import_graph() -> dict[str, set[str]]:
             else:
                 continue
             graph[name] |= {t for t in targets if t in modules and t != name}
-            graph[name] |= {f"{t}.__init__" for t in targets if t in packages and t != name.rsplit(".", 1)[0]}
+            graph[name] |= {
+                f"{t}.__init__" for t in targets if t in packages and t != name.rsplit(".", 1)[0]
+            }
     return graph
 
 
@@ -35,7 +46,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         stack.append(m)
         for n in sorted(graph[m]):
             if state.get(n) == 1:
-                return stack[stack.index(n):] + [n]
+                return stack[stack.index(n) :] + [n]
             if n not in state and (found := visit(n)):
                 return found
         stack.pop()
@@ -77,13 +88,26 @@ def test_imports_follow_the_way_data_takes():
             if m.startswith("algorithms.") and t.startswith("harness"):
                 wrong.append(f"{m} -> {t} (algorithms import nothing from harness)")
             elif m.startswith("reports.") and room(t) is not None:
-                wrong.append(f"{m} -> {t} (reports read the run store: harness' top-level modules only)")
+                wrong.append(
+                    f"{m} -> {t} (reports read the run store: harness' top-level modules only)"
+                )
             elif room(m) and room(t) and ROOMS.index(room(t)) > ROOMS.index(room(m)):
                 wrong.append(f"{m} -> {t} ({room(m)} never imports {room(t)})")
-            elif m.startswith("harness.") and room(m) is None and room(t) is not None and m != "harness.cli":
-                wrong.append(f"{m} -> {t} (the top-level modules import no room; only the CLI does)")
+            elif (
+                m.startswith("harness.")
+                and room(m) is None
+                and room(t) is not None
+                and m != "harness.cli"
+            ):
+                wrong.append(
+                    f"{m} -> {t} (the top-level modules import no room; only the CLI does)"
+                )
     assert not wrong, "\n".join(wrong)
 
 
 def test_the_direction_check_catches_a_wrong_way_import():
-    assert room("harness.env.tasks") == "env" and room("harness.store") is None and room("reports.tables") is None
+    assert (
+        room("harness.env.tasks") == "env"
+        and room("harness.store") is None
+        and room("reports.tables") is None
+    )

@@ -15,7 +15,9 @@ from harness.data.obs_check import check_observations
 def test_generated_files_match_their_states(name):
     worst, missing, samples = check_observations(make_dataset(name, 2, 0))
     assert samples > 100 and not missing
-    assert {k: float(v.max()) for k, v in worst.items()} == pytest.approx(dict.fromkeys(worst, 0.0), abs=1e-6)
+    assert {k: float(v.max()) for k, v in worst.items()} == pytest.approx(
+        dict.fromkeys(worst, 0.0), abs=1e-6
+    )
 
 
 def test_check_finds_a_stale_feature_and_names_its_dims(tmp_path, capsys):

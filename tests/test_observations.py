@@ -26,12 +26,18 @@ def same_rotation(q1, q2):
     [
         ([0, 0, 0, 1], [0, 0, S, S], [0, 0, S, S]),  # gripper at the world frame: the object's own
         ([0, 0, S, S], [0, 0, S, S], [0, 0, 0, 1]),  # aligned: no difference
-        ([0, 0, S, S], [0, 0, 0, 1], [0, 0, -S, S]),  # gripper turned +90 deg about z: object at -90
+        (
+            [0, 0, S, S],
+            [0, 0, 0, 1],
+            [0, 0, -S, S],
+        ),  # gripper turned +90 deg about z: object at -90
         ([1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]),  # 180 about x, then 180 about y: 180 about z
     ],
 )
 def test_object_in_eef_quat_on_hand_computed_rotations(eef_quat, obj_quat, want):
-    got = object_in_eef_quat(ORIGIN, np.array(eef_quat, float), np.array([0.1, 0.2, 0.3]), np.array(obj_quat, float))
+    got = object_in_eef_quat(
+        ORIGIN, np.array(eef_quat, float), np.array([0.1, 0.2, 0.3]), np.array(obj_quat, float)
+    )
     assert same_rotation(got, np.array(want, float)), got
 
 
@@ -46,9 +52,13 @@ def _moved(task, steps=15, seed=0):
 def test_lift_orientation_difference_is_built_as_robosuite_builds_cans():
     """Our Lift key is PickPlaceCan's own sensor maths: applied to a Can pose it gives
     robosuite's Can_to_robot0_eef_quat."""
-    task = make_task(TaskConfig(name="can", obs_keys=OBS_PRESETS["thesis"]["can"] + ("robot0_eef_pos",)))
+    task = make_task(
+        TaskConfig(name="can", obs_keys=OBS_PRESETS["thesis"]["can"] + ("robot0_eef_pos",))
+    )
     obs = _moved(task)
-    ours = object_in_eef_quat(obs["robot0_eef_pos"], obs["robot0_eef_quat"], obs["Can_pos"], obs["Can_quat"])
+    ours = object_in_eef_quat(
+        obs["robot0_eef_pos"], obs["robot0_eef_quat"], obs["Can_pos"], obs["Can_quat"]
+    )
     assert same_rotation(ours, obs["Can_to_robot0_eef_quat"])
     task.close()
 
@@ -77,7 +87,9 @@ def test_eef_linear_velocity_is_the_time_derivative_of_eef_pos():
     dt = 1e-6
     mujoco.mj_integratePos(model, data.qpos, data.qvel, dt)
     task.observe_state()
-    np.testing.assert_allclose((task._last_obs_dict["robot0_eef_pos"] - pos) / dt, vel, rtol=1e-3, atol=1e-5)
+    np.testing.assert_allclose(
+        (task._last_obs_dict["robot0_eef_pos"] - pos) / dt, vel, rtol=1e-3, atol=1e-5
+    )
     task.close()
 
 
@@ -99,10 +111,14 @@ def test_dataset_obs_recomputed_from_states_equal_the_stored_and_the_online_ones
     assert with_obs_keys(source, DEFAULT_OBS_KEYS) == source  # it stores them: used as it is
     stored = load_demonstrations(source, DEFAULT_OBS_KEYS).transitions
     again = recompute(source, DEFAULT_OBS_KEYS)[0]
-    obs = np.concatenate([np.concatenate([e.obs[k] for k in DEFAULT_OBS_KEYS], axis=1) for e in again])
+    obs = np.concatenate(
+        [np.concatenate([e.obs[k] for k in DEFAULT_OBS_KEYS], axis=1) for e in again]
+    )
     np.testing.assert_array_equal(obs.astype(np.float32), stored.obs)
     ends = np.cumsum([len(e.actions) for e in again]) - 1
-    nxt = np.concatenate([np.concatenate([e.next_obs[k] for k in DEFAULT_OBS_KEYS], axis=1) for e in again]).astype(np.float32)
+    nxt = np.concatenate(
+        [np.concatenate([e.next_obs[k] for k in DEFAULT_OBS_KEYS], axis=1) for e in again]
+    ).astype(np.float32)
     inner = np.setdiff1d(np.arange(len(nxt)), ends)
     np.testing.assert_array_equal(nxt[inner], stored.next_obs[inner])
     # The replayed last step (module note: MuJoCo's state alone does not fix it) stays close.
@@ -120,7 +136,9 @@ def test_dataset_obs_recomputed_from_states_equal_the_stored_and_the_online_ones
         states = f["data/demo_1/states"][()]
     first = demos.demo_lengths[0]
     for i in (0, 7, len(states) - 1):  # each row is the online task's observation at that state
-        np.testing.assert_array_equal(task.set_sim_state(states[i]), demos.transitions.obs[first + i])
+        np.testing.assert_array_equal(
+            task.set_sim_state(states[i]), demos.transitions.obs[first + i]
+        )
     task.close()
 
 
@@ -153,7 +171,9 @@ def test_a_copy_keeps_demo_names_and_masks_and_recomputes_a_public_files_compute
         ep.name = name
         ep.obs["robot0_eef_vel_lin"] = np.zeros((len(ep.actions), 3))
         ep.next_obs["robot0_eef_vel_lin"] = np.zeros((len(ep.actions), 3))
-    public = write_dataset(tmp_path / "public.hdf5", episodes, env_args, {}, {"train": ["demo_0", "demo_9"]})
+    public = write_dataset(
+        tmp_path / "public.hdf5", episodes, env_args, {}, {"train": ["demo_0", "demo_9"]}
+    )
     keys = ("robot0_eef_quat", "robot0_eef_vel_lin")
     copy = with_obs_keys(public, keys)
     assert copy != public

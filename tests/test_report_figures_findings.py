@@ -9,15 +9,28 @@ from reports.tables import summary
 
 
 def _evals(rows):
-    return pd.DataFrame([{"seed": s, "env_step": e, "episode": ep, "value": v} for s, e, ep, v in rows])
+    return pd.DataFrame(
+        [{"seed": s, "env_step": e, "episode": ep, "value": v} for s, e, ep, v in rows]
+    )
 
 
 def test_env_step_curves_hold_each_seed_and_stop_where_one_ends():
-    part = _evals([(0, 0, 0, 0.0), (0, 100, 5, 0.5), (0, 250, 10, 1.0), (1, 0, 0, 0.0), (1, 150, 5, 1.0), (1, 300, 10, 1.0)])
+    part = _evals(
+        [
+            (0, 0, 0, 0.0),
+            (0, 100, 5, 0.5),
+            (0, 250, 10, 1.0),
+            (1, 0, 0, 0.0),
+            (1, 150, 5, 1.0),
+            (1, 300, 10, 1.0),
+        ]
+    )
     xs, mean, lo, hi = over_seeds(part, "env_step", "sd")
     assert xs.tolist() == [0, 100, 150, 250]
     assert mean.tolist() == [0.0, 0.25, 0.75, 1.0]
-    assert np.allclose(hi - mean, [0.0, np.std([0.5, 0.0], ddof=1), np.std([0.5, 1.0], ddof=1), 0.0])
+    assert np.allclose(
+        hi - mean, [0.0, np.std([0.5, 0.0], ddof=1), np.std([0.5, 1.0], ddof=1), 0.0]
+    )
 
 
 def test_episode_curves_only_where_every_seed_has_a_value_and_the_t_interval():
@@ -30,9 +43,16 @@ def test_episode_curves_only_where_every_seed_has_a_value_and_the_t_interval():
 
 
 def test_variants_of_one_algorithm_never_share_a_colour():
-    m = pd.DataFrame({"algorithm": ["td3", "td3", "btd3", "mine"], "label": ["td3[a=1]", "td3[a=0]", "btd3", "mine"]})
+    m = pd.DataFrame(
+        {
+            "algorithm": ["td3", "td3", "btd3", "mine"],
+            "label": ["td3[a=1]", "td3[a=0]", "btd3", "mine"],
+        }
+    )
     colors = series_colors(m)
-    assert list(colors) == ["td3[a=1]", "td3[a=0]", "btd3", "mine"] and len(set(colors.values())) == 4
+    assert (
+        list(colors) == ["td3[a=1]", "td3[a=0]", "btd3", "mine"] and len(set(colors.values())) == 4
+    )
     assert colors["td3[a=1]"] == "#1f77b4"  # the first td3 variant in cell order keeps td3's colour
 
 
@@ -40,28 +60,62 @@ def _cells(spec):
     rows = []
     for label, ds, finals in spec:
         for seed, f in enumerate(finals):
-            rows.append({"cell": f"{label}-{ds}-{seed}", "algorithm": label, "variant": "", "label": label, "dataset": ds, "seed": seed,
-                         "status": "done" if f is not None else "failed", "final_success": f if f is not None else np.nan,
-                         "best_success": f if f is not None else np.nan, "final_return": 0.0, "best_return": 0.0,
-                         "env_steps_to_50": 1000.0 if f is not None and f >= 0.5 else np.nan,
-                         "env_steps_to_80": np.nan, "env_steps_to_100": np.nan, "env_steps": 2000})
+            rows.append(
+                {
+                    "cell": f"{label}-{ds}-{seed}",
+                    "algorithm": label,
+                    "variant": "",
+                    "label": label,
+                    "dataset": ds,
+                    "seed": seed,
+                    "status": "done" if f is not None else "failed",
+                    "final_success": f if f is not None else np.nan,
+                    "best_success": f if f is not None else np.nan,
+                    "final_return": 0.0,
+                    "best_return": 0.0,
+                    "env_steps_to_50": 1000.0 if f is not None and f >= 0.5 else np.nan,
+                    "env_steps_to_80": np.nan,
+                    "env_steps_to_100": np.nan,
+                    "env_steps": 2000,
+                }
+            )
     return pd.DataFrame(rows)
 
 
 def test_findings_name_the_best_variant_and_whether_its_ci_is_clear():
-    cells = _cells([("btd3", "lift-mg", [1.0, 1.0, 0.8, 1.0]), ("td3", "lift-mg", [0.0, 0.2, 0.0, 0.0]),
-                    ("btd3", "can-mg", [0.6, 0.0, 0.2, 0.4]), ("td3", "can-mg", [0.4, 0.2, 0.0, None])])
+    cells = _cells(
+        [
+            ("btd3", "lift-mg", [1.0, 1.0, 0.8, 1.0]),
+            ("td3", "lift-mg", [0.0, 0.2, 0.0, 0.0]),
+            ("btd3", "can-mg", [0.6, 0.0, 0.2, 0.4]),
+            ("td3", "can-mg", [0.4, 0.2, 0.0, None]),
+        ]
+    )
     lines = findings(summary(cells), cells)
-    assert lines[0].startswith("lift-mg: highest final test success (IQM over seeds) is btd3 at 1.00; its 95% CI is clear of every other variant's.")
+    assert lines[0].startswith(
+        "lift-mg: highest final test success (IQM over seeds) is btd3 at 1.00; its 95% CI is clear of every other variant's."
+    )
     assert "btd3 4/4 cells (median 1000 env steps)" in lines[0]
-    assert lines[1].startswith("can-mg: highest final test success (IQM over seeds) is btd3 at 0.30; its 95% CI overlaps td3's")
+    assert lines[1].startswith(
+        "can-mg: highest final test success (IQM over seeds) is btd3 at 0.30; its 95% CI overlaps td3's"
+    )
     assert any("td3-can-mg-3" in ln and "left out" in ln for ln in lines)
     assert any(ln.startswith("Not finished: 1 of 16 cells (1 failed)") for ln in lines)
 
 
 def test_findings_do_not_call_a_suite_with_some_success_a_suite_with_none():
-    cells = _cells([("td3", "lift-mg", [0.0, 0.0, 0.0, 0.4]), ("btd3", "lift-mg", [0.0, 0.0, 0.0, 0.0]),
-                    ("td3", "lift-ph", [0.0, 0.0]), ("btd3", "lift-ph", [0.0, 0.0])])
+    cells = _cells(
+        [
+            ("td3", "lift-mg", [0.0, 0.0, 0.0, 0.4]),
+            ("btd3", "lift-mg", [0.0, 0.0, 0.0, 0.0]),
+            ("td3", "lift-ph", [0.0, 0.0]),
+            ("btd3", "lift-ph", [0.0, 0.0]),
+        ]
+    )
     lines = findings(summary(cells), cells)
-    assert lines[0].startswith("lift-mg: every variant's final test success IQM is 0; cells with some final success: td3-lift-mg-3 (0.40).")
-    assert lines[1].startswith("lift-ph: no cell succeeds at its last evaluation (final test success 0 for all 2 variants).")
+    assert lines[0].startswith(
+        "lift-mg: every variant's final test success IQM is 0; cells with some final success: td3-lift-mg-3 (0.40)."
+    )
+    assert lines[1].startswith(
+        "lift-ph: no cell succeeds at its last evaluation (final test success 0 for all 2 variants)."
+    )

@@ -40,7 +40,11 @@ def test_bootstrap_is_stratified_and_deterministic():
 
 def test_aggregate_mean_sd_over_seeds():
     out = aggregate([1.0, 2.0, 3.0, 4.0])
-    assert out["n"] == 4 and out["mean"] == 2.5 and out["sd"] == pytest.approx(np.std([1, 2, 3, 4], ddof=1))
+    assert (
+        out["n"] == 4
+        and out["mean"] == 2.5
+        and out["sd"] == pytest.approx(np.std([1, 2, 3, 4], ddof=1))
+    )
     assert out["iqm"] == 2.5 and out["iqm_ci_low"] <= 2.5 <= out["iqm_ci_high"]
     assert np.isnan(aggregate([5.0])["sd"])
 
@@ -48,7 +52,10 @@ def test_aggregate_mean_sd_over_seeds():
 def test_performance_profile_hand_computed():
     from reports.stats import performance_profile
 
-    point, lo, hi = performance_profile({"a": np.array([0.0, 0.5, 1.0]), "b": np.array([1.0, 1.0])}, np.array([-0.1, 0.25, 0.75, 1.0]))
+    point, lo, hi = performance_profile(
+        {"a": np.array([0.0, 0.5, 1.0]), "b": np.array([1.0, 1.0])},
+        np.array([-0.1, 0.25, 0.75, 1.0]),
+    )
     # task a: 3/3, 2/3, 1/3, 0/3 above each tau; task b: 1, 1, 1, 0; the mean over tasks
     assert np.allclose(point, [1.0, (2 / 3 + 1) / 2, (1 / 3 + 1) / 2, 0.0])
     assert (lo <= point + 1e-12).all() and (point <= hi + 1e-12).all()
@@ -61,6 +68,8 @@ def test_probability_of_improvement_hand_computed():
     assert probability_of_improvement({"t": [1.0, 1.0]}, {"t": [0.0, 0.0]})[0] == 1.0
     assert probability_of_improvement({"t": [0.5, 0.5]}, {"t": [0.5]})[0] == 0.5  # ties count half
     # task t: x=0.2 beats none of y=[0.4], x=0.6 beats it -> 1/2; task u: 1 vs [1, 0] -> (0.5 + 1)/2
-    p, lo, hi = probability_of_improvement({"t": [0.2, 0.6], "u": [1.0], "only_x": [1.0]}, {"t": [0.4], "u": [1.0, 0.0]})
+    p, lo, hi = probability_of_improvement(
+        {"t": [0.2, 0.6], "u": [1.0], "only_x": [1.0]}, {"t": [0.4], "u": [1.0, 0.0]}
+    )
     assert p == (0.5 + 0.75) / 2 and lo <= p <= hi
     assert np.isnan(probability_of_improvement({"t": [1.0]}, {"u": [0.0]})[0])  # no task in common

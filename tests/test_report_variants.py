@@ -38,7 +38,9 @@ def _fake_run(suite, root):
         d.mkdir()
         write_yaml(d / store.CONFIG, to_mapping(cell.config))
         store.write_status(d, status="done", env_step=90, grad_step=190)
-        code = (0.5 if "/b/" in cell.config.dataset else 0.0) + (0.25 if cell.config.algorithm == "ubtd3" else 0.0)
+        code = (0.5 if "/b/" in cell.config.dataset else 0.0) + (
+            0.25 if cell.config.algorithm == "ubtd3" else 0.0
+        )
         code += 0.125 if cell.config.learner["k_state"] == 2.0 else 0.0
         expected[cell.id] = code
         rows = ["phase,grad_step,env_step,episode,metric,value"]
@@ -55,7 +57,9 @@ def two_files_same_name(tmp_path_factory):
     for folder, name in (("a", "lift-ph"), ("b", "can-ph")):
         (root / folder).mkdir()
         shutil.copy(resolve_dataset(name, 2), root / folder / "low_dim_v15.hdf5")
-    (root / "s.yaml").write_text(SUITE.format(a=root / "a" / "low_dim_v15.hdf5", b=root / "b" / "low_dim_v15.hdf5"))
+    (root / "s.yaml").write_text(
+        SUITE.format(a=root / "a" / "low_dim_v15.hdf5", b=root / "b" / "low_dim_v15.hdf5")
+    )
     return root, load_suite(root / "s.yaml")
 
 
@@ -67,7 +71,10 @@ def test_two_files_of_one_name_and_a_k_state_sweep_never_merge(two_files_same_na
     cells = pd.read_csv(out / "cells.csv", keep_default_na=False)
     summary = pd.read_csv(out / "summary.csv", keep_default_na=False)
     assert len(summary) == 6 and (summary["cells"] == 2).all()  # 3 variants x 2 files, 2 seeds each
-    assert summary["dataset"].nunique() == 2 and summary["dataset"].isin(["lift:low_dim_v15", "can:low_dim_v15"]).all()
+    assert (
+        summary["dataset"].nunique() == 2
+        and summary["dataset"].isin(["lift:low_dim_v15", "can:low_dim_v15"]).all()
+    )
     assert set(summary["label"]) == {"td3", "ubtd3[k_state=1.0]", "ubtd3[k_state=2.0]"}
     for _, row in summary.iterrows():  # each row is its own two seeds, nothing else
         members = cells[(cells["label"] == row["label"]) & (cells["dataset"] == row["dataset"])]
@@ -89,13 +96,23 @@ def test_a_dataset_label_names_one_file():
     }
     labels = dataset_labels(configs)
     assert labels == {
-        "x": "lift:ph/low_dim_v15", "y": "lift:mh/low_dim_v15", "z": "pickplacecan:low_dim_v15",
-        "g": "lift-mg", "o": "online", "s": "lift:own",
+        "x": "lift:ph/low_dim_v15",
+        "y": "lift:mh/low_dim_v15",
+        "z": "pickplacecan:low_dim_v15",
+        "g": "lift-mg",
+        "o": "online",
+        "s": "lift:own",
     }
 
 
 def test_variant_labels_name_what_differs_and_nothing_else():
-    base = {"algorithm": "td3", "dataset": "lift-mg", "seed": 0, "budget": {"pretrain_steps": 1000, "env_steps": 5}, "learner": {"k_state": 1.0}}
+    base = {
+        "algorithm": "td3",
+        "dataset": "lift-mg",
+        "seed": 0,
+        "budget": {"pretrain_steps": 1000, "env_steps": 5},
+        "learner": {"k_state": 1.0},
+    }
     configs = {
         "a0": base,
         "a1": {**base, "seed": 1},
@@ -103,7 +120,20 @@ def test_variant_labels_name_what_differs_and_nothing_else():
         "u0": {**base, "algorithm": "ubtd3", "learner": {"k_state": 2.0}},
     }
     labels = variant_labels(configs, dataset_labels(configs))
-    assert labels == {"a0": "pretrain_steps=1000", "a1": "pretrain_steps=1000", "b0": "pretrain_steps=0", "u0": ""}
-    same_text = {"n": {**base, "x": None}, "s": {**base, "x": "None"}, "s1": {**base, "x": "None", "seed": 1}}
+    assert labels == {
+        "a0": "pretrain_steps=1000",
+        "a1": "pretrain_steps=1000",
+        "b0": "pretrain_steps=0",
+        "u0": "",
+    }
+    same_text = {
+        "n": {**base, "x": None},
+        "s": {**base, "x": "None"},
+        "s1": {**base, "x": "None", "seed": 1},
+    }
     labels = variant_labels(same_text, dataset_labels(same_text))
-    assert labels == {"n": "x=None", "s": "x=None#2", "s1": "x=None#2"}  # configs differ: labels do too
+    assert labels == {
+        "n": "x=None",
+        "s": "x=None#2",
+        "s1": "x=None#2",
+    }  # configs differ: labels do too

@@ -39,8 +39,22 @@ matrix:
 def suite_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("rep")
     (root / "rep.yaml").write_text(SUITE)
-    res = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(root / "rep.yaml"), "--runs-dir", str(root / "runs"), "--workers", "2"],
-                         capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "run",
+            str(root / "rep.yaml"),
+            "--runs-dir",
+            str(root / "runs"),
+            "--workers",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     return root / "runs" / "rep"
 
@@ -66,27 +80,55 @@ def read_recording(path: Path) -> dict[str, list[tuple[int, float]]]:
 
 def test_report_files_tables_and_labels(suite_run, tmp_path):
     out = write_report(suite_run, tmp_path / "report")
-    for name in ("index.html", "report.md", "metrics.csv", "metrics.parquet", "summary.csv", "cells.csv"):
+    for name in (
+        "index.html",
+        "report.md",
+        "metrics.csv",
+        "metrics.parquet",
+        "summary.csv",
+        "cells.csv",
+    ):
         assert (out / name).is_file(), name
-    for fig in ("fig_7_1_batch_q_minmax", "fig_7_2_batch_q_mean", "fig_7_3_random_q_pretrain", "fig_7_4_test_return", "fig_bias", "appendix_A1_7_1_batch_q_minmax"):
+    for fig in (
+        "fig_7_1_batch_q_minmax",
+        "fig_7_2_batch_q_mean",
+        "fig_7_3_random_q_pretrain",
+        "fig_7_4_test_return",
+        "fig_bias",
+        "appendix_A1_7_1_batch_q_minmax",
+    ):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 5000, fig
     summary = pd.read_csv(out / "summary.csv")
-    assert list(summary["algorithm"]) == ["td3", "ubtd3"] and (summary["cells"] == 2).all() and (summary["done"] == 2).all()
+    assert (
+        list(summary["algorithm"]) == ["td3", "ubtd3"]
+        and (summary["cells"] == 2).all()
+        and (summary["done"] == 2).all()
+    )
     tidy = pd.read_parquet(out / "metrics.parquet")
     assert set(tidy["cell"]) == {"td3__seed0", "td3__seed1", "ubtd3__seed0", "ubtd3__seed1"}
     assert {"pretrain", "online", "eval"} <= set(tidy["phase"])
     html = (out / "index.html").read_text()
-    assert "data:image/png;base64," in html and "http" not in html.replace("http-equiv", "")  # opens offline
+    assert "data:image/png;base64," in html and "http" not in html.replace(
+        "http-equiv", ""
+    )  # opens offline
     assert "Suite **rep**" in (out / "report.md").read_text()
     # The dataset's facts, as each cell recorded them, beside the public file's figures.
     facts = json.loads((suite_run / "td3__seed0" / store.DATASET).read_text())
-    assert facts["demos"] == 2 and facts["sha256"].startswith("content:") and 0 <= facts["success_rate"] <= 1
+    assert (
+        facts["demos"] == 2
+        and facts["sha256"].startswith("content:")
+        and 0 <= facts["success_rate"] <= 1
+    )
     data = pd.read_csv(out / "datasets.csv")
     assert len(data) == 1 and data["cells"].iloc[0] == 4 and data["demos"].iloc[0] == 2
     assert data["samples"].iloc[0] == facts["samples"] and data["public_demos"].iloc[0] == 200
     assert "## Datasets" in (out / "report.md").read_text()
     # The critic rules and 'learned', read on every cell with a critic.
-    assert set(summary["not_pretrained"]) <= {"0/2", "1/2", "2/2"} and set(summary["learned"]) <= {"0/2", "1/2", "2/2"}
+    assert set(summary["not_pretrained"]) <= {"0/2", "1/2", "2/2"} and set(summary["learned"]) <= {
+        "0/2",
+        "1/2",
+        "2/2",
+    }
 
 
 def test_report_labels_unfinished_cells(suite_run, tmp_path):
@@ -112,7 +154,9 @@ def test_same_store_gives_byte_identical_reports(suite_run, tmp_path):
 def test_bad_report_input_is_one_line(tmp_path):
     with pytest.raises(HarnessError, match="not a run store"):
         write_report(tmp_path)
-    (tmp_path / "manifest.json").write_text('{"cells": {"x": {"config": {"algorithm": "td3", "seed": 0, "dataset": null}}}, "cell_order": ["x"]}')
+    (tmp_path / "manifest.json").write_text(
+        '{"cells": {"x": {"config": {"algorithm": "td3", "seed": 0, "dataset": null}}}, "cell_order": ["x"]}'
+    )
     with pytest.raises(HarnessError, match="no metrics yet"):
         write_report(tmp_path)
 
@@ -122,8 +166,15 @@ def test_recordings_hold_the_metrics_table(suite_run):
     rec = read_recording(cell / store.RECORDING)
     with open(cell / store.METRICS) as fh:
         rows = list(csv.DictReader(fh))
-    for metric, panel in (("q1_min", "batch_q_minmax"), ("rand_q1_max", "random_q"), ("eval_return", "test_return"), ("bias_mean", "estimation_bias")):
-        expected = sorted((int(r["grad_step"]), float(r["value"])) for r in rows if r["metric"] == metric)
+    for metric, panel in (
+        ("q1_min", "batch_q_minmax"),
+        ("rand_q1_max", "random_q"),
+        ("eval_return", "test_return"),
+        ("bias_mean", "estimation_bias"),
+    ):
+        expected = sorted(
+            (int(r["grad_step"]), float(r["value"])) for r in rows if r["metric"] == metric
+        )
         assert rec[f"/{panel}/ubtd3__seed1/{metric}"] == expected, metric
     from rerun.chunk import RrdReader
 
@@ -149,11 +200,17 @@ def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "view", str(suite_run), "--web", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env={**os.environ, "BROWSER": "true"})
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "view", str(suite_run), "--web", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        env={**os.environ, "BROWSER": "true"},
+    )
     try:
         line = proc.stdout.readline().decode()
-        assert line.startswith(f"open http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"), line
+        assert line.startswith(
+            f"open http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"
+        ), line
         url = line.split()[1]
         grpc = int(urllib.parse.unquote(url.split("?url=")[1]).rsplit(":", 1)[1].split("/")[0])
         t0, status = time.time(), None
@@ -162,7 +219,9 @@ def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
             with contextlib.suppress(OSError):
                 status = urllib.request.urlopen(url, timeout=2).status
         assert status == 200
-        with socket.create_connection(("127.0.0.1", grpc), timeout=5):  # the proxy the URL points the viewer at
+        with socket.create_connection(
+            ("127.0.0.1", grpc), timeout=5
+        ):  # the proxy the URL points the viewer at
             pass
     finally:
         proc.terminate()
@@ -174,11 +233,17 @@ def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
 
 def test_recording_cut_by_sigkill_is_readable_up_to_its_last_flush(tmp_path):
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
-                   "budget: {env_steps: 100000}\nlog_every: 5\neval_every: 1000\n")
+    cfg.write_text(
+        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
+        "budget: {env_steps: 100000}\nlog_every: 5\neval_every: 1000\n"
+    )
     run = tmp_path / "suite" / "cell"
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "train", str(cfg), "--out", str(run)], env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "train", str(cfg), "--out", str(run)],
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     t0 = time.time()
     while not ((run / store.METRICS).exists() and (run / store.METRICS).stat().st_size > 60_000):
         assert time.time() - t0 < 120
@@ -188,25 +253,72 @@ def test_recording_cut_by_sigkill_is_readable_up_to_its_last_flush(tmp_path):
     rec = read_recording(run / store.RECORDING)
     got = rec["/batch_q_minmax/cell/q1_max"]
     with open(run / store.METRICS) as fh:
-        expected = [(int(r["grad_step"]), float(r["value"])) for r in csv.DictReader(fh) if r["metric"] == "q1_max"]
-    assert len(got) >= 10 and got == expected[: len(got)]  # a prefix of what was logged, nothing corrupt
+        expected = [
+            (int(r["grad_step"]), float(r["value"]))
+            for r in csv.DictReader(fh)
+            if r["metric"] == "q1_max"
+        ]
+    assert (
+        len(got) >= 10 and got == expected[: len(got)]
+    )  # a prefix of what was logged, nothing corrupt
 
 
 def test_per_cell_steps_to_success():
     from reports.tables import per_cell
 
     class Run:
-        cells = pd.DataFrame([{"cell": "c", "algorithm": "td3", "variant": "", "label": "td3", "dataset": "lift-ph", "seed": 0, "status": "done", "env_step": 900}])
+        cells = pd.DataFrame(
+            [
+                {
+                    "cell": "c",
+                    "algorithm": "td3",
+                    "variant": "",
+                    "label": "td3",
+                    "dataset": "lift-ph",
+                    "seed": 0,
+                    "status": "done",
+                    "env_step": 900,
+                }
+            ]
+        )
         metrics = pd.DataFrame(
-            [{"cell": "c", "phase": "eval", "grad_step": g, "env_step": e, "metric": "eval_success", "value": v}
-             for g, e, v in ((0, 0, 0.0), (10, 200, 0.8), (20, 400, 0.6), (30, 600, 1.0), (40, 800, 1.0))]
-            + [{"cell": "c", "phase": "eval", "grad_step": 40, "env_step": 800, "metric": "eval_return", "value": 5.0}]
+            [
+                {
+                    "cell": "c",
+                    "phase": "eval",
+                    "grad_step": g,
+                    "env_step": e,
+                    "metric": "eval_success",
+                    "value": v,
+                }
+                for g, e, v in (
+                    (0, 0, 0.0),
+                    (10, 200, 0.8),
+                    (20, 400, 0.6),
+                    (30, 600, 1.0),
+                    (40, 800, 1.0),
+                )
+            ]
+            + [
+                {
+                    "cell": "c",
+                    "phase": "eval",
+                    "grad_step": 40,
+                    "env_step": 800,
+                    "metric": "eval_return",
+                    "value": 5.0,
+                }
+            ]
         )
 
     row = per_cell(Run).iloc[0]
     assert (row["env_steps_to_80"], row["env_steps_to_100"]) == (200.0, 600.0)
     assert (row["final_success"], row["best_success"], row["final_return"]) == (1.0, 1.0, 5.0)
-    assert np.isnan(per_cell(type("R", (), {"cells": Run.cells, "metrics": Run.metrics[Run.metrics["value"] < 0.7]})).iloc[0]["env_steps_to_80"])
+    assert np.isnan(
+        per_cell(
+            type("R", (), {"cells": Run.cells, "metrics": Run.metrics[Run.metrics["value"] < 0.7]})
+        ).iloc[0]["env_steps_to_80"]
+    )
 
 
 @pytest.mark.parametrize("where", ["suite", "cell", "parent", "cwd", "foreign"])
@@ -217,7 +329,13 @@ def test_report_never_writes_over_what_it_did_not_make(suite_run, tmp_path, wher
     foreign.mkdir()
     (foreign / "thesis.tex").write_text("days of work")
     monkeypatch.chdir(foreign if where == "cwd" else tmp_path)
-    out = {"suite": suite_run, "cell": suite_run / "td3__seed0", "parent": suite_run.parent, "cwd": Path("."), "foreign": foreign}[where]
+    out = {
+        "suite": suite_run,
+        "cell": suite_run / "td3__seed0",
+        "parent": suite_run.parent,
+        "cwd": Path("."),
+        "foreign": foreign,
+    }[where]
     before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
     with pytest.raises(HarnessError, match="give --out a new folder|not a report folder"):
         write_report(suite_run, out)
@@ -239,7 +357,11 @@ def test_a_killed_report_leaves_the_previous_one_whole(suite_run, tmp_path):
             write_report(suite_run, out)
         got = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
         assert got == reference, delay
-    assert write_report(suite_run, out) == out and not (tmp_path / "report.new").exists() and not (tmp_path / "report.old").exists()
+    assert (
+        write_report(suite_run, out) == out
+        and not (tmp_path / "report.new").exists()
+        and not (tmp_path / "report.old").exists()
+    )
 
 
 def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
@@ -249,15 +371,45 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
 
     LIVE_FILE = store.LIVE_FILE
 
-    (tmp_path / "l.yaml").write_text("name: l\nbase:\n  algorithm: td3\n  dataset: null\n  task: {name: Pendulum-v1, horizon: 50}\n"
-                                     "  learner: {hidden: [16]}\n  budget: {env_steps: 100}\n  log_every: 10\nmatrix:\n  seed: [0]\n")
+    (tmp_path / "l.yaml").write_text(
+        "name: l\nbase:\n  algorithm: td3\n  dataset: null\n  task: {name: Pendulum-v1, horizon: 50}\n"
+        "  learner: {hidden: [16]}\n  budget: {env_steps: 100}\n  log_every: 10\nmatrix:\n  seed: [0]\n"
+    )
     runs = tmp_path / "runs"
-    assert subprocess.run([sys.executable, "-m", "harness.cli", "run", str(tmp_path / "l.yaml"), "--runs-dir", str(runs)], capture_output=True).returncode == 0
+    assert (
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "harness.cli",
+                "run",
+                str(tmp_path / "l.yaml"),
+                "--runs-dir",
+                str(runs),
+            ],
+            capture_output=True,
+        ).returncode
+        == 0
+    )
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
-    viewer = subprocess.Popen([sys.executable, "-m", "harness.cli", "view", str(runs / "l"), "--live", "--web", "--port", str(port)],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env={**os.environ, "BROWSER": "true"})
+    viewer = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "view",
+            str(runs / "l"),
+            "--live",
+            "--web",
+            "--port",
+            str(port),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        env={**os.environ, "BROWSER": "true"},
+    )
     try:
         t0 = time.time()
         while not (runs / "l" / LIVE_FILE).exists():
@@ -266,18 +418,39 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
         url = (runs / "l" / LIVE_FILE).read_text().strip()
         assert url.startswith("rerun+http://127.0.0.1:") and url.endswith("/proxy")
         cfg = tmp_path / "c.yaml"
-        cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16]}\n"
-                       "budget: {env_steps: 600}\nlog_every: 5\n")
-        res = subprocess.run([sys.executable, "-m", "harness.cli", "train", str(cfg), "--out", str(runs / "l" / "by_hand")],
-                             capture_output=True, text=True, timeout=300)
-        assert res.returncode == 0 and f"streaming to the live viewer at {url}" in res.stdout, res.stdout + res.stderr
+        cfg.write_text(
+            "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16]}\n"
+            "budget: {env_steps: 600}\nlog_every: 5\n"
+        )
+        res = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "harness.cli",
+                "train",
+                str(cfg),
+                "--out",
+                str(runs / "l" / "by_hand"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert res.returncode == 0 and f"streaming to the live viewer at {url}" in res.stdout, (
+            res.stdout + res.stderr
+        )
         assert read_recording(runs / "l" / "by_hand" / store.RECORDING)  # the file is whole as well
         # What the viewer's proxy holds, as a second viewer would get it: the streamed cell's series.
         from reports.view import _rerun_cli
 
         got = tmp_path / "got.rrd"
-        client = subprocess.Popen([_rerun_cli(), "--connect", url, "--save", str(got), "--bind", "127.0.0.1"], start_new_session=True,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "RERUN_ANALYTICS": "false"})
+        client = subprocess.Popen(
+            [_rerun_cli(), "--connect", url, "--save", str(got), "--bind", "127.0.0.1"],
+            start_new_session=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env={**os.environ, "RERUN_ANALYTICS": "false"},
+        )
         key = "/training_return/by_hand/train_return"
         expected = read_recording(runs / "l" / "by_hand" / store.RECORDING)[key]
         try:
@@ -290,7 +463,10 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(client.pid, signal.SIGKILL)
             client.wait(timeout=30)
-        assert streamed.get(key) == expected and len(expected) == 12, (len(streamed.get(key, [])), len(expected))
+        assert streamed.get(key) == expected and len(expected) == 12, (
+            len(streamed.get(key, [])),
+            len(expected),
+        )
     finally:
         viewer.terminate()
         viewer.wait(timeout=30)

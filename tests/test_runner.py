@@ -37,13 +37,20 @@ executor: {{grace_seconds: 5}}
 
 def suite_file(tmp_path, name="p", seeds="[0]", env_steps=200, wall=120, memory=2500):
     path = tmp_path / f"{name}.yaml"
-    path.write_text(PENDULUM.format(name=name, seeds=seeds, env_steps=env_steps, wall=wall, memory=memory))
+    path.write_text(
+        PENDULUM.format(name=name, seeds=seeds, env_steps=env_steps, wall=wall, memory=memory)
+    )
     return path
 
 
 def harness(*args, env=None, wait=True, timeout=600):
     e = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=e, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", *args],
+        env=e,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
     if not wait:
         return proc
     out = proc.communicate(timeout=timeout)[0].decode()
@@ -59,24 +66,42 @@ def wait_for_checkpoints(cells, timeout=120):
 
 
 def metrics(cell):
-    return [ln for ln in (cell / store.METRICS).read_text().splitlines() if ",env_steps_per_s," not in ln]
+    return [
+        ln
+        for ln in (cell / store.METRICS).read_text().splitlines()
+        if ",env_steps_per_s," not in ln
+    ]
 
 
 def test_failures_hangs_and_memory_hogs_are_recorded_while_the_rest_completes(tmp_path):
     suite = suite_file(tmp_path, seeds="[0, 101, 102, 103]", wall=8, memory=1200)
-    env = {"PYTHONPATH": FAULTS + os.pathsep + os.environ.get("PYTHONPATH", ""), "HARNESS_FAULTS": "1"}
-    code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"), "--workers", "2", env=env)
+    env = {
+        "PYTHONPATH": FAULTS + os.pathsep + os.environ.get("PYTHONPATH", ""),
+        "HARNESS_FAULTS": "1",
+    }
+    code, out = harness(
+        "run", str(suite), "--runs-dir", str(tmp_path / "runs"), "--workers", "2", env=env
+    )
     assert code == 1, out  # not every cell finished
     d = tmp_path / "runs" / "p"
     st = {c: store.read_status(d / c) for c in ("seed0", "seed101", "seed102", "seed103")}
     assert st["seed0"]["status"] == "done"
     assert st["seed101"]["status"] == "failed" and "injected failure" in st["seed101"]["error"]
-    assert st["seed102"]["status"] == "budget_exceeded" and st["seed102"]["stop_reason"] == "wall_seconds"
-    assert st["seed103"]["status"] == "budget_exceeded" and st["seed103"]["stop_reason"] == "memory_mb"
-    assert "injected failure" in (d / "seed101" / store.LOG).read_text()  # the traceback is in the log
+    assert (
+        st["seed102"]["status"] == "budget_exceeded"
+        and st["seed102"]["stop_reason"] == "wall_seconds"
+    )
+    assert (
+        st["seed103"]["status"] == "budget_exceeded" and st["seed103"]["stop_reason"] == "memory_mb"
+    )
+    assert (
+        "injected failure" in (d / "seed101" / store.LOG).read_text()
+    )  # the traceback is in the log
     # `harness status` shows all of it.
     code, out = harness("status", str(d))
-    assert code == 0 and "budget_exceeded (wall_seconds)" in out and "failed" in out and "done" in out
+    assert (
+        code == 0 and "budget_exceeded (wall_seconds)" in out and "failed" in out and "done" in out
+    )
 
 
 def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(tmp_path):
@@ -88,7 +113,9 @@ def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(
     proc = harness("run", str(suite), "--runs-dir", str(runs), "--workers", "2", wait=False)
     cell = runs / "p" / "seed1"
     t0 = time.time()
-    while not ((cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= 3):
+    while not (
+        (cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= 3
+    ):
         assert time.time() - t0 < 120
         time.sleep(0.05)
     os.kill(store.read_status(cell)["pid"], signal.SIGKILL)  # a cell killed at some point
@@ -100,16 +127,25 @@ def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(
     assert code == 0, out
     assert "1 cells already finished" in out
     assert store.read_status(cell)["status"] == "done" and store.read_status(cell)["resumed"]
-    assert metrics(cell) == metrics(runs / "straight" / "seed1")  # same final metrics as uninterrupted
+    assert metrics(cell) == metrics(
+        runs / "straight" / "seed1"
+    )  # same final metrics as uninterrupted
 
     store.write_status(runs / "p" / "seed0", status="failed")
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
-    assert "2 cells already finished or failed" in out and store.read_status(runs / "p" / "seed0")["status"] == "failed"
+    assert (
+        "2 cells already finished or failed" in out
+        and store.read_status(runs / "p" / "seed0")["status"] == "failed"
+    )
     code, out = harness("run", str(suite), "--runs-dir", str(runs), "--retry-failed")
     assert code == 0 and store.read_status(runs / "p" / "seed0")["status"] == "done"
 
     manifest = json.loads((runs / "p" / "manifest.json").read_text())
-    assert manifest["cell_order"] == ["seed0", "seed1"] and "torch" in manifest["versions"] and manifest["suite_text"].startswith("name: p")
+    assert (
+        manifest["cell_order"] == ["seed0", "seed1"]
+        and "torch" in manifest["versions"]
+        and manifest["suite_text"].startswith("name: p")
+    )
 
 
 def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
@@ -143,9 +179,20 @@ def test_second_runner_on_the_same_folder_refuses_and_dead_holders_leave_no_lock
     from harness.run.runner import suite_lock
 
     d = tmp_path / "runs" / "p"
-    with suite_lock(d), pytest.raises(HarnessError, match="in use by another `harness run`"), suite_lock(d):
+    with (
+        suite_lock(d),
+        pytest.raises(HarnessError, match="in use by another `harness run`"),
+        suite_lock(d),
+    ):
         pass
-    holder = subprocess.Popen([sys.executable, "-c", f"from harness.run.runner import suite_lock\nimport time\nwith suite_lock(__import__('pathlib').Path('{d}')):\n    print('held', flush=True); time.sleep(60)"], stdout=subprocess.PIPE)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"from harness.run.runner import suite_lock\nimport time\nwith suite_lock(__import__('pathlib').Path('{d}')):\n    print('held', flush=True); time.sleep(60)",
+        ],
+        stdout=subprocess.PIPE,
+    )
     assert holder.stdout.readline().strip() == b"held"
     with pytest.raises(HarnessError), suite_lock(d):
         pass
@@ -169,20 +216,32 @@ def test_ctrl_c_stops_cleanly_and_a_later_run_continues(tmp_path):
         assert st["status"] == "interrupted" and st["env_step"] < 2000, st
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
     assert code == 0, out
-    assert all(store.read_status(c)["status"] == "done" and store.read_status(c)["resumed"] for c in cells)
+    assert all(
+        store.read_status(c)["status"] == "done" and store.read_status(c)["resumed"] for c in cells
+    )
 
 
 def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
     suite = tmp_path / "d.yaml"
-    suite.write_text("name: d\nbase:\n  dataset_demos: 1\n  dataset_seed: 7\n  task: {horizon: 20}\n  learner: {hidden: [16]}\n"
-                     "  budget: {pretrain_steps: 20, env_steps: 20}\n  eval_episodes: 1\n  record: false\n"
-                     "matrix:\n  algorithm: [td3]\n  dataset: [lift-ph]\n  task.obs_keys: [robomimic, thesis]\n")
+    suite.write_text(
+        "name: d\nbase:\n  dataset_demos: 1\n  dataset_seed: 7\n  task: {horizon: 20}\n  learner: {hidden: [16]}\n"
+        "  budget: {pretrain_steps: 20, env_steps: 20}\n  eval_episodes: 1\n  record: false\n"
+        "matrix:\n  algorithm: [td3]\n  dataset: [lift-ph]\n  task.obs_keys: [robomimic, thesis]\n"
+    )
     code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"), "--workers", "2")
     assert code == 0, out
-    assert "harness: generating before the cells start: dataset lift-ph (1)" in out and "harness: dataset lift-ph (1) ready" in out
+    assert (
+        "harness: generating before the cells start: dataset lift-ph (1)" in out
+        and "harness: dataset lift-ph (1) ready" in out
+    )
     # then the thesis cell's obs, recomputed from the file's states, also once and before the cells
-    assert "harness: recomputing before the cells start: obs of lift-ph-v2-n1-s7.hdf5 from its states" in out, out
-    assert "recomputing every obs" not in "".join(p.read_text() for p in (tmp_path / "runs" / "d").glob("*/train.log"))
+    assert (
+        "harness: recomputing before the cells start: obs of lift-ph-v2-n1-s7.hdf5 from its states"
+        in out
+    ), out
+    assert "recomputing every obs" not in "".join(
+        p.read_text() for p in (tmp_path / "runs" / "d").glob("*/train.log")
+    )
     assert (tmp_path / "runs" / "d" / "datasets.log").stat().st_size > 0
     code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"))
     assert "generating" not in out and "recomputing" not in out
@@ -213,7 +272,10 @@ def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):
     cell.mkdir()
     store.write_status(cell, status="running")
     st = settle_status(CellResult(str(cell), None, "held", 1.0), None)
-    assert (st["status"], st["stop_reason"]) == ("interrupted", "its previous process still held it")
+    assert (st["status"], st["stop_reason"]) == (
+        "interrupted",
+        "its previous process still held it",
+    )
     store.write_status(cell, status="running")
     st = settle_status(CellResult(str(cell), -40, None, 1.0), None)
     assert (st["status"], st["stop_reason"]) == ("interrupted", "killed by signal 40")

@@ -18,9 +18,17 @@ SUITE = ROOT / "suites" / "smoke.yaml"
 
 
 def harness(*args, env, timeout=1200):
-    res = subprocess.run([sys.executable, "-m", "harness.cli", *map(str, args)], cwd=ROOT, env=env,
-                         capture_output=True, text=True, timeout=timeout)
-    assert res.returncode == 0, f"harness {' '.join(map(str, args))}\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
+    res = subprocess.run(
+        [sys.executable, "-m", "harness.cli", *map(str, args)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    assert res.returncode == 0, (
+        f"harness {' '.join(map(str, args))}\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
+    )
     return res
 
 
@@ -43,11 +51,15 @@ def test_shipped_smoke_suite_end_to_end(tmp_path):
     assert figures, "the report has no figures"
     cmp = filecmp.dircmp(tmp_path / "report1", tmp_path / "report2")
     assert not cmp.diff_files and not cmp.left_only and not cmp.right_only
-    assert not filecmp.dircmp(tmp_path / "report1" / "figures", tmp_path / "report2" / "figures").diff_files
+    assert not filecmp.dircmp(
+        tmp_path / "report1" / "figures", tmp_path / "report2" / "figures"
+    ).diff_files
 
     for c in cells:
         assert read_recording(c / "recording.rrd"), f"{c.name}: recording unreadable or empty"
     merged = tmp_path / "smoke.rrd"
     harness("view", suite_dir, "--save", merged, env=env)
-    in_merged = {p.split("/")[2] for p in read_recording(merged) if p.count("/") >= 3}  # /panel/cell/metric
+    in_merged = {
+        p.split("/")[2] for p in read_recording(merged) if p.count("/") >= 3
+    }  # /panel/cell/metric
     assert in_merged == {c.name for c in cells}

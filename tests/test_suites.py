@@ -35,11 +35,22 @@ def test_matrix_expands_with_stable_readable_ids(tmp_path):
 
 
 def test_preset_scoped_keys_include_and_exclude(tmp_path):
-    data = {**GOOD, "matrix": {"algorithm": ["td3", "ubtd3"], "ubtd3.k_state": [1.0, 2.0], "seed": [0]},
-            "include": [{"algorithm": "btd3", "seed": 7}], "exclude": [{"algorithm": "ubtd3", "ubtd3.k_state": 1.0}]}
+    data = {
+        **GOOD,
+        "matrix": {"algorithm": ["td3", "ubtd3"], "ubtd3.k_state": [1.0, 2.0], "seed": [0]},
+        "include": [{"algorithm": "btd3", "seed": 7}],
+        "exclude": [{"algorithm": "ubtd3", "ubtd3.k_state": 1.0}],
+    }
     suite = load_suite(write(tmp_path, data))
-    assert [c.id for c in suite.cells] == ["td3__k_state=1.0__seed0", "ubtd3__k_state=2.0__seed0", "btd3__seed7"]
-    assert suite.cells[1].config.learner["k_state"] == 2.0 and suite.cells[0].config.learner["k_state"] == 1.0
+    assert [c.id for c in suite.cells] == [
+        "td3__k_state=1.0__seed0",
+        "ubtd3__k_state=2.0__seed0",
+        "btd3__seed7",
+    ]
+    assert (
+        suite.cells[1].config.learner["k_state"] == 2.0
+        and suite.cells[0].config.learner["k_state"] == 1.0
+    )
 
 
 SUITE_TEXT = """\
@@ -55,15 +66,33 @@ matrix:
 @pytest.mark.parametrize(
     "edit, pattern",
     [
-        (("name: t", "name: t\nexecutr: {}"), r":2: suite: unknown key 'executr' \(did you mean 'executor'\?\)"),
-        (("algorithm: [td3, ubtd3]", "algorithm: [td3, utd3]"), r":5: cell \{algorithm: utd3, seed: 0\}: algorithm 'utd3' is not one of .*did you mean 'ubtd3'"),
+        (
+            ("name: t", "name: t\nexecutr: {}"),
+            r":2: suite: unknown key 'executr' \(did you mean 'executor'\?\)",
+        ),
+        (
+            ("algorithm: [td3, ubtd3]", "algorithm: [td3, utd3]"),
+            r":5: cell \{algorithm: utd3, seed: 0\}: algorithm 'utd3' is not one of .*did you mean 'ubtd3'",
+        ),
         (("  seed: [0]", "  seed: [zero]"), r":6: .*seed: expected a whole number, got 'zero'"),
         (("  seed: [0]", "  seed: []"), r":6: matrix.seed is empty"),
-        (("  seed: [0]", "  learner.k_stat: [1]"), r":6: matrix: unknown key 'learner.k_stat' \(did you mean 'k_state'\?\)"),
+        (
+            ("  seed: [0]", "  learner.k_stat: [1]"),
+            r":6: matrix: unknown key 'learner.k_stat' \(did you mean 'k_state'\?\)",
+        ),
         (("  seed: [0]", "  sed: [1]"), r":6: matrix: unknown key 'sed' \(did you mean 'seed'\?\)"),
-        (("  seed: [0]", "  dataset: [lift-hm]"), r"dataset 'lift-hm' is neither a generated dataset"),
-        (("env_steps: 20", "env_step: 20"), r"unknown key 'env_step' \(did you mean 'env_steps'\?\)"),
-        (("name: t", "name: t\ninclude: [{algorithm: td3, seed: 0}]"), r":2: duplicate cells: \{algorithm: td3, seed: 0\} is the same run as"),
+        (
+            ("  seed: [0]", "  dataset: [lift-hm]"),
+            r"dataset 'lift-hm' is neither a generated dataset",
+        ),
+        (
+            ("env_steps: 20", "env_step: 20"),
+            r"unknown key 'env_step' \(did you mean 'env_steps'\?\)",
+        ),
+        (
+            ("name: t", "name: t\ninclude: [{algorithm: td3, seed: 0}]"),
+            r":2: duplicate cells: \{algorithm: td3, seed: 0\} is the same run as",
+        ),
         (("name: t", "name: t\nexclude: [{seed: 0}]"), r"the suite has no cells"),
         (("name: t", "name: 'a/b'"), r":1: name 'a/b' must start"),
         (("  seed: [0]", "  seed: [0\n"), r"not valid YAML"),
@@ -92,11 +121,45 @@ def test_shipped_suites_validate():
 
 
 # Property: whatever a user writes, the loader answers with a suite or one clean error line.
-scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 10**6), st.floats(allow_nan=True), st.text(max_size=12))
-values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=10), inner, max_size=3)), max_leaves=6)
-keys = st.sampled_from(["name", "base", "matrix", "include", "exclude", "budget", "executor", "description", "seed", "algorithm",
-                        "base.budget", "base.task", "base.learner", "matrix.algorithm", "matrix.seed", "matrix.dataset",
-                        "matrix.learner.k_state", "matrix.ubtd3.k_state", "base.budget.env_steps", "executor.kind", "base.algorithm"])
+scalars = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-5, 10**6),
+    st.floats(allow_nan=True),
+    st.text(max_size=12),
+)
+values = st.recursive(
+    scalars,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=10), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
+keys = st.sampled_from(
+    [
+        "name",
+        "base",
+        "matrix",
+        "include",
+        "exclude",
+        "budget",
+        "executor",
+        "description",
+        "seed",
+        "algorithm",
+        "base.budget",
+        "base.task",
+        "base.learner",
+        "matrix.algorithm",
+        "matrix.seed",
+        "matrix.dataset",
+        "matrix.learner.k_state",
+        "matrix.ubtd3.k_state",
+        "base.budget.env_steps",
+        "executor.kind",
+        "base.algorithm",
+    ]
+)
 
 
 def _put(d, dotted, value):
@@ -108,7 +171,9 @@ def _put(d, dotted, value):
     d[parts[-1]] = value
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(edits=st.lists(st.tuples(keys, values), min_size=1, max_size=3))
 def test_malformed_suites_always_get_a_clean_error(tmp_path, edits):
     data = yaml.safe_load(yaml.safe_dump(GOOD))

@@ -33,7 +33,9 @@ def test_unknown_obs_key_names_available_ones():
     with pytest.raises(HarnessError) as err:
         make_task(TaskConfig(name="lift", obs_keys=("object", "robot0_eef_poz")))
     msg = str(err.value)
-    assert "robot0_eef_poz" in msg and "did you mean 'robot0_eef_pos'" in msg and "available:" in msg
+    assert (
+        "robot0_eef_poz" in msg and "did you mean 'robot0_eef_pos'" in msg and "available:" in msg
+    )
 
 
 def test_same_seed_same_episode(lift_task):

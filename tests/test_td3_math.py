@@ -30,14 +30,23 @@ def test_td_target_min_over_critics_and_terminal_masking():
 
 
 def test_btd3_clips_target_at_both_ends():
-    y, raw = td_target(T(0, 0, 1, 0), T(0, 0, 0, 0), T(2.0, -3.0, 0.5, 0.5), T(3.0, -1.0, 0.9, 0.6), gamma=0.9, bounds=(0.0, 1.0))
+    y, raw = td_target(
+        T(0, 0, 1, 0),
+        T(0, 0, 0, 0),
+        T(2.0, -3.0, 0.5, 0.5),
+        T(3.0, -1.0, 0.9, 0.6),
+        gamma=0.9,
+        bounds=(0.0, 1.0),
+    )
     # raw: 0.9*2 = 1.8 ; 0.9*-3 = -2.7 ; 1 + 0.9*0.5 = 1.45 ; 0.45
     torch.testing.assert_close(raw, T(1.8, -2.7, 1.45, 0.45))
     torch.testing.assert_close(y, T(1.0, 0.0, 1.0, 0.45))
 
 
 def test_random_pair_target_is_clipped_min_without_reward():
-    torch.testing.assert_close(random_pair_target(T(-0.5, 0.3, 1.7), T(0.2, 0.1, 1.2), (0.0, 1.0)), T(0.0, 0.1, 1.0))
+    torch.testing.assert_close(
+        random_pair_target(T(-0.5, 0.3, 1.7), T(0.2, 0.1, 1.2), (0.0, 1.0)), T(0.0, 0.1, 1.0)
+    )
     torch.testing.assert_close(random_pair_target(T(-0.5, 0.3), T(0.2, 0.1)), T(-0.5, 0.1))
 
 
@@ -59,7 +68,14 @@ def test_actor_loss_td3_and_td3bc():
     torch.testing.assert_close(actor_loss(q_pi, pi, a, bc_alpha=2.5), torch.tensor(-1.875))
 
 
-@pytest.mark.parametrize("k, lo, hi", [(1.0, (0.0, -1.0), (2.0, 1.0)), (2.0, (-1.0, -2.0), (3.0, 2.0)), (0.5, (0.5, -0.5), (1.5, 0.5))])
+@pytest.mark.parametrize(
+    "k, lo, hi",
+    [
+        (1.0, (0.0, -1.0), (2.0, 1.0)),
+        (2.0, (-1.0, -2.0), (3.0, 2.0)),
+        (0.5, (0.5, -0.5), (1.5, 0.5)),
+    ],
+)
 def test_box_sampling_range_scales_about_the_centre(k, lo, hi):
     g = torch.Generator().manual_seed(0)
     x = sample_box(T(0.0, -1.0), T(2.0, 1.0), k, 20_000, g)
@@ -108,9 +124,13 @@ def _batch(n=64, obs_dim=3, act_dim=2, seed=0):
     from algorithms.agent import Batch
 
     g = torch.Generator().manual_seed(seed)
-    return Batch(torch.randn(n, obs_dim, generator=g), torch.rand(n, act_dim, generator=g) * 2 - 1,
-                 (torch.rand(n, generator=g) > 0.8).float(), torch.randn(n, obs_dim, generator=g),
-                 (torch.rand(n, generator=g) > 0.8).float())
+    return Batch(
+        torch.randn(n, obs_dim, generator=g),
+        torch.rand(n, act_dim, generator=g) * 2 - 1,
+        (torch.rand(n, generator=g) > 0.8).float(),
+        torch.randn(n, obs_dim, generator=g),
+        (torch.rand(n, generator=g) > 0.8).float(),
+    )
 
 
 @pytest.mark.parametrize("name", list(PRESETS))
@@ -128,7 +148,9 @@ def test_same_seed_same_updates_and_state_dict_round_trip(name):
         assert all(torch.equal(ma[k], mc[k]) for k in ma), name
     obs = np.zeros(3, np.float32)
     np.testing.assert_array_equal(a.act(obs, explore=True), c.act(obs, explore=True))
-    assert {k: v.item() for k, v in a.diagnostics().items()} == {k: v.item() for k, v in c.diagnostics().items()}
+    assert {k: v.item() for k, v in a.diagnostics().items()} == {
+        k: v.item() for k, v in c.diagnostics().items()
+    }
 
 
 def test_state_dict_loads_with_weights_only(tmp_path):
@@ -148,8 +170,13 @@ def test_ubtd3_pulls_random_pair_values_down_where_td3_does_not():
 
     n = 128
     g = torch.Generator().manual_seed(0)
-    data = Batch(torch.rand(n, 2, generator=g) * 0.2, torch.rand(n, 1, generator=g) * 0.2,
-                 torch.ones(n), torch.rand(n, 2, generator=g) * 0.2, torch.ones(n))
+    data = Batch(
+        torch.rand(n, 2, generator=g) * 0.2,
+        torch.rand(n, 1, generator=g) * 0.2,
+        torch.ones(n),
+        torch.rand(n, 2, generator=g) * 0.2,
+        torch.ones(n),
+    )
     box = (np.full(2, -3.0), np.full(2, 3.0), np.full(1, -1.0), np.full(1, 1.0))
     results = {}
     for name in ("td3", "ubtd3"):
@@ -163,10 +190,14 @@ def test_ubtd3_pulls_random_pair_values_down_where_td3_does_not():
 def test_random_pair_diagnostics_use_the_k1_box_whatever_the_cells_k():
     """A k_state/k_action sweep must be compared on one box: the diagnostics ignore the cell's K."""
     box = (np.zeros(3), np.ones(3), -np.ones(2), np.ones(2))
-    wide = TD3(TD3Config(**{**PRESETS["ubtd3"], "k_state": 3.0, "k_action": 0.5}), 3, 2, box=box, seed=5)
+    wide = TD3(
+        TD3Config(**{**PRESETS["ubtd3"], "k_state": 3.0, "k_action": 0.5}), 3, 2, box=box, seed=5
+    )
     unit = TD3(TD3Config(**PRESETS["ubtd3"]), 3, 2, box=box, seed=5)
     unit.load_state_dict(wide.state_dict())
-    assert {k: v.item() for k, v in wide.diagnostics().items()} == {k: v.item() for k, v in unit.diagnostics().items()}
+    assert {k: v.item() for k, v in wide.diagnostics().items()} == {
+        k: v.item() for k, v in unit.diagnostics().items()
+    }
 
 
 def test_the_thesis_contribution_is_exactly_the_tagged_lines():

@@ -41,7 +41,15 @@ def test_a_cell_runs_both_phases_and_writes_the_run_folder(tmp_path, tiny_config
     evals = [(g, e) for p, g, e, _, m, _ in rows(run)[1:] if m == "eval_return"]
     assert evals[0] == ("200", "0") and len(evals) == 1 + 200 // 40 // 2
     names = {r[4] for r in rows(run)[1:]}
-    for n in ("q1_min", "q2_max", "rand_q1_max", "target_clip_frac", "random_loss", "bias_mean", "train_return"):
+    for n in (
+        "q1_min",
+        "q2_max",
+        "rand_q1_max",
+        "target_clip_frac",
+        "random_loss",
+        "bias_mean",
+        "train_return",
+    ):
         assert n in names
     # BTD3's clipped targets: every logged target lies in [0, 1] after clipping, so Q stays near it.
     assert (run / "checkpoint.pt").exists() and (run / "recording.rrd").exists()
@@ -83,11 +91,16 @@ def test_wall_budget_ends_as_budget_exceeded(tmp_path, tiny_config):
 
 def test_bad_configs_are_one_line_errors(tmp_path, tiny_config):
     bad = tiny_config("utd3")
-    with pytest.raises(HarnessError, match="algorithm 'utd3' is not one of td3, btd3, ubtd3, td3bc.*did you mean 'ubtd3'"):
+    with pytest.raises(
+        HarnessError,
+        match="algorithm 'utd3' is not one of td3, btd3, ubtd3, td3bc.*did you mean 'ubtd3'",
+    ):
         train(tmp_path / "a", str(bad))
     bad = tiny_config("td3", extra="learner: {k_stat: 2}\n")
     bad.write_text(bad.read_text().replace("learner: {hidden: [32, 32]}\n", ""))
-    with pytest.raises(HarnessError, match=r"learner: unknown key 'k_stat' \(did you mean 'k_state'\?\)"):
+    with pytest.raises(
+        HarnessError, match=r"learner: unknown key 'k_stat' \(did you mean 'k_state'\?\)"
+    ):
         train(tmp_path / "b", str(bad))
     with pytest.raises(HarnessError, match="no run there to resume"):
         train(tmp_path / "c")
@@ -103,16 +116,25 @@ def test_existing_run_dir_with_another_config_is_refused(tmp_path, tiny_config):
 
 def test_online_only_gymnasium_task(tmp_path):
     cfg = tmp_path / "pendulum.yaml"
-    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
-                   "learner: {hidden: [32, 32]}\nbudget: {env_steps: 150}\neval_every: 1\neval_episodes: 1\nrecord: false\n")
+    cfg.write_text(
+        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+        "learner: {hidden: [32, 32]}\nbudget: {env_steps: 150}\neval_every: 1\neval_episodes: 1\nrecord: false\n"
+    )
     run = tmp_path / "run"
     assert train(run, str(cfg)) == "done"
-    assert len(metric(run, "train_return")) == 3 and all(v < 0 for _, v in metric(run, "train_return"))
+    assert len(metric(run, "train_return")) == 3 and all(
+        v < 0 for _, v in metric(run, "train_return")
+    )
 
 
 def _harness(*args):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    return subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    return subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
 
 
 def _wait_for(predicate, timeout=120):
@@ -122,11 +144,14 @@ def _wait_for(predicate, timeout=120):
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("sig, extra", [
-    # SIGTERM's exact resume is also pinned in the default run by test_faults' killed-runner test
-    pytest.param(signal.SIGTERM, "", marks=pytest.mark.slow),
-    (signal.SIGKILL, "eval_fresh_starts: true\n"),
-])
+@pytest.mark.parametrize(
+    "sig, extra",
+    [
+        # SIGTERM's exact resume is also pinned in the default run by test_faults' killed-runner test
+        pytest.param(signal.SIGTERM, "", marks=pytest.mark.slow),
+        (signal.SIGKILL, "eval_fresh_starts: true\n"),
+    ],
+)
 def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig, extra):
     cfg = str(tiny_config("ubtd3", extra=extra))
     straight = tmp_path / "straight"
@@ -135,7 +160,12 @@ def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig
     cut = tmp_path / "cut"
     proc = _harness("train", cfg, "--out", str(cut))
     # Kill in the online phase, after at least one online checkpoint (checkpoint_every: 1 episode).
-    _wait_for(lambda: (cut / "metrics.csv").exists() and (cut / "metrics.csv").read_text().count("train_return") >= 2)
+    _wait_for(
+        lambda: (
+            (cut / "metrics.csv").exists()
+            and (cut / "metrics.csv").read_text().count("train_return") >= 2
+        )
+    )
     proc.send_signal(sig)
     proc.wait(timeout=60)
     assert store.read_status(cut)["status"] in ("interrupted", "running")
@@ -148,8 +178,10 @@ def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig
 
 def _pendulum(tmp_path, name, extra=""):
     cfg = tmp_path / f"{name}.yaml"
-    cfg.write_text("algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16, 16]}\n"
-                   "budget: {env_steps: 200}\neval_every: 1\neval_episodes: 2\nrecord: false\n" + extra)
+    cfg.write_text(
+        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16, 16]}\n"
+        "budget: {env_steps: 200}\neval_every: 1\neval_episodes: 2\nrecord: false\n" + extra
+    )
     return cfg
 
 
@@ -159,8 +191,15 @@ def test_warm_up_defaults_resolve_by_whether_there_are_demos():
     online = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1")))
     assert (online.start_steps, online.update_after) == (10_000, 1_000)  # Spinning Up's
     pretrained = resolve(TrainConfig(dataset="lift-ph"))
-    assert (pretrained.start_steps, pretrained.update_after) == (0, 0)  # online with the pretrained policy
-    mine = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1"), start_steps=5, update_after=7))
+    assert (pretrained.start_steps, pretrained.update_after) == (
+        0,
+        0,
+    )  # online with the pretrained policy
+    mine = resolve(
+        TrainConfig(
+            dataset=None, task=TaskConfig(name="Pendulum-v1"), start_steps=5, update_after=7
+        )
+    )
     assert (mine.start_steps, mine.update_after) == (5, 7)
 
 
@@ -168,7 +207,9 @@ def test_start_steps_act_uniformly_and_update_after_holds_updates_back(tmp_path)
     runs = {}
     for hidden in (16, 32):  # random actions do not depend on the network
         cfg = _pendulum(tmp_path, f"h{hidden}", "start_steps: 100\nupdate_after: 30\n").read_text()
-        (tmp_path / f"h{hidden}.yaml").write_text(cfg.replace("hidden: [16, 16]", f"hidden: [{hidden}, {hidden}]"))
+        (tmp_path / f"h{hidden}.yaml").write_text(
+            cfg.replace("hidden: [16, 16]", f"hidden: [{hidden}, {hidden}]")
+        )
         run = tmp_path / f"run{hidden}"
         assert train(run, str(tmp_path / f"h{hidden}.yaml")) == "done"
         runs[hidden] = [v for _, v in metric(run, "train_return")]
@@ -181,7 +222,11 @@ def test_fresh_eval_starts_draw_new_start_states(tmp_path):
     evals = {}
     for fresh in (False, True):
         run = tmp_path / f"fresh{fresh}"
-        cfg = _pendulum(tmp_path, f"f{fresh}", f"updates_per_step: 0\nstart_steps: 0\neval_fresh_starts: {str(fresh).lower()}\n")
+        cfg = _pendulum(
+            tmp_path,
+            f"f{fresh}",
+            f"updates_per_step: 0\nstart_steps: 0\neval_fresh_starts: {str(fresh).lower()}\n",
+        )
         assert train(run, str(cfg)) == "done"
         evals[fresh] = [v for _, v in metric(run, "eval_return")]
     assert len(set(evals[False])) == 1  # a fixed policy on the same start states: one value
@@ -209,19 +254,38 @@ def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_p
 
 def test_train_prints_progress_lines_into_its_log(tmp_path, tiny_config):
     env = {**os.environ, "HARNESS_PROGRESS_SECONDS": "0"}
-    res = subprocess.run([sys.executable, "-m", "harness.cli", "train", str(tiny_config()), "--out", str(tmp_path / "run")],
-                         capture_output=True, text=True, env=env, timeout=600)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "train",
+            str(tiny_config()),
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     lines = [ln for ln in res.stdout.splitlines() if ln.startswith("[")]
-    assert res.returncode == 0 and any(ln.startswith("[pretrain] grad ") for ln in lines), res.stdout
+    assert res.returncode == 0 and any(ln.startswith("[pretrain] grad ") for ln in lines), (
+        res.stdout
+    )
     assert any(ln.startswith("[online]") and "env steps/s" in ln for ln in lines), res.stdout
     assert any("last eval: return " in ln for ln in lines), res.stdout
 
 
 def test_evaluations_by_env_steps_fall_on_multiples_mid_episode(tmp_path, tiny_config):
-    cfg = tiny_config(extra="eval_every: null\neval_every_steps: 50\n")  # horizon 40: some land mid-episode
+    cfg = tiny_config(
+        extra="eval_every: null\neval_every_steps: 50\n"
+    )  # horizon 40: some land mid-episode
     assert train(tmp_path / "run", str(cfg)) == "done"
     with open(tmp_path / "run" / store.METRICS) as fh:
-        steps = sorted({int(r["env_step"]) for r in csv.DictReader(fh) if r["metric"] == "eval_success"})
+        steps = sorted(
+            {int(r["env_step"]) for r in csv.DictReader(fh) if r["metric"] == "eval_success"}
+        )
     assert steps == [0, 50, 100, 150, 200], steps  # 0: after pretraining
 
 

@@ -59,7 +59,14 @@ def test_q_window_reduces_over_every_update_since_the_last_read():
     w.add(torch.tensor([[-1.0, 0.5], [3.0, 0.0]]))
     out = {k: float(v) for k, v in w.read().items()}
     # critic 1: min -1, max 2, mean of the batch means (1 + -0.25) / 2; critic 2: 0, 3, (1 + 1.5) / 2
-    assert out == {"q1_min": -1.0, "q1_max": 2.0, "q1_mean": 0.375, "q2_min": 0.0, "q2_max": 3.0, "q2_mean": 1.25}
+    assert out == {
+        "q1_min": -1.0,
+        "q1_max": 2.0,
+        "q1_mean": 0.375,
+        "q2_min": 0.0,
+        "q2_max": 3.0,
+        "q2_mean": 1.25,
+    }
     assert w.read() == {}  # emptied when read
     w.add(torch.tensor([[5.0], [6.0]]))
     assert float(w.read()["q1_min"]) == 5.0
@@ -68,14 +75,19 @@ def test_q_window_reduces_over_every_update_since_the_last_read():
 def _batches(n, seed=0):
     g = np.random.default_rng(seed)
     f = lambda *s: torch.as_tensor(g.standard_normal(s), dtype=torch.float32)  # noqa: E731
-    return [Batch(f(32, 5), f(32, 2).clamp(-1, 1), (f(32) > 1).float(), f(32, 5), (f(32) > 1).float()) for _ in range(n)]
+    return [
+        Batch(f(32, 5), f(32, 2).clamp(-1, 1), (f(32) > 1).float(), f(32, 5), (f(32) > 1).float())
+        for _ in range(n)
+    ]
 
 
 def test_logged_q_extremes_cover_every_batch_in_between():
     """Two identical learners on identical batches: one logs every update (its values are each
     batch's own), the other every 10th. The latter's extremes are the former's over the window,
     and logging never changes training."""
-    every, tenth = (TD3(preset("td3", hidden=(16, 16), batch_size=32), 5, 2, seed=3) for _ in range(2))
+    every, tenth = (
+        TD3(preset("td3", hidden=(16, 16), batch_size=32), 5, 2, seed=3) for _ in range(2)
+    )
     single = []
     for i, b in enumerate(_batches(30)):
         single.append(every.update(b, want_metrics=True))
@@ -113,7 +125,10 @@ def _cell_metrics(pre_q, onl_q):
     for step, (lo, hi) in pre_q:
         rows += [("pretrain", step, 0, "q1_min", lo), ("pretrain", step, 0, "q2_max", hi)]
     for step, (lo, hi) in onl_q:
-        rows += [("online", 1000 + step, step, "q1_min", lo), ("online", 1000 + step, step, "q2_max", hi)]
+        rows += [
+            ("online", 1000 + step, step, "q1_min", lo),
+            ("online", 1000 + step, step, "q2_max", hi),
+        ]
     return pd.DataFrame(rows, columns=["phase", "grad_step", "env_step", "metric", "value"])
 
 

@@ -85,7 +85,9 @@ def demo_sort_key(name: str) -> tuple[int, str]:
 
 def _open(path: Path) -> h5py.File:
     if not path.exists():
-        raise HarnessError(f"{path}: no such file (give a robomimic HDF5 file or a dataset name such as lift-mh)")
+        raise HarnessError(
+            f"{path}: no such file (give a robomimic HDF5 file or a dataset name such as lift-mh)"
+        )
     if path.is_dir():
         raise HarnessError(f"{path}: is a folder, not a robomimic HDF5 file")
     try:
@@ -93,7 +95,9 @@ def _open(path: Path) -> h5py.File:
             raise HarnessError(f"{path}: not an HDF5 file (robomimic datasets are HDF5)")
         return h5py.File(path, "r")
     except OSError as err:
-        raise HarnessError(f"{path}: cannot be opened as HDF5, truncated or corrupted ({err})") from None
+        raise HarnessError(
+            f"{path}: cannot be opened as HDF5, truncated or corrupted ({err})"
+        ) from None
 
 
 def _read(path: Path, ds: h5py.Dataset) -> np.ndarray:
@@ -117,7 +121,11 @@ def content_digest(path: Path, f: h5py.File) -> str:
         if isinstance(node, h5py.Dataset):
             arr = _read(path, node)
             h.update(f"{name}:{arr.dtype.str}:{arr.shape}\n".encode())
-            h.update(repr(arr.tolist()).encode() if arr.dtype.kind == "O" else np.ascontiguousarray(arr).tobytes())
+            h.update(
+                repr(arr.tolist()).encode()
+                if arr.dtype.kind == "O"
+                else np.ascontiguousarray(arr).tobytes()
+            )
             return
         for k in sorted(node):
             walk(node[k], f"{name}/{k}")
@@ -129,12 +137,22 @@ def content_digest(path: Path, f: h5py.File) -> str:
 def _check_finite(path: Path, name: str, arr: np.ndarray) -> None:
     if arr.dtype.kind == "f" and not np.isfinite(arr).all():
         bad = int((~np.isfinite(arr)).sum())
-        raise HarnessError(f"{path}: {name} holds {bad} NaN/inf values; the dataset is unusable as is")
+        raise HarnessError(
+            f"{path}: {name} holds {bad} NaN/inf values; the dataset is unusable as is"
+        )
 
 
 # What h5py raises on a file whose structure a flipped byte broke (a bad B-tree, a heap offset
 # out of range, a name that no longer decodes): each becomes one line naming the file.
-_MALFORMED = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, UnicodeDecodeError)
+_MALFORMED = (
+    OSError,
+    RuntimeError,
+    KeyError,
+    ValueError,
+    TypeError,
+    IndexError,
+    UnicodeDecodeError,
+)
 
 
 def load_demonstrations(
@@ -149,7 +167,9 @@ def load_demonstrations(
     except HarnessError:
         raise
     except _MALFORMED as err:
-        raise HarnessError(f"{path}: corrupted or not a robomimic file ({err.__class__.__name__}: {str(err)[:200]}); if we generated it, delete it and generate it again") from None
+        raise HarnessError(
+            f"{path}: corrupted or not a robomimic file ({err.__class__.__name__}: {str(err)[:200]}); if we generated it, delete it and generate it again"
+        ) from None
 
 
 def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demonstrations:
@@ -157,7 +177,12 @@ def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demo
     with _open(path) as f:
         env_args = _check_file(path, f)
         data = f["data"]
-        cols: dict[str, list[np.ndarray]] = {"obs": [], "next_obs": [], "actions": [], "rewards": []}
+        cols: dict[str, list[np.ndarray]] = {
+            "obs": [],
+            "next_obs": [],
+            "actions": [],
+            "rewards": [],
+        }
         lengths, operators, kept = [], [], []
         for name in _demo_names(path, f, filter_key):
             demo = data[name]
@@ -184,7 +209,11 @@ def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demo
         lengths_arr = np.asarray(lengths)
         ends = np.cumsum(lengths_arr)
         success = np.array([rewards[e - ln : e].max() > 0 for e, ln in zip(ends, lengths_arr)])
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in data.attrs.items() if k != "env_args"}
+        attrs = {
+            k: (v.decode() if isinstance(v, bytes) else v)
+            for k, v in data.attrs.items()
+            if k != "env_args"
+        }
         return Demonstrations(
             path=str(path),
             env_args=env_args,
@@ -205,7 +234,9 @@ def _check_file(path: Path, f: h5py.File) -> dict:
         raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
     data = f["data"]
     if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
-        raise HarnessError(f"{path}: incomplete (its writer was stopped); delete it and generate it again")
+        raise HarnessError(
+            f"{path}: incomplete (its writer was stopped); delete it and generate it again"
+        )
     if DIGEST_ATTR in data.attrs and content_digest(path, f) != data.attrs[DIGEST_ATTR]:
         raise HarnessError(
             f"{path}: corrupted (its content no longer matches the digest it was written with); "
@@ -217,8 +248,11 @@ def _check_file(path: Path, f: h5py.File) -> dict:
         env_args = json.loads(data.attrs["env_args"])
     except (TypeError, ValueError):
         raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
-    if (not isinstance(env_args, dict) or not isinstance(env_args.get("env_name"), str)
-            or not isinstance(env_args.get("env_kwargs", {}), dict)):
+    if (
+        not isinstance(env_args, dict)
+        or not isinstance(env_args.get("env_name"), str)
+        or not isinstance(env_args.get("env_kwargs", {}), dict)
+    ):
         raise HarnessError(
             f"{path}: data.env_args must be a JSON object with env_name (text) and env_kwargs "
             "(an object), as robomimic writes"
@@ -239,7 +273,9 @@ def _demo_names(path: Path, f: h5py.File, filter_key: str | None) -> list[str]:
         wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
         names = [n for n in names if n in wanted]
     if not names:
-        raise HarnessError(f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})")
+        raise HarnessError(
+            f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})"
+        )
     return names
 
 
@@ -284,7 +320,9 @@ def _demo_arrays(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, .
             f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, got {actions.dtype} of shape {actions.shape}"
         )
     if demo["rewards"].dtype.kind not in "fiub":
-        raise HarnessError(f"{path}: data/{name}/rewards must be numbers, got {demo['rewards'].dtype}")
+        raise HarnessError(
+            f"{path}: data/{name}/rewards must be numbers, got {demo['rewards'].dtype}"
+        )
     rewards = demo["rewards"][()].astype(np.float32).reshape(-1)
     n = actions.shape[0]
     if n == 0:
@@ -292,7 +330,9 @@ def _demo_arrays(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, .
     if rewards.shape[0] != n:
         raise HarnessError(f"{path}: data/{name} has {n} actions but {rewards.shape[0]} rewards")
     if rewards.min() < 0 or rewards.max() > 1:
-        raise HarnessError(f"{path}: data/{name}/rewards lie outside [0, 1] (the sparse task reward is 0 or 1)")
+        raise HarnessError(
+            f"{path}: data/{name}/rewards lie outside [0, 1] (the sparse task reward is 0 or 1)"
+        )
     for group in ("obs", "next_obs"):
         for k in obs_keys:
             item = demo[group][k]
@@ -336,7 +376,13 @@ class Episode:
     name: str | None = None  # its group name in the file (default demo_<index>)
 
 
-def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, attrs: dict | None = None, masks: dict[str, list[str]] | None = None) -> Path:
+def write_dataset(
+    path: str | Path,
+    episodes: list[Episode],
+    env_args: dict,
+    attrs: dict | None = None,
+    masks: dict[str, list[str]] | None = None,
+) -> Path:
     """Write a robomimic-format file atomically: `<name>.tmp`, checksums, completion flag last,
     fsync, rename. A killed writer leaves only a `.tmp` that no reader picks up."""
     path = Path(path)
@@ -366,7 +412,9 @@ def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, att
             g.create_dataset("states", data=np.asarray(ep.states, dtype=np.float64), **opts)
             total += n
         data.attrs["total"] = total
-        for key, names in (masks or {}).items():  # robomimic filter keys: mask/<key> lists demo names
+        for key, names in (
+            masks or {}
+        ).items():  # robomimic filter keys: mask/<key> lists demo names
             f.create_dataset(f"mask/{key}", data=np.array([n.encode() for n in names], dtype="S"))
     with h5py.File(tmp, "r+") as f:
         f["data"].attrs[DIGEST_ATTR] = content_digest(tmp, f)
@@ -421,5 +469,8 @@ def source_digest(path: str | Path) -> str:
 def dataset_facts(demos: Demonstrations, source: str | Path) -> dict:
     """What a report says of the data a cell learnt from (the run folder's dataset.json)."""
     s = summarize(demos)
-    return {"file": str(source), **{k: s[k] for k in ("env", "demos", "samples", "success_rate", "mean_length")},
-            "sha256": source_digest(source)}
+    return {
+        "file": str(source),
+        **{k: s[k] for k in ("env", "demos", "samples", "success_rate", "mean_length")},
+        "sha256": source_digest(source),
+    }

@@ -60,12 +60,72 @@ class Style:
 
 PROFICIENT = Style("proficient", speed=1.0, gain=10.0)
 OPERATORS = [
-    Style("worse_1", speed=0.45, gain=5.0, delay=4, smoothing=0.7, pause_prob=0.03, pause_len=(5, 20), aim_error=0.03, noise=0.08),
-    Style("worse_2", speed=0.5, gain=6.0, delay=3, smoothing=0.6, pause_prob=0.025, pause_len=(5, 15), aim_error=0.035, noise=0.1),
-    Style("okay_1", speed=0.65, gain=7.0, delay=2, smoothing=0.5, pause_prob=0.015, pause_len=(3, 10), aim_error=0.02, noise=0.05),
-    Style("okay_2", speed=0.7, gain=7.0, delay=2, smoothing=0.4, pause_prob=0.012, pause_len=(3, 10), aim_error=0.02, noise=0.05),
-    Style("better_1", speed=0.85, gain=9.0, delay=1, smoothing=0.3, pause_prob=0.005, pause_len=(2, 6), aim_error=0.01, noise=0.03),
-    Style("better_2", speed=0.9, gain=9.0, delay=1, smoothing=0.25, pause_prob=0.005, pause_len=(2, 6), aim_error=0.01, noise=0.03),
+    Style(
+        "worse_1",
+        speed=0.45,
+        gain=5.0,
+        delay=4,
+        smoothing=0.7,
+        pause_prob=0.03,
+        pause_len=(5, 20),
+        aim_error=0.03,
+        noise=0.08,
+    ),
+    Style(
+        "worse_2",
+        speed=0.5,
+        gain=6.0,
+        delay=3,
+        smoothing=0.6,
+        pause_prob=0.025,
+        pause_len=(5, 15),
+        aim_error=0.035,
+        noise=0.1,
+    ),
+    Style(
+        "okay_1",
+        speed=0.65,
+        gain=7.0,
+        delay=2,
+        smoothing=0.5,
+        pause_prob=0.015,
+        pause_len=(3, 10),
+        aim_error=0.02,
+        noise=0.05,
+    ),
+    Style(
+        "okay_2",
+        speed=0.7,
+        gain=7.0,
+        delay=2,
+        smoothing=0.4,
+        pause_prob=0.012,
+        pause_len=(3, 10),
+        aim_error=0.02,
+        noise=0.05,
+    ),
+    Style(
+        "better_1",
+        speed=0.85,
+        gain=9.0,
+        delay=1,
+        smoothing=0.3,
+        pause_prob=0.005,
+        pause_len=(2, 6),
+        aim_error=0.01,
+        noise=0.03,
+    ),
+    Style(
+        "better_2",
+        speed=0.9,
+        gain=9.0,
+        delay=1,
+        smoothing=0.25,
+        pause_prob=0.005,
+        pause_len=(2, 6),
+        aim_error=0.01,
+        noise=0.03,
+    ),
 ]
 
 
@@ -98,7 +158,9 @@ class ScriptedPicker:
         self.prev = np.zeros(7)
         self.pause_left = 0
         self.aim = rng.normal(0.0, style.aim_error, 2) if style.aim_error else np.zeros(2)
-        self.grasp_offset = rng.normal(0.0, style.grasp_error, 2) if style.grasp_error else np.zeros(2)
+        self.grasp_offset = (
+            rng.normal(0.0, style.grasp_error, 2) if style.grasp_error else np.zeros(2)
+        )
         if self.is_can:
             bin_id = self.env.object_to_id["can"]
             self.goal = np.array(self.env.target_bin_placements[bin_id], dtype=np.float64)
@@ -186,7 +248,9 @@ class ScriptedPicker:
         return action
 
 
-def rollout(task, style: Style, rng: np.random.Generator, max_steps: int, fixed_length: bool) -> tuple[Episode, bool]:
+def rollout(
+    task, style: Style, rng: np.random.Generator, max_steps: int, fixed_length: bool
+) -> tuple[Episode, bool]:
     """One episode from the current reset state: (episode, succeeded)."""
     keys = task._robosuite_keys
     names = task.obs_keys
@@ -231,7 +295,9 @@ def _parse(name: str) -> tuple[str, str]:
     if name not in DATASET_NAMES:
         from harness.config import nearest
 
-        raise HarnessError(f"unknown dataset '{name}'{nearest(name, DATASET_NAMES)}; generated datasets: {', '.join(DATASET_NAMES)}")
+        raise HarnessError(
+            f"unknown dataset '{name}'{nearest(name, DATASET_NAMES)}; generated datasets: {', '.join(DATASET_NAMES)}"
+        )
     task, kind = name.split("-")
     return task, kind
 
@@ -241,7 +307,9 @@ def default_size(name: str) -> int:
     return DEFAULT_SIZES[f"mg_{task}"] if kind == "mg" else DEFAULT_SIZES[kind]
 
 
-def generate(name: str, demos: int | None, seed: int, progress=None) -> tuple[list[Episode], dict, dict]:
+def generate(
+    name: str, demos: int | None, seed: int, progress=None
+) -> tuple[list[Episode], dict, dict]:
     """Episodes, env_args and file attributes for a generated dataset."""
     task_name, kind = _parse(name)
     n = default_size(name) if demos is None else demos
@@ -267,10 +335,18 @@ def generate(name: str, demos: int | None, seed: int, progress=None) -> tuple[li
             while True:
                 attempts += 1
                 if attempts > 20 * n + 20:
-                    raise HarnessError(f"{name}: the {style.name} demonstrator keeps failing ({len(episodes)} of {n} after {attempts} attempts)")
+                    raise HarnessError(
+                        f"{name}: the {style.name} demonstrator keeps failing ({len(episodes)} of {n} after {attempts} attempts)"
+                    )
                 if episodes or attempts > 1:
                     task.reset()
-                ep, ok = rollout(task, style, rng, MG_LENGTH if kind == "mg" else DEMO_HORIZON, fixed_length=kind == "mg")
+                ep, ok = rollout(
+                    task,
+                    style,
+                    rng,
+                    MG_LENGTH if kind == "mg" else DEMO_HORIZON,
+                    fixed_length=kind == "mg",
+                )
                 steps += len(ep.actions)
                 if ok or kind == "mg":
                     episodes.append(ep)
@@ -291,7 +367,9 @@ def generate(name: str, demos: int | None, seed: int, progress=None) -> tuple[li
 
 def cache_dir() -> Path:
     """Generated datasets live here: $HARNESS_CACHE, else ~/.cache/o2o-harness."""
-    root = os.environ.get("HARNESS_CACHE") or os.path.join(os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "o2o-harness")
+    root = os.environ.get("HARNESS_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "o2o-harness"
+    )
     return Path(root) / "datasets"
 
 
@@ -312,7 +390,9 @@ def _file_lock(path: Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def make_dataset(name: str, demos: int | None = None, seed: int = 0, out: str | Path | None = None, progress=None) -> Path:
+def make_dataset(
+    name: str, demos: int | None = None, seed: int = 0, out: str | Path | None = None, progress=None
+) -> Path:
     """Generate `name` into `out` (default the cache) once; concurrent callers wait and reuse it."""
     path = Path(out) if out is not None else cache_path(name, demos, seed)
     _parse(name)
@@ -323,14 +403,18 @@ def make_dataset(name: str, demos: int | None = None, seed: int = 0, out: str | 
         return write_dataset(path, episodes, env_args, attrs)
 
 
-def resolve_dataset(spec: str, demos: int | None = None, seed: int = 0, generate: bool = True) -> Path:
+def resolve_dataset(
+    spec: str, demos: int | None = None, seed: int = 0, generate: bool = True
+) -> Path:
     """A dataset named in a config: a generated name (made on first use) or a robomimic file."""
     if spec in DATASET_NAMES:
         path = cache_path(spec, demos, seed)
         if generate:
             return make_dataset(spec, demos, seed)
         if not path.exists():
-            raise HarnessError(f"dataset '{spec}' has not been generated yet: run `harness demos make {spec}`")
+            raise HarnessError(
+                f"dataset '{spec}' has not been generated yet: run `harness demos make {spec}`"
+            )
         return path
     path = Path(spec).expanduser()
     if path.suffix not in (".hdf5", ".h5") and not path.exists():
@@ -355,7 +439,9 @@ def dataset_env_args(spec: str) -> dict:
             env_args["env_name"]  # noqa: B018 (a file without it is not a robomimic dataset)
             return env_args
     except (OSError, KeyError, ValueError, TypeError):
-        raise HarnessError(f"{path}: cannot read data.env_args (not a robomimic dataset?)") from None
+        raise HarnessError(
+            f"{path}: cannot read data.env_args (not a robomimic dataset?)"
+        ) from None
 
 
 def dataset_env_name(spec: str) -> str:
@@ -368,7 +454,11 @@ def make_dataset_cli(args) -> int:
 
     def progress(done, total, steps, elapsed):
         if done == total or done % max(1, total // 20) == 0:
-            print(f"  {done}/{total} demos, {steps} steps, {steps / max(elapsed, 1e-9):.0f} steps/s", file=sys.stderr, flush=True)
+            print(
+                f"  {done}/{total} demos, {steps} steps, {steps / max(elapsed, 1e-9):.0f} steps/s",
+                file=sys.stderr,
+                flush=True,
+            )
 
     path = make_dataset(args.name, args.demos, args.seed, args.out, progress)
     print(path)
@@ -384,12 +474,21 @@ def dataset_info_cli(args) -> int:
     s = summarize(load_demonstrations(path, tuple(keys), args.filter_key))
     print(f"file          {s['file']}")
     print(f"env           {s['env']} (robosuite {s['env_version']})")
-    print(f"demos         {s['demos']}   samples {s['samples']}   mean length {s['mean_length']:.1f}")
+    print(
+        f"demos         {s['demos']}   samples {s['samples']}   mean length {s['mean_length']:.1f}"
+    )
     print(f"success rate  {s['success_rate']:.1%}")
-    print(f"obs keys      {', '.join(s['obs_keys'])} ({s['obs_dim']} dims; file has: {', '.join(read_obs_keys(path))})")
+    print(
+        f"obs keys      {', '.join(s['obs_keys'])} ({s['obs_dim']} dims; file has: {', '.join(read_obs_keys(path))})"
+    )
     if "operators" in s:
         print("operators     " + ", ".join(f"{k}: {v}" for k, v in s["operators"].items()))
     w = np.asarray(s["obs_box_width"])
-    print(f"obs box       width per dim: min {w.min():.3g}, median {np.median(w):.3g}, max {w.max():.3g}")
-    print("action box    " + "  ".join(f"[{lo:+.2f},{hi:+.2f}]" for lo, hi in zip(s["act_min"], s["act_max"])))
+    print(
+        f"obs box       width per dim: min {w.min():.3g}, median {np.median(w):.3g}, max {w.max():.3g}"
+    )
+    print(
+        "action box    "
+        + "  ".join(f"[{lo:+.2f},{hi:+.2f}]" for lo, hi in zip(s["act_min"], s["act_max"]))
+    )
     return 0

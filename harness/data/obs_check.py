@@ -22,7 +22,9 @@ from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_fo
 from harness.errors import HarnessError
 
 
-def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[dict[str, np.ndarray], list[str], int]:
+def check_observations(
+    path: str | Path, max_demos: int | None = None
+) -> tuple[dict[str, np.ndarray], list[str], int]:
     """(max |stored - recomputed| per obs key and dim, keys the env does not produce, samples)."""
     path = Path(path)
     with _open(path) as f:
@@ -34,20 +36,28 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
     probe = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"])), env_args)
     assert isinstance(probe, RobosuiteTask)  # env_args name a robosuite env
     observables = probe.env._observables
-    produced = set(observables) | {"object" if o.modality == "object" else f"{o.modality}-state" for o in observables.values()}
+    produced = set(observables) | {
+        "object" if o.modality == "object" else f"{o.modality}-state" for o in observables.values()
+    }
     produced |= set(derived_for(env_args["env_name"]))  # keys harness/env/observations.py computes
     probe.close()
     keys = tuple(k for k in stored_keys if k in produced)
     missing = [k for k in stored_keys if k not in produced]
     if not keys:
-        raise HarnessError(f"{path}: none of the file's obs keys ({', '.join(stored_keys)}) is produced by {env_args['env_name']}")
-    task = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=keys), env_args)
+        raise HarnessError(
+            f"{path}: none of the file's obs keys ({', '.join(stored_keys)}) is produced by {env_args['env_name']}"
+        )
+    task = make_task(
+        TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=keys), env_args
+    )
     assert isinstance(task, RobosuiteTask)
     worst: dict[str, np.ndarray] = {}
     samples = 0
     try:
         with h5py.File(path, "r") as f:
-            names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[:max_demos]
+            names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[
+                :max_demos
+            ]
             for name in names:
                 demo = f["data"][name]
                 states = demo["states"][()]
@@ -60,7 +70,9 @@ def check_observations(path: str | Path, max_demos: int | None = None) -> tuple[
                         now = task._last_obs_dict
                         for k in stored:
                             rk = "object-state" if k == "object" else k
-                            diff = np.abs(np.asarray(now[rk], np.float64).ravel() - stored[k][i].ravel())
+                            diff = np.abs(
+                                np.asarray(now[rk], np.float64).ravel() - stored[k][i].ravel()
+                            )
                             worst[k] = np.maximum(worst.get(k, diff), diff)
                     samples += len(states) - offset
     finally:

@@ -44,10 +44,19 @@ _SOURCE_ATTR = "obs_from_states_of"
 
 def derived_path(source: Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None) -> Path:
     st = source.stat()
-    ident = [str(source.resolve()), st.st_size, st.st_mtime_ns, list(obs_keys), version("robosuite"), RECOMPUTE_VERSION]
+    ident = [
+        str(source.resolve()),
+        st.st_size,
+        st.st_mtime_ns,
+        list(obs_keys),
+        version("robosuite"),
+        RECOMPUTE_VERSION,
+    ]
     if env_kwargs:  # a cell's task.env_kwargs (table size, ...) can move what the states observe
         ident.append(env_kwargs)
-    digest = hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    digest = hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()[
+        :16
+    ]
     return cache_dir() / "obs-from-states" / f"{source.stem}-{digest}.hdf5"
 
 
@@ -61,12 +70,19 @@ def _must_recompute(source: Path, obs_keys: tuple[str, ...]) -> list[str]:
     return [k for k in obs_keys if k not in stored or (k in DERIVED and not ours)]
 
 
-def needs_recompute(source: Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None) -> bool:
+def needs_recompute(
+    source: Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None
+) -> bool:
     """A copy with `obs_keys` is needed and has not been made yet."""
-    return bool(_must_recompute(source, obs_keys)) and not derived_path(source, obs_keys, env_kwargs).exists()
+    return (
+        bool(_must_recompute(source, obs_keys))
+        and not derived_path(source, obs_keys, env_kwargs).exists()
+    )
 
 
-def with_obs_keys(source: str | Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None) -> Path:
+def with_obs_keys(
+    source: str | Path, obs_keys: tuple[str, ...], env_kwargs: dict | None = None
+) -> Path:
     """`source` itself if it stores every key as the task computes it, else its copy with
     `obs_keys` recomputed from its states."""
     source = Path(source)
@@ -76,14 +92,24 @@ def with_obs_keys(source: str | Path, obs_keys: tuple[str, ...], env_kwargs: dic
     out = derived_path(source, obs_keys, env_kwargs)
     with _file_lock(out):
         if not out.exists():
-            print(f"dataset: {source.name}: obs keys {', '.join(why)} are not stored as the task computes them; "
-                  f"recomputing every obs from its states into {out}", flush=True)
+            print(
+                f"dataset: {source.name}: obs keys {', '.join(why)} are not stored as the task computes them; "
+                f"recomputing every obs from its states into {out}",
+                flush=True,
+            )
             episodes, env_args, attrs, masks = recompute(source, obs_keys, env_kwargs=env_kwargs)
-            write_dataset(out, episodes, env_args, {**attrs, _SOURCE_ATTR: str(source.resolve())}, masks)
+            write_dataset(
+                out, episodes, env_args, {**attrs, _SOURCE_ATTR: str(source.resolve())}, masks
+            )
     return out
 
 
-def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = None, env_kwargs: dict | None = None) -> tuple[list[Episode], dict, dict, dict[str, list[str]]]:
+def recompute(
+    source: Path,
+    obs_keys: tuple[str, ...],
+    max_demos: int | None = None,
+    env_kwargs: dict | None = None,
+) -> tuple[list[Episode], dict, dict, dict[str, list[str]]]:
     """Every demo of `source` with its obs recomputed from its states (see the module's note),
     and the file's masks (filter keys); demo names are kept. Prints, per obs key the file also
     stores, the largest difference between stored and recomputed (a file recorded with another
@@ -92,53 +118,106 @@ def recompute(source: Path, obs_keys: tuple[str, ...], max_demos: int | None = N
         if "data" not in f or "env_args" not in f["data"].attrs:
             raise HarnessError(f"{source}: no data.env_args (not a robomimic dataset)")
         env_args = json.loads(f["data"].attrs["env_args"])
-        attrs = {k: v for k, v in f["data"].attrs.items() if k not in ("env_args", "total", DIGEST_ATTR, COMPLETE_ATTR, _SOURCE_ATTR)}
-        masks = {k: [n.decode() if isinstance(n, bytes) else str(n) for n in f["mask"][k][()]] for k in f["mask"]} if "mask" in f else {}
-    config = TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=obs_keys, env_kwargs=dict(env_kwargs or {}))
+        attrs = {
+            k: v
+            for k, v in f["data"].attrs.items()
+            if k not in ("env_args", "total", DIGEST_ATTR, COMPLETE_ATTR, _SOURCE_ATTR)
+        }
+        masks = (
+            {
+                k: [n.decode() if isinstance(n, bytes) else str(n) for n in f["mask"][k][()]]
+                for k in f["mask"]
+            }
+            if "mask" in f
+            else {}
+        )
+    config = TaskConfig(
+        name=task_name_for_env(env_args["env_name"]),
+        obs_keys=obs_keys,
+        env_kwargs=dict(env_kwargs or {}),
+    )
     task = make_task(config, env_args)
     assert isinstance(task, RobosuiteTask)  # env_args name a robosuite env
     episodes = []
     worst: dict[str, float] = {}
     try:
         with h5py.File(source, "r") as f:
-            names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[:max_demos]
+            names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[
+                :max_demos
+            ]
             for name in names:
                 demo = f["data"][name]
                 for key in ("states", "actions", "rewards"):
                     if key not in demo:
-                        raise HarnessError(f"{source}: data/{name} has no '{key}' to recompute obs keys from; choose task.obs_keys the file stores ({', '.join(read_obs_keys(source))})")
+                        raise HarnessError(
+                            f"{source}: data/{name} has no '{key}' to recompute obs keys from; choose task.obs_keys the file stores ({', '.join(read_obs_keys(source))})"
+                        )
                 states, actions = demo["states"][()], demo["actions"][()]
                 if len(actions) == 0:
                     continue
                 if len(states) != len(actions):
-                    raise HarnessError(f"{source}: data/{name} has {len(states)} states for {len(actions)} actions")
+                    raise HarnessError(
+                        f"{source}: data/{name} has {len(states)} states for {len(actions)} actions"
+                    )
                 rows = []
                 for state in states:
                     task.set_sim_state(state)
-                    rows.append({k: np.array(task._last_obs_dict[k], dtype=np.float64) for k in task._robosuite_keys})
+                    rows.append(
+                        {
+                            k: np.array(task._last_obs_dict[k], dtype=np.float64)
+                            for k in task._robosuite_keys
+                        }
+                    )
                 task.set_sim_state(states[-1])
                 task.step(actions[-1])  # the last step's next observation: replay its action
-                last = {k: np.array(task._last_obs_dict[k], dtype=np.float64) for k in task._robosuite_keys}
+                last = {
+                    k: np.array(task._last_obs_dict[k], dtype=np.float64)
+                    for k in task._robosuite_keys
+                }
                 nxt = rows[1:] + [last]
-                obs = {k: np.stack([r[rk] for r in rows]) for k, rk in zip(task.obs_keys, task._robosuite_keys)}
+                obs = {
+                    k: np.stack([r[rk] for r in rows])
+                    for k, rk in zip(task.obs_keys, task._robosuite_keys)
+                }
                 for k in obs:
-                    if k in demo["obs"] and k not in DERIVED and demo["obs"][k].shape == obs[k].shape:
-                        worst[k] = max(worst.get(k, 0.0), float(np.abs(demo["obs"][k][()] - obs[k]).max()))
-                episodes.append(Episode(
-                    obs=obs,
-                    next_obs={k: np.stack([r[rk] for r in nxt]) for k, rk in zip(task.obs_keys, task._robosuite_keys)},
-                    actions=actions,
-                    rewards=demo["rewards"][()],
-                    dones=demo["dones"][()] if "dones" in demo else (demo["rewards"][()] > 0).astype(np.int64),
-                    states=states,
-                    model_file=demo.attrs.get("model_file", ""),
-                    attrs={k: v for k, v in demo.attrs.items() if k not in ("model_file", "num_samples")},
-                    name=name,
-                ))
+                    if (
+                        k in demo["obs"]
+                        and k not in DERIVED
+                        and demo["obs"][k].shape == obs[k].shape
+                    ):
+                        worst[k] = max(
+                            worst.get(k, 0.0), float(np.abs(demo["obs"][k][()] - obs[k]).max())
+                        )
+                episodes.append(
+                    Episode(
+                        obs=obs,
+                        next_obs={
+                            k: np.stack([r[rk] for r in nxt])
+                            for k, rk in zip(task.obs_keys, task._robosuite_keys)
+                        },
+                        actions=actions,
+                        rewards=demo["rewards"][()],
+                        dones=demo["dones"][()]
+                        if "dones" in demo
+                        else (demo["rewards"][()] > 0).astype(np.int64),
+                        states=states,
+                        model_file=demo.attrs.get("model_file", ""),
+                        attrs={
+                            k: v
+                            for k, v in demo.attrs.items()
+                            if k not in ("model_file", "num_samples")
+                        },
+                        name=name,
+                    )
+                )
     finally:
         task.close()
     if worst:
-        print("dataset: stored vs recomputed obs, max |difference|: " + ", ".join(f"{k} {v:.3g}" for k, v in sorted(worst.items())), flush=True)
+        print(
+            "dataset: stored vs recomputed obs, max |difference|: "
+            + ", ".join(f"{k} {v:.3g}" for k, v in sorted(worst.items())),
+            flush=True,
+        )
     return episodes, env_args, attrs, masks
 
 

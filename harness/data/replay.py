@@ -10,7 +10,9 @@ from algorithms.agent import Batch, Box
 
 
 class ReplayBuffer:
-    def __init__(self, obs_dim: int, act_dim: int, capacity: int, seed: int = 0, device: str = "cpu"):
+    def __init__(
+        self, obs_dim: int, act_dim: int, capacity: int, seed: int = 0, device: str = "cpu"
+    ):
         self.capacity = int(capacity)
         # np.zeros is lazily committed by the OS: an unused capacity costs no memory.
         self.obs = np.zeros((self.capacity, obs_dim), np.float32)
@@ -31,8 +33,16 @@ class ReplayBuffer:
     def load_demonstrations(self, obs, act, rew, next_obs, done) -> None:
         n = len(obs)
         if n >= self.capacity:
-            raise ValueError(f"replay capacity {self.capacity} must exceed the {n} demonstration samples")
-        for arr, src in ((self.obs, obs), (self.act, act), (self.rew, rew), (self.next_obs, next_obs), (self.done, done)):
+            raise ValueError(
+                f"replay capacity {self.capacity} must exceed the {n} demonstration samples"
+            )
+        for arr, src in (
+            (self.obs, obs),
+            (self.act, act),
+            (self.rew, rew),
+            (self.next_obs, next_obs),
+            (self.done, done),
+        ):
             arr[:n] = src
         self.fixed = self.size = self.ptr = n
         self._grow_box(np.concatenate([obs, next_obs]), act)
@@ -45,7 +55,13 @@ class ReplayBuffer:
 
     def add(self, obs, act, rew: float, next_obs, done: float) -> None:
         i = self.ptr
-        self.obs[i], self.act[i], self.rew[i], self.next_obs[i], self.done[i] = obs, act, rew, next_obs, done
+        self.obs[i], self.act[i], self.rew[i], self.next_obs[i], self.done[i] = (
+            obs,
+            act,
+            rew,
+            next_obs,
+            done,
+        )
         np.minimum(self.obs_min, next_obs, out=self.obs_min)
         np.maximum(self.obs_max, next_obs, out=self.obs_max)
         np.minimum(self.act_min, act, out=self.act_min)
@@ -55,7 +71,9 @@ class ReplayBuffer:
 
     def box(self) -> Box:
         """Bounding box of everything the buffer has seen (UBTD3's `box_from: replay`)."""
-        return Box(self.obs_min.copy(), self.obs_max.copy(), self.act_min.copy(), self.act_max.copy())
+        return Box(
+            self.obs_min.copy(), self.obs_max.copy(), self.act_min.copy(), self.act_max.copy()
+        )
 
     def sample(self, n: int) -> Batch:
         idx = self.rng.integers(0, self.size, n)
@@ -66,15 +84,25 @@ class ReplayBuffer:
         """Online rows only: the demonstration prefix is reloaded from its dataset on resume."""
         s = slice(self.fixed, self.size)
         return {
-            "fixed": self.fixed, "size": self.size, "ptr": self.ptr,
-            **{k: torch.from_numpy(getattr(self, k)[s].copy()) for k in ("obs", "act", "rew", "next_obs", "done")},
-            **{k: torch.from_numpy(getattr(self, k).copy()) for k in ("obs_min", "obs_max", "act_min", "act_max")},
+            "fixed": self.fixed,
+            "size": self.size,
+            "ptr": self.ptr,
+            **{
+                k: torch.from_numpy(getattr(self, k)[s].copy())
+                for k in ("obs", "act", "rew", "next_obs", "done")
+            },
+            **{
+                k: torch.from_numpy(getattr(self, k).copy())
+                for k in ("obs_min", "obs_max", "act_min", "act_max")
+            },
             "rng": self.rng.bit_generator.state,
         }
 
     def load_state_dict(self, state: dict) -> None:
         if int(state["fixed"]) != self.fixed:
-            raise ValueError(f"checkpoint has {state['fixed']} demonstration rows, the dataset gives {self.fixed}")
+            raise ValueError(
+                f"checkpoint has {state['fixed']} demonstration rows, the dataset gives {self.fixed}"
+            )
         self.size, self.ptr = int(state["size"]), int(state["ptr"])
         s = slice(self.fixed, self.size)
         for k in ("obs", "act", "rew", "next_obs", "done"):

@@ -41,8 +41,25 @@ from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, o
 
 
 @numba.njit(cache=True)
-def osc_torques(site_pos, site_mat, jacp, jacr, qpos, qvel, mass_full, qfrc_bias, qpos_idx,
-                qvel_idx, goal_pos, goal_ori, kp, kd, initial_joint, ctrl_low, ctrl_high):
+def osc_torques(
+    site_pos,
+    site_mat,
+    jacp,
+    jacr,
+    qpos,
+    qvel,
+    mass_full,
+    qfrc_bias,
+    qpos_idx,
+    qvel_idx,
+    goal_pos,
+    goal_ori,
+    kp,
+    kd,
+    initial_joint,
+    ctrl_low,
+    ctrl_high,
+):
     """OSC_POSE torques (world frame, fixed base, uncoupled), clipped to the actuator range:
     robosuite's `OperationalSpaceController.run_controller` + `Robot.control`, line for line."""
     ref_pos = site_pos.copy()
@@ -89,7 +106,11 @@ class _ObservableClock:
         first = self.observables[0]
         state = (first._time_since_last_sample, first._sampled, first._sampling_timestep)
         for o in self.observables:
-            if (o._time_since_last_sample, o._sampled, o._sampling_timestep) != state or o._current_delay != 0:
+            if (
+                o._time_since_last_sample,
+                o._sampled,
+                o._sampling_timestep,
+            ) != state or o._current_delay != 0:
                 return None
         return state
 
@@ -137,7 +158,9 @@ class FastStep:
         self.qpos_idx = np.asarray(arm.qpos_index, dtype=np.int64)
         self.qvel_idx = np.asarray(arm.qvel_index, dtype=np.int64)
         self.arm_act = np.asarray(robot._ref_actuators_indexes_dict["right"], dtype=np.int64)
-        self.grip_act = np.asarray(robot._ref_actuators_indexes_dict["right_gripper"], dtype=np.int64)
+        self.grip_act = np.asarray(
+            robot._ref_actuators_indexes_dict["right_gripper"], dtype=np.int64
+        )
         self.arm_low = np.ascontiguousarray(m.actuator_ctrlrange[self.arm_act, 0])
         self.arm_high = np.ascontiguousarray(m.actuator_ctrlrange[self.arm_act, 1])
         self.grip_low = m.actuator_ctrlrange[self.grip_act, 0]
@@ -157,7 +180,9 @@ class FastStep:
         arm, grip = self.arm, self.grip
         clock_state = self.clock.shared_state()
         if clock_state is None:
-            return env.step(action)[0]  # observables out of step with each other: robosuite's own path
+            return env.step(action)[
+                0
+            ]  # observables out of step with each other: robosuite's own path
         t, sampled, period = clock_state
         dt = env.model_timestep
         m, d = self.m, self.d
@@ -183,13 +208,31 @@ class FastStep:
                 arm.goal_ori = arm.compute_goal_ori(scaled[3:6])
                 grip.goal_qvel = grip.scale_action(self.gripper_model.format_action(action[6:7]))
                 low, high = grip.actuator_min, grip.actuator_max
-                grip_ctrl = np.clip(0.5 * (high + low) + 0.5 * (high - low) * grip.goal_qvel, self.grip_low, self.grip_high)
+                grip_ctrl = np.clip(
+                    0.5 * (high + low) + 0.5 * (high - low) * grip.goal_qvel,
+                    self.grip_low,
+                    self.grip_high,
+                )
             mujoco.mj_jacSite(m, d, self.jacp, self.jacr, self.eef_site)
             mujoco.mj_fullM(m, self.mass_full, d.qM)
             self.ctrl[self.arm_act] = osc_torques(
-                self.site_xpos, self.site_xmat, self.jacp, self.jacr, self.qpos, self.qvel,
-                self.mass_full, self.qfrc_bias, self.qpos_idx, self.qvel_idx, arm.goal_pos,
-                arm.goal_ori, kp, kd, initial_joint, self.arm_low, self.arm_high,
+                self.site_xpos,
+                self.site_xmat,
+                self.jacp,
+                self.jacr,
+                self.qpos,
+                self.qvel,
+                self.mass_full,
+                self.qfrc_bias,
+                self.qpos_idx,
+                self.qvel_idx,
+                arm.goal_pos,
+                arm.goal_ori,
+                kp,
+                kd,
+                initial_joint,
+                self.arm_low,
+                self.arm_high,
             )
             self.ctrl[self.grip_act] = grip_ctrl
             mujoco.mj_step2(m, d)

@@ -34,8 +34,21 @@ DEFAULT_OBS_KEYS = ("object", "robot0_eef_pos", "robot0_eef_quat", "robot0_gripp
 OBS_PRESETS: dict[str, dict[str, tuple[str, ...]]] = {
     "robomimic": {"lift": DEFAULT_OBS_KEYS, "can": DEFAULT_OBS_KEYS},
     "thesis": {
-        "lift": ("robot0_eef_quat", "cube_pos", "cube_quat", "gripper_to_cube_pos", "cube_to_robot0_eef_quat"),
-        "can": ("robot0_eef_quat", "robot0_eef_vel_lin", "Can_pos", "Can_quat", "Can_to_robot0_eef_pos", "Can_to_robot0_eef_quat"),
+        "lift": (
+            "robot0_eef_quat",
+            "cube_pos",
+            "cube_quat",
+            "gripper_to_cube_pos",
+            "cube_to_robot0_eef_quat",
+        ),
+        "can": (
+            "robot0_eef_quat",
+            "robot0_eef_vel_lin",
+            "Can_pos",
+            "Can_quat",
+            "Can_to_robot0_eef_pos",
+            "Can_to_robot0_eef_quat",
+        ),
     },
 }
 
@@ -50,20 +63,28 @@ def preset_keys(obs_keys: tuple[str, ...] | str, task_name: str) -> tuple[str, .
     if not isinstance(obs_keys, str):
         return tuple(obs_keys)
     if obs_keys not in OBS_PRESETS:
-        raise ValueError(f"obs_keys '{obs_keys}' is neither a list of keys nor a preset ({', '.join(OBS_PRESETS)})")
+        raise ValueError(
+            f"obs_keys '{obs_keys}' is neither a list of keys nor a preset ({', '.join(OBS_PRESETS)})"
+        )
     by_task = OBS_PRESETS[obs_keys]
     if task_name not in by_task:
-        raise ValueError(f"obs_keys preset '{obs_keys}' covers the tasks {', '.join(by_task)}, not '{task_name}'; list the keys instead")
+        raise ValueError(
+            f"obs_keys preset '{obs_keys}' covers the tasks {', '.join(by_task)}, not '{task_name}'; list the keys instead"
+        )
     return by_task[task_name]
 
 
-def object_in_eef_quat(eef_pos: np.ndarray, eef_quat: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> np.ndarray:
+def object_in_eef_quat(
+    eef_pos: np.ndarray, eef_quat: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray
+) -> np.ndarray:
     """The object's orientation in the end-effector frame (xyzw), as robosuite's PickPlace
     sensors compute it: the object's pose taken into the inverse of the gripper's pose."""
     from robosuite.utils import transform_utils as T
 
     world_in_gripper = T.pose_inv(T.pose2mat((eef_pos, eef_quat)))
-    return T.mat2pose(T.pose_in_A_to_pose_in_B(T.pose2mat((obj_pos, obj_quat)), world_in_gripper))[1]
+    return T.mat2pose(T.pose_in_A_to_pose_in_B(T.pose2mat((obj_pos, obj_quat)), world_in_gripper))[
+        1
+    ]
 
 
 def eef_linear_velocity(env: Any) -> np.ndarray:
@@ -92,7 +113,9 @@ DERIVED: dict[str, Derived] = {
     "cube_to_robot0_eef_quat": Derived(
         "Lift",
         ("robot0_eef_pos", "robot0_eef_quat", "cube_pos", "cube_quat"),
-        lambda env, obs: object_in_eef_quat(obs["robot0_eef_pos"], obs["robot0_eef_quat"], obs["cube_pos"], obs["cube_quat"]),
+        lambda env, obs: object_in_eef_quat(
+            obs["robot0_eef_pos"], obs["robot0_eef_quat"], obs["cube_pos"], obs["cube_quat"]
+        ),
     ),
 }
 

@@ -180,7 +180,12 @@ def fast_step_unsupported(env_kwargs: dict) -> str | None:
         return f"body parts {sorted(parts)} (covered: right arm)"
     arm = parts["right"]
     for key, want in _OSC_REQUIRED.items():
-        have = arm.get(key, None if key in ("interpolation", "position_limits", "orientation_limits") else "<unset>")
+        have = arm.get(
+            key,
+            None
+            if key in ("interpolation", "position_limits", "orientation_limits")
+            else "<unset>",
+        )
         if have != want:
             return f"arm controller {key}={have!r} (covered: {want!r})"
     if (arm.get("gripper") or {}).get("type") != "GRIP":
@@ -225,7 +230,9 @@ class RobosuiteTask:
             try:
                 self.env = robosuite.make(self.env_name, **kwargs)
             except TypeError as err:  # an env keyword this robosuite does not know (a newer file's)
-                raise HarnessError(f"robosuite {self.env_name} cannot be built from the dataset's env_args.env_kwargs with task.env_kwargs over them ({err}); remove the key with task.env_kwargs or use a matching robosuite") from None
+                raise HarnessError(
+                    f"robosuite {self.env_name} cannot be built from the dataset's env_args.env_kwargs with task.env_kwargs over them ({err}); remove the key with task.env_kwargs or use a matching robosuite"
+                ) from None
         self.env_kwargs = kwargs
         self.obs_keys = preset_keys(config.obs_keys, task_name_for_env(self.env_name))
         self._derived = {k: d for k, d in derived_for(self.env_name).items() if k in self.obs_keys}
@@ -248,7 +255,9 @@ class RobosuiteTask:
 
     # -- observation layout -------------------------------------------------------------------
     def _resolve_keys(self, keys: tuple[str, ...]) -> tuple[str, ...]:
-        available = list(self.env._get_observations(force_update=True)) + list(derived_for(self.env_name))
+        available = list(self.env._get_observations(force_update=True)) + list(
+            derived_for(self.env_name)
+        )
         names = ["object" if k == "object-state" else k for k in available]
         resolved = []
         for key in keys:
@@ -266,11 +275,15 @@ class RobosuiteTask:
     def _switch_off_unused_observables(self) -> None:
         """Unused observables cost time every step; switching them off leaves the rest identical."""
         observables = self.env._observables
-        keep_modalities = {k[: -len("-state")] for k in self._robosuite_keys if k.endswith("-state")}
+        keep_modalities = {
+            k[: -len("-state")] for k in self._robosuite_keys if k.endswith("-state")
+        }
         # One object key keeps every object sensor on: they fill each other's cache
         # (Can_to_robot0_eef_quat is written by the Can_to_robot0_eef_pos sensor, from
         # world_pose_in_robot0_gripper), and they read the end effector's pose.
-        if any(observables[k].modality == "object" for k in self._robosuite_keys if k in observables):
+        if any(
+            observables[k].modality == "object" for k in self._robosuite_keys if k in observables
+        ):
             keep_modalities.add("object")
         needed = set(self._robosuite_keys).union(*(d.needs for d in self._derived.values()))
         if "object" in keep_modalities:
@@ -285,9 +298,9 @@ class RobosuiteTask:
         for key, derived in self._derived.items():  # computed after robosuite's own, from them
             obs_dict[key] = derived.compute(self.env, obs_dict)
         self._last_obs_dict = obs_dict
-        return np.concatenate([np.asarray(obs_dict[k]).ravel() for k in self._robosuite_keys]).astype(
-            np.float32
-        )
+        return np.concatenate(
+            [np.asarray(obs_dict[k]).ravel() for k in self._robosuite_keys]
+        ).astype(np.float32)
 
     # -- gymnasium contract -------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict]:
@@ -344,11 +357,22 @@ class RobosuiteTask:
     # -- state, for checkpoints and demonstrations --------------------------------------------
     def rng_state(self) -> dict:
         name, keys, pos, has_gauss, cached = self._rng.get_state()
-        return {"keys": np.asarray(keys), "pos": int(pos), "has_gauss": int(has_gauss), "cached": float(cached)}
+        return {
+            "keys": np.asarray(keys),
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "cached": float(cached),
+        }
 
     def set_rng_state(self, state: dict) -> None:
         self._rng.set_state(
-            ("MT19937", np.asarray(state["keys"], dtype=np.uint32), int(state["pos"]), int(state["has_gauss"]), float(state["cached"]))
+            (
+                "MT19937",
+                np.asarray(state["keys"], dtype=np.uint32),
+                int(state["pos"]),
+                int(state["has_gauss"]),
+                float(state["cached"]),
+            )
         )
 
     def sim_state(self) -> np.ndarray:
@@ -394,7 +418,9 @@ class GymTask:
             ) from None
         space = self.env.action_space
         if not isinstance(space, gym.spaces.Box):
-            raise HarnessError(f"task '{config.name}': only continuous (Box) action spaces are supported")
+            raise HarnessError(
+                f"task '{config.name}': only continuous (Box) action spaces are supported"
+            )
         self.config = config
         self._low, self._high = space.low.astype(np.float64), space.high.astype(np.float64)
         self.obs_dim = int(np.prod(self.env.observation_space.shape or ()))
@@ -405,14 +431,26 @@ class GymTask:
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         obs, _ = self.env.reset(seed=int(self._rng.integers(2**31)))
-        return np.asarray(obs, dtype=np.float32).ravel(), {"success": False, "success_steps": 0, "episode_over": False}
+        return np.asarray(obs, dtype=np.float32).ravel(), {
+            "success": False,
+            "success_steps": 0,
+            "episode_over": False,
+        }
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         a = self._low + (a + 1.0) * 0.5 * (self._high - self._low)
-        obs, reward, terminated, truncated, _ = self.env.step(a.reshape(self.env.action_space.shape))
+        obs, reward, terminated, truncated, _ = self.env.step(
+            a.reshape(self.env.action_space.shape)
+        )
         info = {"success": False, "success_steps": 0, "episode_over": bool(terminated or truncated)}
-        return np.asarray(obs, dtype=np.float32).ravel(), float(reward), bool(terminated), bool(truncated), info
+        return (
+            np.asarray(obs, dtype=np.float32).ravel(),
+            float(reward),
+            bool(terminated),
+            bool(truncated),
+            info,
+        )
 
     def rng_state(self) -> dict:
         return {"bit_generator": self._rng.bit_generator.state}
@@ -460,4 +498,6 @@ def task_name_for_env(env_name: str) -> str:
     for task, env in ROBOSUITE_TASKS.items():
         if env == env_name:
             return task
-    raise HarnessError(f"robosuite env '{env_name}' has no task here; supported: {', '.join(ROBOSUITE_TASKS.values())}")
+    raise HarnessError(
+        f"robosuite env '{env_name}' has no task here; supported: {', '.join(ROBOSUITE_TASKS.values())}"
+    )

@@ -28,14 +28,21 @@ WALL_SLACK_SECONDS = 15.0
 # rlimit this much higher as a backstop that fails a runaway allocation at once: torch, MuJoCo and
 # numba reserve a few GB of address space they never touch (a Lift cell: ~4.6 GB virtual, 0.9 GB RSS).
 VIRTUAL_HEADROOM_MB = 8192
-_MEMORY_MARKERS = ("MemoryError", "Cannot allocate memory", "std::bad_alloc", "DefaultCPUAllocator: can't allocate")
+_MEMORY_MARKERS = (
+    "MemoryError",
+    "Cannot allocate memory",
+    "std::bad_alloc",
+    "DefaultCPUAllocator: can't allocate",
+)
 
 
 @dataclass
 class CellResult:
     cell_dir: str
     returncode: int | None
-    killed_for: str | None  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C, "lost_node" / "held" (Ray)
+    killed_for: (
+        str | None
+    )  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C, "lost_node" / "held" (Ray)
     seconds: float
     error: str | None = None  # the cell could not be started at all (its folder unwritable, ...)
 
@@ -91,15 +98,32 @@ def run_cell_process(
         # failure, it stays interrupted for a later `harness run`.
         return CellResult(cell_dir, None, "held", time.monotonic() - t0)
     cmd = [sys.executable, "-m", "harness.cli", "train", "--out", cell_dir]
-    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": "disable", "HARNESS_CELL_STARTED": repr(time.time())}
+    full_env = {
+        **os.environ,
+        "PYTHONUNBUFFERED": "1",
+        "OMP_NUM_THREADS": "1",
+        "MUJOCO_GL": "disable",
+        "HARNESS_CELL_STARTED": repr(time.time()),
+    }
     try:
         log = open(Path(cell_dir) / store.LOG, "ab")  # noqa: SIM115 (closed below)
     except OSError as err:
-        return CellResult(cell_dir, None, None, time.monotonic() - t0, error=f"cannot open {store.LOG}: {err.strerror}")
+        return CellResult(
+            cell_dir,
+            None,
+            None,
+            time.monotonic() - t0,
+            error=f"cannot open {store.LOG}: {err.strerror}",
+        )
     with log:
         proc = subprocess.Popen(
-            cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            start_new_session=True, preexec_fn=_child_setup(memory_mb), env=full_env,
+            cmd,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            preexec_fn=_child_setup(memory_mb),
+            env=full_env,
         )
         deadline = None if wall_seconds is None else t0 + wall_seconds + WALL_SLACK_SECONDS
         killed_for = None
@@ -138,8 +162,12 @@ def settle_status(result: CellResult, memory_mb: int | None) -> dict:
     status = store.read_status(cell_dir)
     if status.get("status") in store.FINISHED + ("interrupted", "failed"):
         if result.killed_for in ("wall_seconds", "memory_mb") and status["status"] == "interrupted":
-            status = store.write_status(cell_dir, status="budget_exceeded", stop_reason=result.killed_for)
-        return store.write_status(cell_dir, exit_code=result.returncode, run_seconds=round(result.seconds, 3))
+            status = store.write_status(
+                cell_dir, status="budget_exceeded", stop_reason=result.killed_for
+            )
+        return store.write_status(
+            cell_dir, exit_code=result.returncode, run_seconds=round(result.seconds, 3)
+        )
     # It died without saying how: find out from the way it ended and its log.
     tail = _log_tail(cell_dir / store.LOG)
     if result.killed_for in ("wall_seconds", "memory_mb"):
@@ -154,11 +182,19 @@ def settle_status(result: CellResult, memory_mb: int | None) -> dict:
         fields = {"status": "budget_exceeded", "stop_reason": "memory_mb"}
     elif result.returncode is not None and result.returncode < 0:
         # Killed from outside (OOM killer, a lost node, kill -9): resumable from its checkpoint.
-        fields = {"status": "interrupted", "stop_reason": f"killed by {_signal_name(-result.returncode)}"}
+        fields = {
+            "status": "interrupted",
+            "stop_reason": f"killed by {_signal_name(-result.returncode)}",
+        }
     else:
         last = [ln for ln in tail.splitlines() if ln.strip()]
-        fields = {"status": "failed", "error": last[-1][:500] if last else f"exit code {result.returncode}"}
-    return store.write_status(cell_dir, exit_code=result.returncode, run_seconds=round(result.seconds, 3), **fields)
+        fields = {
+            "status": "failed",
+            "error": last[-1][:500] if last else f"exit code {result.returncode}",
+        }
+    return store.write_status(
+        cell_dir, exit_code=result.returncode, run_seconds=round(result.seconds, 3), **fields
+    )
 
 
 def _signal_name(number: int) -> str:
@@ -192,7 +228,13 @@ class LocalExecutor:
         self.grace = grace_seconds
         self.stop = threading.Event()
 
-    def map(self, jobs: Iterable[Job], on_start: Callable[[Job], None], on_done: Callable[[Job, CellResult], None], tick: Callable[[], None]) -> None:
+    def map(
+        self,
+        jobs: Iterable[Job],
+        on_start: Callable[[Job], None],
+        on_done: Callable[[Job, CellResult], None],
+        tick: Callable[[], None],
+    ) -> None:
         jobs = list(jobs)
         with ThreadPoolExecutor(self.workers) as pool:
             pending: dict[Future, Job] = {}
@@ -201,7 +243,16 @@ class LocalExecutor:
                 while queue and len(pending) < self.workers and not self.stop.is_set():
                     job = queue.pop(0)
                     on_start(job)
-                    pending[pool.submit(run_cell_process, job.cell_dir, job.wall_seconds, job.memory_mb, self.grace, self.stop)] = job
+                    pending[
+                        pool.submit(
+                            run_cell_process,
+                            job.cell_dir,
+                            job.wall_seconds,
+                            job.memory_mb,
+                            self.grace,
+                            self.stop,
+                        )
+                    ] = job
                 if self.stop.is_set():
                     queue.clear()
                 if not pending:
@@ -219,7 +270,9 @@ class RayExecutor:
     interrupted and resubmitted, up to `lost_node_retries` times: it resumes from its last
     checkpoint on whichever node has room."""
 
-    def __init__(self, address: str, cpus_per_cell: float, grace_seconds: float, lost_node_retries: int = 2):
+    def __init__(
+        self, address: str, cpus_per_cell: float, grace_seconds: float, lost_node_retries: int = 2
+    ):
         try:
             import ray
         except ImportError:
@@ -242,7 +295,11 @@ class RayExecutor:
         lost: dict[str, int] = {}
 
         def submit(job: Job, release_wait: float = 0.0) -> None:
-            refs[remote.remote(job.cell_dir, job.wall_seconds, job.memory_mb, self.grace, None, release_wait)] = job
+            refs[
+                remote.remote(
+                    job.cell_dir, job.wall_seconds, job.memory_mb, self.grace, None, release_wait
+                )
+            ] = job
 
         for job in jobs:
             on_start(job)
@@ -260,24 +317,39 @@ class RayExecutor:
                 lost_how = None
                 try:
                     result = ray.get(ref)
-                    if result.killed_for is None and result.returncode is not None and result.returncode < 0:
+                    if (
+                        result.killed_for is None
+                        and result.returncode is not None
+                        and result.returncode < 0
+                    ):
                         # The cell's process was killed from outside while its task lived on
                         # (a node going down kills them in either order).
                         lost_how = f"was killed by {_signal_name(-result.returncode)}"
                 except ray.exceptions.RayTaskError as err:  # run_cell_process itself raised
-                    result = CellResult(job.cell_dir, None, None, 0.0, error=f"ray task failed: {str(err).splitlines()[0][:300]}")
+                    result = CellResult(
+                        job.cell_dir,
+                        None,
+                        None,
+                        0.0,
+                        error=f"ray task failed: {str(err).splitlines()[0][:300]}",
+                    )
                 except ray.exceptions.RayError as err:  # the node or the worker is gone
                     result = CellResult(job.cell_dir, None, "lost_node", 0.0)
                     lost_how = f"lost its node ({type(err).__name__})"
                 if lost_how and lost.get(job.cell_dir, 0) < self.retries:
                     try:  # recorded first: the runner may die too
-                        resumable = settle_status(result, job.memory_mb).get("status") == "interrupted"
+                        resumable = (
+                            settle_status(result, job.memory_mb).get("status") == "interrupted"
+                        )
                     except OSError:  # its folder cannot be written: on_done records that
                         resumable = False
                     if resumable:  # not a crash of its own (SIGSEGV after failing, a memory abort)
                         n = lost[job.cell_dir] = lost.get(job.cell_dir, 0) + 1
-                        print(f"harness: {Path(job.cell_dir).name} {lost_how}; resuming it from its checkpoint "
-                              f"on a node with room ({n}/{self.retries})", file=sys.stderr)
+                        print(
+                            f"harness: {Path(job.cell_dir).name} {lost_how}; resuming it from its checkpoint "
+                            f"on a node with room ({n}/{self.retries})",
+                            file=sys.stderr,
+                        )
                         submit(job, release_wait=self.grace + 5)
                         continue
                 on_done(job, result)

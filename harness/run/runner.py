@@ -25,7 +25,17 @@ from harness.run.status import cell_progress
 from harness.run.suites import Suite, load_suite
 
 LOCK = ".lock"
-PACKAGES = ("torch", "numpy", "robosuite", "mujoco", "h5py", "pandas", "rerun-sdk", "gymnasium", "ray")
+PACKAGES = (
+    "torch",
+    "numpy",
+    "robosuite",
+    "mujoco",
+    "h5py",
+    "pandas",
+    "rerun-sdk",
+    "gymnasium",
+    "ray",
+)
 
 
 def _now() -> str:
@@ -43,10 +53,17 @@ def _versions() -> dict[str, str]:
 def _git_commit() -> str | None:
     try:
         here = Path(__file__).resolve().parent
-        res = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        res = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
+        )
         if res.returncode != 0:
             return None
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(
+            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
         return res.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
@@ -63,20 +80,27 @@ def suite_lock(suite_dir: Path):
 def _check_runs_dir(runs_dir: Path, suite_dir: Path) -> None:
     """The suite's folder lies directly in --runs-dir, which can be made and written."""
     if suite_dir.resolve().parent != runs_dir.resolve():
-        raise HarnessError(f"suite folder {suite_dir} would lie outside --runs-dir {runs_dir}; rename the suite")
+        raise HarnessError(
+            f"suite folder {suite_dir} would lie outside --runs-dir {runs_dir}; rename the suite"
+        )
     try:
         suite_dir.mkdir(parents=True, exist_ok=True)
         probe = suite_dir / ".write-probe"
         probe.write_text("")
         probe.unlink()
     except OSError as err:
-        raise HarnessError(f"{suite_dir}: cannot write the run store there ({err.strerror}); give --runs-dir a folder you can write") from None
+        raise HarnessError(
+            f"{suite_dir}: cannot write the run store there ({err.strerror}); give --runs-dir a folder you can write"
+        ) from None
 
 
 def _wait_for_release(cell_dir: Path, seconds: float) -> str | None:
     holder = store.cell_in_use(cell_dir)
     if holder:
-        print(f"harness: waiting up to {seconds:.0f}s for {cell_dir.name} to stop: {holder}", file=sys.stderr)
+        print(
+            f"harness: waiting up to {seconds:.0f}s for {cell_dir.name} to stop: {holder}",
+            file=sys.stderr,
+        )
         holder = store.wait_for_release(cell_dir, seconds)
     return holder
 
@@ -97,7 +121,9 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     """Refuse to mix a changed suite into an existing run folder (unless --force-new)."""
     mismatched = []
     for cell in suite.cells:
-        if (suite_dir / cell.id / store.CONFIG).exists() and _stored_config(suite_dir / cell.id) != to_mapping(cell.config):
+        if (suite_dir / cell.id / store.CONFIG).exists() and _stored_config(
+            suite_dir / cell.id
+        ) != to_mapping(cell.config):
             mismatched.append(cell.id)
     manifest = suite_dir / store.MANIFEST
     stale = []
@@ -107,7 +133,11 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     if not (mismatched or stale):
         return
     if not force_new:
-        what = f"cell {mismatched[0]} has a different stored config" if mismatched else f"cell {stale[0]} is no longer in the suite"
+        what = (
+            f"cell {mismatched[0]} has a different stored config"
+            if mismatched
+            else f"cell {stale[0]} is no longer in the suite"
+        )
         raise HarnessError(
             f"{suite_dir}: the suite changed since these runs ({what}); use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
         )
@@ -177,9 +207,14 @@ class ProgressView:
         if not self.tty and now - self._last < 30:
             return
         self._last = now
-        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none finished yet"
+        counts = (
+            ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none finished yet"
+        )
         head = f"{self.finished}/{self.total} cells finished ({counts}); running {len(self.running)}; ETA {self._eta(workers)}"
-        rows = [f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s" for c, t in self.running.items()]
+        rows = [
+            f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s"
+            for c, t in self.running.items()
+        ]
         if self.tty:
             sys.stderr.write("\x1b[F\x1b[K" * self._lines + "\n".join([head, *rows]) + "\n")
             self._lines = 1 + len(rows)
@@ -194,41 +229,74 @@ def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
     (cells would serialise on the cache locks otherwise)."""
     from harness.data.demos import DATASET_NAMES, cache_path
 
-    specs = {(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) for c in suite.cells if c.config.dataset in DATASET_NAMES}
-    queue = sorted((s for s in specs if not cache_path(*s).exists()), key=lambda s: (s[0], s[1] or 0, s[2]))
+    specs = {
+        (c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
+        for c in suite.cells
+        if c.config.dataset in DATASET_NAMES
+    }
+    queue = sorted(
+        (s for s in specs if not cache_path(*s).exists()), key=lambda s: (s[0], s[1] or 0, s[2])
+    )
     jobs = []
     for name, demos, seed in queue:
         cmd = [sys.executable, "-m", "harness.cli", "demos", "make", name, "--seed", str(seed)]
-        jobs.append((f"dataset {name} ({demos if demos is not None else 'full size'})", cmd + ([] if demos is None else ["--demos", str(demos)])))
+        jobs.append(
+            (
+                f"dataset {name} ({demos if demos is not None else 'full size'})",
+                cmd + ([] if demos is None else ["--demos", str(demos)]),
+            )
+        )
     _run_before_cells(jobs, workers, suite_dir / "datasets.log", "generating")
 
     from harness.data.obs_from_states import needs_recompute
 
     recompute = {}
     for c in suite.cells:
-        if c.config.dataset is None or not isinstance(c.config.task.obs_keys, tuple) or c.config.task.env_kwargs:
+        if (
+            c.config.dataset is None
+            or not isinstance(c.config.task.obs_keys, tuple)
+            or c.config.task.env_kwargs
+        ):
             continue  # (a cell with its own env_kwargs makes its own copy)
-        path = cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed) if c.config.dataset in DATASET_NAMES else Path(c.config.dataset).expanduser()
+        path = (
+            cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
+            if c.config.dataset in DATASET_NAMES
+            else Path(c.config.dataset).expanduser()
+        )
         if path.exists() and needs_recompute(path, c.config.task.obs_keys):
             recompute[(str(path), c.config.task.obs_keys)] = path.name
-    jobs = [(f"obs of {label} from its states", [sys.executable, "-m", "harness.cli", "demos", "obs", path, "--keys", ",".join(keys)])
-            for (path, keys), label in sorted(recompute.items())]
+    jobs = [
+        (
+            f"obs of {label} from its states",
+            [sys.executable, "-m", "harness.cli", "demos", "obs", path, "--keys", ",".join(keys)],
+        )
+        for (path, keys), label in sorted(recompute.items())
+    ]
     _run_before_cells(jobs, workers, suite_dir / "datasets.log", "recomputing")
 
 
-def _run_before_cells(jobs: list[tuple[str, list[str]]], workers: int, log_path: Path, doing: str) -> None:
+def _run_before_cells(
+    jobs: list[tuple[str, list[str]]], workers: int, log_path: Path, doing: str
+) -> None:
     """Run (label, command) jobs `workers` at a time, output to `log_path`; the first failure
     stops the rest and is one line naming its reason."""
     if not jobs:
         return
-    print(f"harness: {doing} before the cells start: {', '.join(label for label, _ in jobs)}", file=sys.stderr)
+    print(
+        f"harness: {doing} before the cells start: {', '.join(label for label, _ in jobs)}",
+        file=sys.stderr,
+    )
     queue = list(jobs)
     running: dict[subprocess.Popen, str] = {}
     with open(log_path, "ab") as log:
         while queue or running:
             while queue and len(running) < workers:
                 label, cmd = queue.pop(0)
-                running[subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)] = label
+                running[
+                    subprocess.Popen(
+                        cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+                    )
+                ] = label
             time.sleep(0.2)
             for proc in [p for p in running if p.poll() is not None]:
                 label = running.pop(proc)
@@ -236,8 +304,14 @@ def _run_before_cells(jobs: list[tuple[str, list[str]]], workers: int, log_path:
                     for other in running:
                         other.terminate()
                     log.flush()
-                    lines = [ln for ln in log_path.read_text(errors="replace").splitlines() if ln.strip()]
-                    why = f": {lines[-1].removeprefix('harness: error: ')}" if lines else f" (exit {proc.returncode})"
+                    lines = [
+                        ln for ln in log_path.read_text(errors="replace").splitlines() if ln.strip()
+                    ]
+                    why = (
+                        f": {lines[-1].removeprefix('harness: error: ')}"
+                        if lines
+                        else f" (exit {proc.returncode})"
+                    )
                     raise HarnessError(f"{doing} {label} failed{why} (log: {log_path})")
                 print(f"harness: {label} ready", file=sys.stderr)
 
@@ -255,19 +329,28 @@ def run_suite(args) -> int:
     # Before anything is written: a missing Ray, or no cluster, leaves the store as it was.
     executor: LocalExecutor | RayExecutor
     if kind == "ray":
-        executor = RayExecutor(args.address or executor_cfg.address, executor_cfg.cpus_per_cell, executor_cfg.grace_seconds, executor_cfg.lost_node_retries)
+        executor = RayExecutor(
+            args.address or executor_cfg.address,
+            executor_cfg.cpus_per_cell,
+            executor_cfg.grace_seconds,
+            executor_cfg.lost_node_retries,
+        )
     else:
         executor = LocalExecutor(workers, executor_cfg.grace_seconds)
     _check_runs_dir(Path(args.runs_dir), suite_dir)
     with suite_lock(suite_dir):
         _check_store(suite, suite_dir, args.force_new)
         _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
-        todo, skipped = _cells_to_run(suite, suite_dir, args.retry_failed, executor_cfg.grace_seconds)
+        todo, skipped = _cells_to_run(
+            suite, suite_dir, args.retry_failed, executor_cfg.grace_seconds
+        )
         view = ProgressView(suite_dir, [c.id for c in suite.cells], len(suite.cells), skipped)
         if todo and kind == "local":
             prepare_datasets(suite, suite_dir, workers)
         _execute(executor, todo, view, workers)
-        _write_manifest(suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3))
+        _write_manifest(
+            suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3)
+        )
     statuses = [store.read_status(suite_dir / c.id).get("status") for c in suite.cells]
     summary = ", ".join(f"{s} {statuses.count(s)}" for s in store.STATUSES if statuses.count(s))
     print(f"{suite_dir}: {summary}")
@@ -277,7 +360,9 @@ def run_suite(args) -> int:
 
 
 def _print_plan(suite: Suite, suite_dir: Path, kind: str, workers: int) -> None:
-    print(f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ (executor {kind}, {workers} workers)")
+    print(
+        f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ (executor {kind}, {workers} workers)"
+    )
     for cell in suite.cells:
         b = cell.config.budget
         print(
@@ -286,7 +371,9 @@ def _print_plan(suite: Suite, suite_dir: Path, kind: str, workers: int) -> None:
         )
 
 
-def _cells_to_run(suite: Suite, suite_dir: Path, retry_failed: bool, grace_seconds: float) -> tuple[list[Job], int]:
+def _cells_to_run(
+    suite: Suite, suite_dir: Path, retry_failed: bool, grace_seconds: float
+) -> tuple[list[Job], int]:
     """Each cell's folder and config written; the jobs of those not finished (nor failed,
     unless retried) and not held by another process; and how many were skipped as finished."""
     todo, skipped = [], 0
@@ -301,14 +388,20 @@ def _cells_to_run(suite: Suite, suite_dir: Path, retry_failed: bool, grace_secon
             continue
         holder = _wait_for_release(d, grace_seconds + 5)
         if holder:  # a hand-run `harness train`, most likely
-            print(f"harness: skipping {cell.id}: {holder}; rerun `harness run` once it has stopped", file=sys.stderr)
+            print(
+                f"harness: skipping {cell.id}: {holder}; rerun `harness run` once it has stopped",
+                file=sys.stderr,
+            )
             continue
         if status == "pending":
             store.write_status(d, status="pending")
         b = cell.config.budget
         todo.append(Job(str(d), b.wall_seconds, b.memory_mb))
     if skipped:
-        print(f"harness: {skipped} cells already finished or failed (see `harness status {suite_dir}`; --retry-failed reruns failed ones)", file=sys.stderr)
+        print(
+            f"harness: {skipped} cells already finished or failed (see `harness status {suite_dir}`; --retry-failed reruns failed ones)",
+            file=sys.stderr,
+        )
     return todo, skipped
 
 
@@ -321,7 +414,10 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> Non
         try:
             store.write_status(job.cell_dir, status="running")
         except OSError as err:  # the cell itself will fail on it; the other cells go on
-            print(f"harness: {job.cell_dir}: cannot write its status ({err.strerror})", file=sys.stderr)
+            print(
+                f"harness: {job.cell_dir}: cannot write its status ({err.strerror})",
+                file=sys.stderr,
+            )
 
     def on_done(job: Job, result) -> None:
         try:
@@ -331,10 +427,15 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> Non
         view.done(Path(job.cell_dir).name, status)
 
     def on_sigint(_sig, _frame) -> None:
-        print("\nharness: stopping; cells checkpoint and a later `harness run` continues them", file=sys.stderr)
+        print(
+            "\nharness: stopping; cells checkpoint and a later `harness run` continues them",
+            file=sys.stderr,
+        )
         executor.stop.set()
 
-    handlers = {s: signal.signal(s, on_sigint) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    handlers = {
+        s: signal.signal(s, on_sigint) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    }
     try:
         executor.map(todo, on_start, on_done, lambda: view.tick(workers))
     finally:

@@ -24,7 +24,9 @@ def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
     if g < pre and not e:
         return f"pretrain {g}/{pre}", 0.5 * g / pre if b.get("env_steps") else g / pre
     if b.get("env_steps"):
-        return f"env {e}/{b['env_steps']}", (0.5 if pre else 0.0) + (0.5 if pre else 1.0) * e / b["env_steps"]
+        return f"env {e}/{b['env_steps']}", (0.5 if pre else 0.0) + (0.5 if pre else 1.0) * e / b[
+            "env_steps"
+        ]
     if b.get("grad_steps"):
         return f"grad {g}/{b['grad_steps']}", g / b["grad_steps"]
     return f"env {e}", None
@@ -37,7 +39,9 @@ def status_cli(args) -> int:
             cells = [suite_dir.name]
             suite_dir = suite_dir.parent
         else:
-            raise HarnessError(f"{suite_dir}: not a suite run folder (no {store.MANIFEST}); give RUNS/<suite>")
+            raise HarnessError(
+                f"{suite_dir}: not a suite run folder (no {store.MANIFEST}); give RUNS/<suite>"
+            )
     else:
         manifest = json.loads((suite_dir / store.MANIFEST).read_text())
         cells = manifest.get("cell_order") or list(manifest["cells"])
@@ -49,9 +53,15 @@ def status_cli(args) -> int:
         prog = cell_progress(d)[0] if d.exists() else "-"
         ev = st.get("last_eval") or {}
         last = f"return {ev['eval_return']:.2f}, success {ev['eval_success']:.0%}" if ev else "-"
-        reason = f" ({st['stop_reason']})" if st.get("stop_reason") and st.get("status") != "done" else ""
+        reason = (
+            f" ({st['stop_reason']})"
+            if st.get("stop_reason") and st.get("status") != "done"
+            else ""
+        )
         wall = f"{st['wall_seconds']:.0f}s" if "wall_seconds" in st else "-"
-        print(f"{c:<{width}}  {st.get('status', 'pending') + reason:<15} {prog:<20} {wall:>8}  {last}")
+        print(
+            f"{c:<{width}}  {st.get('status', 'pending') + reason:<15} {prog:<20} {wall:>8}  {last}"
+        )
         if st.get("status") == "failed" and st.get("error"):
             print(f"{'':<{width}}  error: {str(st['error']).splitlines()[-1][:300]}")
     return 0

@@ -56,7 +56,9 @@ class ExecutorConfig:
 
     def __post_init__(self) -> None:
         if self.workers < 0:
-            raise ValueError(f"workers must be >= 1 (or 0 for the number of cores), got {self.workers}")
+            raise ValueError(
+                f"workers must be >= 1 (or 0 for the number of cores), got {self.workers}"
+            )
         if self.lost_node_retries < 0:
             raise ValueError(f"lost_node_retries must be >= 0, got {self.lost_node_retries}")
         if self.cpus_per_cell <= 0 or self.grace_seconds < 0:
@@ -133,7 +135,9 @@ class _Located:
         m = re.match(r"([\w.\[\]\-]+): ", msg)
         sub: tuple = ()
         if m:
-            sub = tuple(int(p) if p.isdigit() else p for p in re.split(r"[.\[\]]+", m.group(1)) if p)[1:]
+            sub = tuple(
+                int(p) if p.isdigit() else p for p in re.split(r"[.\[\]]+", m.group(1)) if p
+            )[1:]
         unknown = re.search(r"unknown key '([^']+)'", msg)
         if unknown:
             sub += (unknown.group(1),)
@@ -158,7 +162,9 @@ def _valid_key(key: str) -> str | None:
             options = names + [f"{p}.<learner key>" for p in LEARNERS] if i == 0 else names
             return f"unknown key '{key}'{nearest(part, names)}; valid: {', '.join(options)}"
         hint = get_type_hints(cls)[part]
-        if part == "learner":  # learner.<key>: a key of some learner; each cell checks its own strictly
+        if (
+            part == "learner"
+        ):  # learner.<key>: a key of some learner; each cell checks its own strictly
             if i + 1 < len(parts):
                 every = sorted(set().union(*keys.values()))
                 if len(parts) != i + 2 or parts[i + 1] not in every:
@@ -200,7 +206,9 @@ def _cell_id(keys: dict[str, Any], varying: list[str]) -> str:
         else:
             parts.append(f"{k.split('.')[-1]}={v}")
     text = re.sub(r"[^A-Za-z0-9_.=+\-]", "-", "__".join(parts))
-    return re.sub(r"^\.+", lambda m: "-" * len(m.group()), text) or "cell"  # never '.', '..' or hidden
+    return (
+        re.sub(r"^\.+", lambda m: "-" * len(m.group()), text) or "cell"
+    )  # never '.', '..' or hidden
 
 
 # ---------------------------------------------------------------------------------------------
@@ -215,7 +223,9 @@ def load_suite(path: str | Path) -> Suite:
     node = yaml.compose(text, Loader=yaml.SafeLoader)
     loc = _Located(path, _line_map(node) if node is not None else {})
     if not isinstance(data, dict):
-        raise loc.error((), "a suite is a mapping with keys name, base, matrix, ... (see suites/smoke.yaml)")
+        raise loc.error(
+            (), "a suite is a mapping with keys name, base, matrix, ... (see suites/smoke.yaml)"
+        )
     try:
         sf = from_mapping(SuiteFile, data, where="suite")
     except HarnessError as err:
@@ -235,7 +245,10 @@ def load_suite(path: str | Path) -> Suite:
         fingerprint = repr(to_mapping(resolved))
         if fingerprint in resolved_seen:
             if i >= first_include:
-                raise loc.error(where_path, f"duplicate cells: {_describe(combo)} is the same run as {resolved_seen[fingerprint]}")
+                raise loc.error(
+                    where_path,
+                    f"duplicate cells: {_describe(combo)} is the same run as {resolved_seen[fingerprint]}",
+                )
             continue  # e.g. ubtd3.k_state values on a td3 cell: one run, not several
         resolved_seen[fingerprint] = _describe(combo)
         cid = _cell_id(combo, varying)
@@ -248,7 +261,10 @@ def load_suite(path: str | Path) -> Suite:
 
 def _check_name(name: str, loc: _Located) -> str:
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", name):
-        raise loc.error(("name",), f"name '{name}' must start with a letter or digit, then letters, digits, '.', '_' or '-' (it names a folder under --runs-dir)")
+        raise loc.error(
+            ("name",),
+            f"name '{name}' must start with a letter or digit, then letters, digits, '.', '_' or '-' (it names a folder under --runs-dir)",
+        )
     return name
 
 
@@ -271,7 +287,11 @@ def _check_keys(sf: SuiteFile, loc: _Located) -> None:
 def _shared_budget(sf: SuiteFile, loc: _Located) -> Budget:
     """The budget every cell shares: base.budget under the suite's own budget."""
     try:
-        budget_map = {**to_mapping(Budget()), **sf.base.get("budget", {}), **sf.budget} if isinstance(sf.base.get("budget", {}), dict) else None
+        budget_map = (
+            {**to_mapping(Budget()), **sf.base.get("budget", {}), **sf.budget}
+            if isinstance(sf.base.get("budget", {}), dict)
+            else None
+        )
         return from_mapping(Budget, budget_map, where="suite.budget")
     except HarnessError as err:
         raise loc.wrap((), err) from None
@@ -282,11 +302,22 @@ def _shared_budget(sf: SuiteFile, loc: _Located) -> Budget:
 def _combos(sf: SuiteFile, loc: _Located) -> list[dict]:
     """The matrix's product less the exclude rules, then the include rules."""
     matrix_keys = list(sf.matrix)
-    combos = [dict(zip(matrix_keys, vals)) for vals in itertools.product(*sf.matrix.values())] if matrix_keys else ([] if sf.include else [{}])
-    combos = [c for c in combos if not any(all(c.get(k) == v for k, v in rule.items()) for rule in sf.exclude)]
+    combos = (
+        [dict(zip(matrix_keys, vals)) for vals in itertools.product(*sf.matrix.values())]
+        if matrix_keys
+        else ([] if sf.include else [{}])
+    )
+    combos = [
+        c
+        for c in combos
+        if not any(all(c.get(k) == v for k, v in rule.items()) for rule in sf.exclude)
+    ]
     combos += [dict(rule) for rule in sf.include]
     if not combos or (not matrix_keys and not sf.include):
-        raise loc.error(("matrix",) if matrix_keys else (), "the suite has no cells: give a matrix (or include rules) that some cell survives")
+        raise loc.error(
+            ("matrix",) if matrix_keys else (),
+            "the suite has no cells: give a matrix (or include rules) that some cell survives",
+        )
     return combos
 
 
@@ -315,7 +346,10 @@ def _cell_config(sf: SuiteFile, combo: dict, where_path: tuple, loc: _Located) -
     except HarnessError as err:
         keyed = [k for k in combo if k.split(".")[0] in str(err)]
         anchor = where_path + ((keyed[0],) if keyed and where_path[0] == "matrix" else ())
-        raise loc.error(anchor, f"cell {_describe(combo)}: {str(err).removeprefix('cell.').removeprefix('cell: ')}") from None
+        raise loc.error(
+            anchor,
+            f"cell {_describe(combo)}: {str(err).removeprefix('cell.').removeprefix('cell: ')}",
+        ) from None
     _check_dataset(cfg, loc, where_path)
     try:
         return resolve(cfg)
@@ -344,4 +378,7 @@ def _check_dataset(cfg: TrainConfig, loc: _Located, where: tuple) -> None:
     p = Path(spec).expanduser()
     if not p.is_file():
         hint = nearest(spec, DATASET_NAMES)
-        raise loc.error(where, f"dataset '{spec}' is neither a generated dataset ({', '.join(DATASET_NAMES)}) nor an existing file{hint}")
+        raise loc.error(
+            where,
+            f"dataset '{spec}' is neither a generated dataset ({', '.join(DATASET_NAMES)}) nor an existing file{hint}",
+        )

@@ -56,7 +56,11 @@ METRICS: dict[str, str] = {
 
 def format_value(x: float) -> str:
     """repr keeps every bit of a float64, so resumed and straight runs compare exactly."""
-    return repr(float(x)) if math.isfinite(x) else ("nan" if math.isnan(x) else ("inf" if x > 0 else "-inf"))
+    return (
+        repr(float(x))
+        if math.isfinite(x)
+        else ("nan" if math.isnan(x) else ("inf" if x > 0 else "-inf"))
+    )
 
 
 class MetricsWriter:
@@ -72,9 +76,13 @@ class MetricsWriter:
         self._rows: list[str] = []
         self.header_length = len(",".join(COLUMNS)) + 1
 
-    def log(self, phase: str, grad_step: int, env_step: int, episode: int, values: dict[str, float]) -> None:
+    def log(
+        self, phase: str, grad_step: int, env_step: int, episode: int, values: dict[str, float]
+    ) -> None:
         for name, value in values.items():
-            self._rows.append(f"{phase},{grad_step},{env_step},{episode},{name},{format_value(value)}\n")
+            self._rows.append(
+                f"{phase},{grad_step},{env_step},{episode},{name},{format_value(value)}\n"
+            )
 
     def flush(self) -> None:
         if self._rows:

@@ -26,7 +26,14 @@ APP_ID = "o2o-harness"
 PANELS: dict[str, tuple[str, ...]] = {
     "batch_q_minmax": ("q1_min", "q1_max", "q2_min", "q2_max"),  # Fig. 7-1
     "batch_q_mean": ("q1_mean", "q2_mean"),  # Fig. 7-2
-    "random_q": ("rand_q1_min", "rand_q1_max", "rand_q2_min", "rand_q2_max", "rand_q1_mean", "rand_q2_mean"),  # Fig. 7-3
+    "random_q": (
+        "rand_q1_min",
+        "rand_q1_max",
+        "rand_q2_min",
+        "rand_q2_max",
+        "rand_q1_mean",
+        "rand_q2_mean",
+    ),  # Fig. 7-3
     "test_return": ("eval_return",),  # Fig. 7-4
     "test_success": ("eval_success",),
     "test_length": ("eval_length",),
@@ -66,7 +73,9 @@ def blueprint():
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Grid(*series),
-            rrb.Spatial3DView(origin="/trajectories", name="Test episodes: end-effector and object"),
+            rrb.Spatial3DView(
+                origin="/trajectories", name="Test episodes: end-effector and object"
+            ),
             column_shares=[3, 1],
         ),
         collapse_panels=True,
@@ -99,12 +108,16 @@ class CellRecorder:
 
     def log(self, phase: str, grad_step: int, env_step: int, row: dict[str, float]) -> None:
         for name, value in row.items():
-            self._buf[f"/{PANEL_OF.get(name, 'other')}/{self.cell}/{name}"].append((grad_step, env_step, value))
+            self._buf[f"/{PANEL_OF.get(name, 'other')}/{self.cell}/{name}"].append(
+                (grad_step, env_step, value)
+            )
             self._rows += 1
         if self._rows >= self.flush_every:
             self.flush()
 
-    def trajectories(self, grad_step: int, env_step: int, paths: list[dict], succeeded: list[bool] | None = None) -> None:
+    def trajectories(
+        self, grad_step: int, env_step: int, paths: list[dict], succeeded: list[bool] | None = None
+    ) -> None:
         """Each test episode's end-effector path, green where it succeeded and orange where not,
         and the object's path in grey-blue."""
         rr = self._rr
@@ -117,7 +130,9 @@ class CellRecorder:
                 if len(pts) > 1:
                     self.rec.log(
                         f"/trajectories/{self.cell}/{part.removesuffix('_pos')}/{k}",
-                        rr.LineStrips3D([np.asarray(pts, dtype=np.float32)], colors=[color], radii=0.002),
+                        rr.LineStrips3D(
+                            [np.asarray(pts, dtype=np.float32)], colors=[color], radii=0.002
+                        ),
                     )
 
     def _follow_live_viewer(self) -> bool:
@@ -142,7 +157,10 @@ class CellRecorder:
                 self._send(live, self._rows_of(self._metrics_csv))
             return True
         except Exception as err:  # noqa: BLE001 (a viewer's trouble is never the cell's)
-            print(f"harness: live viewer at {url} unreachable ({err.__class__.__name__}); recording to the file only", flush=True)
+            print(
+                f"harness: live viewer at {url} unreachable ({err.__class__.__name__}); recording to the file only",
+                flush=True,
+            )
             self._live = None
         return False
 
@@ -171,7 +189,9 @@ class CellRecorder:
             )
 
     def flush(self) -> None:
-        just_connected = self._follow_live_viewer()  # if so, it was sent all of metrics.csv, these rows too
+        just_connected = (
+            self._follow_live_viewer()
+        )  # if so, it was sent all of metrics.csv, these rows too
         if self._live and not just_connected:
             try:
                 self._send(self._live[1], self._buf)
@@ -179,7 +199,11 @@ class CellRecorder:
                 self._live = None
         for entity in self._buf:
             if entity not in self._styled:  # the series' colour and name, once, static
-                self.rec.log(entity, self._rr.SeriesLines(colors=[self.color], names=[entity.split("/", 2)[2]]), static=True)
+                self.rec.log(
+                    entity,
+                    self._rr.SeriesLines(colors=[self.color], names=[entity.split("/", 2)[2]]),
+                    static=True,
+                )
                 self._styled.add(entity)
         self._send(self.rec, self._buf)
         self._buf.clear()

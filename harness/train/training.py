@@ -137,8 +137,17 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if self.algorithm not in LEARNERS:
-            raise ValueError(f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}{nearest(self.algorithm, LEARNERS)}")
-        for name in ("eval_episodes", "log_every", "checkpoint_every", "pretrain_checkpoint_every", "replay_capacity", "threads"):
+            raise ValueError(
+                f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}{nearest(self.algorithm, LEARNERS)}"
+            )
+        for name in (
+            "eval_episodes",
+            "log_every",
+            "checkpoint_every",
+            "pretrain_checkpoint_every",
+            "replay_capacity",
+            "threads",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.updates_per_step < 0:
@@ -156,8 +165,12 @@ class TrainConfig:
                 raise ValueError(f"{name} must be in [0, 2^32), got {getattr(self, name)}")
         if self.q_bound is not None and self.q_bound <= 0:
             raise ValueError(f"q_bound must be > 0, got {self.q_bound}")
-        if self.q_range is not None and (len(self.q_range) != 2 or self.q_range[0] >= self.q_range[1]):
-            raise ValueError(f"q_range must be [low, high] with low < high, got {list(self.q_range)}")
+        if self.q_range is not None and (
+            len(self.q_range) != 2 or self.q_range[0] >= self.q_range[1]
+        ):
+            raise ValueError(
+                f"q_range must be [low, high] with low < high, got {list(self.q_range)}"
+            )
         check_device(self.device)
 
     def learner_config(self, where: str = "config") -> Any:
@@ -210,7 +223,9 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
 
         env_args = dataset_env_args(cfg.dataset)
         task = replace(task, name=task_name_for_env(env_args["env_name"]))
-    if isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS:  # a preset: its keys for this task
+    if (
+        isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS
+    ):  # a preset: its keys for this task
         task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
     lc = cfg.learner_config()
     q_range = cfg.q_range
@@ -218,11 +233,24 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         q_range = q_interval(*rewards[:2], lc.gamma, terminal_on_reward=rewards[2])
     q_bound = cfg.q_bound if cfg.q_bound is not None else default_q_bound(q_range)
     online_only = cfg.dataset is None
-    start_steps = cfg.start_steps if cfg.start_steps is not None else (SPINUP_START_STEPS if online_only else 0)
-    update_after = cfg.update_after if cfg.update_after is not None else (SPINUP_UPDATE_AFTER if online_only else 0)
+    start_steps = (
+        cfg.start_steps
+        if cfg.start_steps is not None
+        else (SPINUP_START_STEPS if online_only else 0)
+    )
+    update_after = (
+        cfg.update_after
+        if cfg.update_after is not None
+        else (SPINUP_UPDATE_AFTER if online_only else 0)
+    )
     return replace(
-        cfg, task=resolve_engine(task, env_args), learner=to_mapping(lc), start_steps=start_steps,
-        update_after=update_after, q_range=q_range, q_bound=q_bound,
+        cfg,
+        task=resolve_engine(task, env_args),
+        learner=to_mapping(lc),
+        start_steps=start_steps,
+        update_after=update_after,
+        q_range=q_range,
+        q_bound=q_bound,
     )
 
 
@@ -249,11 +277,15 @@ class Trainer:
                 )
             mean, std, box = demos.obs_mean, demos.obs_std, demos.box
         try:
-            self.agent: Agent = LEARNERS[cfg.algorithm].make(lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device)
+            self.agent: Agent = LEARNERS[cfg.algorithm].make(
+                lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device
+            )
         except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
             raise HarnessError(str(err)) from None
         n_demo = len(demos.transitions) if demos is not None else 0
-        self.buffer = ReplayBuffer(obs_dim, act_dim, n_demo + cfg.replay_capacity, seed=cfg.seed, device=cfg.device)
+        self.buffer = ReplayBuffer(
+            obs_dim, act_dim, n_demo + cfg.replay_capacity, seed=cfg.seed, device=cfg.device
+        )
         if demos is not None:
             t = demos.transitions
             self.buffer.load_demonstrations(t.obs, t.actions, t.rewards, t.next_obs, t.dones)
@@ -299,7 +331,9 @@ class Trainer:
 
     def _restore(self) -> bool:
         if not self._ckpt_path.exists():
-            self.metrics.truncate(self.metrics.header_length)  # rows of a run killed before its first checkpoint
+            self.metrics.truncate(
+                self.metrics.header_length
+            )  # rows of a run killed before its first checkpoint
             return False
         state = load_checkpoint(self._ckpt_path)
         self.agent.load_state_dict(state["agent"])
@@ -307,7 +341,9 @@ class Trainer:
         self.c = Counters(**state["counters"])  # a checkpoint from before `evaluations` gets 0
         self._pending_task_rng = state["task_rng"]
         if self.cfg.eval_fresh_starts and self.c.evaluations > 0:
-            self.eval_task.reset(seed=self.cfg.seed + EVAL_SEED_OFFSET)  # the model is rebuilt as in the first run
+            self.eval_task.reset(
+                seed=self.cfg.seed + EVAL_SEED_OFFSET
+            )  # the model is rebuilt as in the first run
             self.eval_task.set_rng_state(state["eval_task_rng"])
         torch.set_rng_state(state["torch_rng"])
         self.metrics.truncate(int(state["metrics_offset"]))
@@ -329,7 +365,9 @@ class Trainer:
         bad = [n for n, v in row.items() if not np.isfinite(v)]
         if bad:
             return f"{bad[0]} is {row[bad[0]]}"
-        bound = self.cfg.q_bound if self.cfg.q_bound is not None else default_q_bound(self.cfg.q_range)
+        bound = (
+            self.cfg.q_bound if self.cfg.q_bound is not None else default_q_bound(self.cfg.q_range)
+        )
         q = {n: v for n, v in row.items() if n.startswith("q") and abs(v) > bound}
         if q:
             n = next(iter(q))
@@ -358,7 +396,12 @@ class Trainer:
         self.c.evaluations += 1
         self._write("eval", row)
         if self.recorder:
-            self.recorder.trajectories(self.c.grad_step, self.c.env_step, [e.path for e in episodes], [e.held for e in episodes])
+            self.recorder.trajectories(
+                self.c.grad_step,
+                self.c.env_step,
+                [e.path for e in episodes],
+                [e.held for e in episodes],
+            )
         self._status("running", phase="eval", last_eval=row)
         return row
 
@@ -440,13 +483,17 @@ class Trainer:
     def _first_observation(self) -> np.ndarray:
         obs, _ = self.task.reset(seed=self.cfg.seed)
         if self._pending_task_rng is not None and self.c.episode > 0:
-            self.task.set_rng_state(self._pending_task_rng)  # the model is rebuilt as in the first run
+            self.task.set_rng_state(
+                self._pending_task_rng
+            )  # the model is rebuilt as in the first run
             obs, _ = self.task.reset()
         return obs
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         """Uniform random actions for the first start_steps env steps, then the noisy policy."""
-        if self.c.env_step < (self.cfg.start_steps or 0):  # a function of the step index: resumes exactly
+        if self.c.env_step < (
+            self.cfg.start_steps or 0
+        ):  # a function of the step index: resumes exactly
             rng = np.random.default_rng([self.cfg.seed, RANDOM_ACTION_SEED, self.c.env_step])
             return rng.uniform(-1.0, 1.0, self.task.act_dim)
         return self.agent.act(obs, explore=True)
@@ -463,12 +510,15 @@ class Trainer:
     def _end_episode(self, ep_return: float, ep_len: int, info: dict, seconds: float) -> None:
         """Log the training episode, refresh a replay box, evaluate every eval_every episodes."""
         self.c.episode += 1
-        self._write("online", {
-            "train_return": ep_return,
-            "train_success": float(info["success_steps"] >= self.cfg.task.hold_steps),
-            "train_length": float(ep_len),
-            "env_steps_per_s": ep_len / max(seconds, 1e-9),
-        })
+        self._write(
+            "online",
+            {
+                "train_return": ep_return,
+                "train_success": float(info["success_steps"] >= self.cfg.task.hold_steps),
+                "train_length": float(ep_len),
+                "env_steps_per_s": ep_len / max(seconds, 1e-9),
+            },
+        )
         if self.box_from_replay:
             self.agent.set_box(*self.buffer.box())
         if self.cfg.eval_every and self.c.episode % self.cfg.eval_every == 0:
@@ -478,7 +528,9 @@ class Trainer:
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
             resumed = self._restore()
-            self._status("running", phase="pretrain", resumed=resumed, stop_reason=None, pid=os.getpid())
+            self._status(
+                "running", phase="pretrain", resumed=resumed, stop_reason=None, pid=os.getpid()
+            )
             result = None if self.c.pretrain_done else self._pretrain()
             if result is None:
                 if self.box_from_replay and self.buffer.size > 0:
@@ -505,7 +557,9 @@ def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
     step, no warm-up. Its resume keeps that, rather than taking today's defaults."""
     if "engine" not in (raw.get("task") or {}):
         cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
-    return replace(cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0))
+    return replace(
+        cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0)
+    )
 
 
 def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
@@ -514,11 +568,17 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
     stored = run_dir / store.CONFIG
     if stored.exists():
         cfg = _settings_of_older_runs(load_config(stored), read_yaml(stored))
-        if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(cfg):
-            raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
+        if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(
+            cfg
+        ):
+            raise HarnessError(
+                f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it"
+            )
         return cfg
     if config_path is None:
-        raise HarnessError(f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one")
+        raise HarnessError(
+            f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one"
+        )
     return resolve(load_config(config_path))
 
 
@@ -533,14 +593,18 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
             raise HarnessError(f"--device: {err}") from None
         cfg = dataclasses.replace(cfg, device=device)
     if cfg.device.startswith("cuda") and not torch.cuda.is_available():
-        raise HarnessError(f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu")
+        raise HarnessError(
+            f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu"
+        )
     source = resolve_dataset_path(cfg)
     demos = None
     if source is not None:
         from harness.data.obs_from_states import with_obs_keys
 
         obs_keys = tuple(cfg.task.obs_keys)  # resolved: the preset's keys for this task
-        demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)  # keys the file lacks: from its states
+        demos_path = with_obs_keys(
+            source, obs_keys, cfg.task.env_kwargs
+        )  # keys the file lacks: from its states
         demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
@@ -548,11 +612,17 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
             write_yaml(run_dir / store.CONFIG, cfg)
         if demos is not None and source is not None and not (run_dir / store.DATASET).exists():
             store.write_json(run_dir / store.DATASET, dataset_facts(demos, source))
-        elif replace(read_run_config(None, run_dir), device=cfg.device) != cfg:  # another run began here meanwhile
-            raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
+        elif (
+            replace(read_run_config(None, run_dir), device=cfg.device) != cfg
+        ):  # another run began here meanwhile
+            raise HarnessError(
+                f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it"
+            )
         previous = store.read_status(run_dir)
         if previous.get("status") in store.FINISHED:
-            print(f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); nothing to do")
+            print(
+                f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); nothing to do"
+            )
             return previous["status"]
         return Trainer(cfg, run_dir, demos).run()
 
@@ -570,7 +640,12 @@ def train_cli(args) -> int:
     except Exception as err:
         # MemoryError, or torch's allocator failing under the memory_mb rlimit.
         if isinstance(err, MemoryError) or "can't allocate memory" in str(err):
-            store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error=f"{err.__class__.__name__}: {str(err)[:300]}")
+            store.write_status(
+                run_dir,
+                status="budget_exceeded",
+                stop_reason="memory_mb",
+                error=f"{err.__class__.__name__}: {str(err)[:300]}",
+            )
             print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
             return 4
         store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
@@ -578,5 +653,3 @@ def train_cli(args) -> int:
         return 1
     print(f"{run_dir}: {status}")
     return 3 if status == "interrupted" else 0
-
-

@@ -63,11 +63,14 @@ def test_task_layer_vs_raw_robosuite_step(benchmark, name):
     med = paired({"task layer": ours, "raw robosuite": raw}, rounds=20)
     benchmark.pedantic(ours, rounds=3)
     r = med["task layer"] / med["raw robosuite"]
-    report(f"{name}: env step through the task layer vs raw env.step (same env, 100 steps x 20 rounds)", [
-        f"task layer     {med['task layer'] * 10:.3f} ms/step  ({100 / med['task layer']:.0f} steps/s)",
-        f"raw robosuite  {med['raw robosuite'] * 10:.3f} ms/step  ({100 / med['raw robosuite']:.0f} steps/s)",
-        f"overhead       {100 * (r - 1):+.1f}%  (target <= +5%)",
-    ])
+    report(
+        f"{name}: env step through the task layer vs raw env.step (same env, 100 steps x 20 rounds)",
+        [
+            f"task layer     {med['task layer'] * 10:.3f} ms/step  ({100 / med['task layer']:.0f} steps/s)",
+            f"raw robosuite  {med['raw robosuite'] * 10:.3f} ms/step  ({100 / med['raw robosuite']:.0f} steps/s)",
+            f"overhead       {100 * (r - 1):+.1f}%  (target <= +5%)",
+        ],
+    )
 
 
 @pytest.mark.parametrize("name", ["lift", "can"])
@@ -76,7 +79,10 @@ def test_thesis_obs_preset_vs_robomimic_step(benchmark, name):
     and the observables it keeps on)."""
     from harness.env.tasks import TaskConfig, make_task
 
-    tasks = {p: make_task(TaskConfig(name=name, obs_keys=p, horizon=10**6, hold_steps=10**6)) for p in ("robomimic", "thesis")}
+    tasks = {
+        p: make_task(TaskConfig(name=name, obs_keys=p, horizon=10**6, hold_steps=10**6))
+        for p in ("robomimic", "thesis")
+    }
     for t in tasks.values():
         _warm(t)
     actions = np.random.default_rng(0).uniform(-1, 1, size=(100, 7))
@@ -86,10 +92,16 @@ def test_thesis_obs_preset_vs_robomimic_step(benchmark, name):
 
     med = paired({p: stepper(t) for p, t in tasks.items()}, rounds=20)
     benchmark.pedantic(stepper(tasks["thesis"]), rounds=3)
-    report(f"{name}: env step with the thesis obs preset vs robomimic's (100 steps x 20 rounds)", [
-        *(f"{p:10s} {m * 10:.3f} ms/step  (obs dim {tasks[p].obs_dim})" for p, m in med.items()),
-        f"ratio      {med['thesis'] / med['robomimic']:.3f}",
-    ])
+    report(
+        f"{name}: env step with the thesis obs preset vs robomimic's (100 steps x 20 rounds)",
+        [
+            *(
+                f"{p:10s} {m * 10:.3f} ms/step  (obs dim {tasks[p].obs_dim})"
+                for p, m in med.items()
+            ),
+            f"ratio      {med['thesis'] / med['robomimic']:.3f}",
+        ],
+    )
 
 
 def test_episode_vs_robosuite_default_config(benchmark):
@@ -102,14 +114,30 @@ def test_episode_vs_robosuite_default_config(benchmark):
     from harness.env.tasks import OSC_POSE_WORLD, TaskConfig, import_robosuite, make_task
 
     robosuite = import_robosuite()
-    common = dict(robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, horizon=200)
+    common = dict(
+        robots="Panda",
+        has_renderer=False,
+        has_offscreen_renderer=False,
+        use_camera_obs=False,
+        horizon=200,
+    )
     variants = {
-        "task layer (dataset physics, soft reset, unused observables off)": make_task(TaskConfig(name="lift", horizon=200, hold_steps=10**6)),
-        "task layer, lite_physics (robosuite's default physics)": make_task(TaskConfig(name="lift", horizon=200, hold_steps=10**6, env_kwargs={"lite_physics": True})),
+        "task layer (dataset physics, soft reset, unused observables off)": make_task(
+            TaskConfig(name="lift", horizon=200, hold_steps=10**6)
+        ),
+        "task layer, lite_physics (robosuite's default physics)": make_task(
+            TaskConfig(
+                name="lift", horizon=200, hold_steps=10**6, env_kwargs={"lite_physics": True}
+            )
+        ),
     }
     envs = {
-        "robosuite, dataset env kwargs, default hard reset + observables": robosuite.make("Lift", **common, lite_physics=False, controller_configs=copy.deepcopy(OSC_POSE_WORLD)),
-        "robosuite default config (lite_physics, hard reset, all observables)": robosuite.make("Lift", **common),
+        "robosuite, dataset env kwargs, default hard reset + observables": robosuite.make(
+            "Lift", **common, lite_physics=False, controller_configs=copy.deepcopy(OSC_POSE_WORLD)
+        ),
+        "robosuite default config (lite_physics, hard reset, all observables)": robosuite.make(
+            "Lift", **common
+        ),
     }
     zeros = np.zeros(7)
     fns = {}
@@ -122,10 +150,14 @@ def test_episode_vs_robosuite_default_config(benchmark):
     med = paired(fns, rounds=6)
     benchmark.pedantic(next(iter(fns.values())), rounds=1)
     names = list(fns)
-    report("lift: whole episode (reset + 200 steps)", [f"{n:<72} {med[n] * 1000:5.0f} ms/episode" for n in names] + [
-        f"same physics: task layer {med[names[2]] / med[names[0]]:.2f}x faster than robosuite with hard reset + all observables",
-        f"lite physics: task layer {med[names[3]] / med[names[1]]:.2f}x faster than robosuite's default config",
-    ])
+    report(
+        "lift: whole episode (reset + 200 steps)",
+        [f"{n:<72} {med[n] * 1000:5.0f} ms/episode" for n in names]
+        + [
+            f"same physics: task layer {med[names[2]] / med[names[0]]:.2f}x faster than robosuite with hard reset + all observables",
+            f"lite physics: task layer {med[names[3]] / med[names[1]]:.2f}x faster than robosuite's default config",
+        ],
+    )
 
 
 def test_demonstration_generation_rate(benchmark):
@@ -145,9 +177,11 @@ def test_demonstration_generation_rate(benchmark):
         _, _, attrs = generate(name, n, seed=0)
         rates[name] = attrs["steps_per_second"]
     benchmark.pedantic(lambda: None, rounds=1)
-    report("demonstration generation vs raw robosuite steps/s (lift)", [f"raw env.step    {raw:.0f} steps/s"] + [
-        f"{k:<15} {v:.0f} steps/s ({v / raw:.0%} of raw)" for k, v in rates.items()
-    ])
+    report(
+        "demonstration generation vs raw robosuite steps/s (lift)",
+        [f"raw env.step    {raw:.0f} steps/s"]
+        + [f"{k:<15} {v:.0f} steps/s ({v / raw:.0%} of raw)" for k, v in rates.items()],
+    )
 
 
 def _sb3_td3(batch_size: int, obs_dim=19, act_dim=7):
@@ -164,12 +198,30 @@ def _sb3_td3(batch_size: int, obs_dim=19, act_dim=7):
         def step(self, a):
             return np.zeros(obs_dim, np.float32), 0.0, False, False, {}
 
-    model = SB3TD3("MlpPolicy", Box(), batch_size=batch_size, learning_starts=0, policy_kwargs={"net_arch": [256, 256]},
-                   learning_rate=1e-3, tau=0.005, gamma=0.99, policy_delay=2, buffer_size=20_000, device="cpu", seed=0)
+    model = SB3TD3(
+        "MlpPolicy",
+        Box(),
+        batch_size=batch_size,
+        learning_starts=0,
+        policy_kwargs={"net_arch": [256, 256]},
+        learning_rate=1e-3,
+        tau=0.005,
+        gamma=0.99,
+        policy_delay=2,
+        buffer_size=20_000,
+        device="cpu",
+        seed=0,
+    )
     rng = np.random.default_rng(0)
     for _ in range(10_000):
-        model.replay_buffer.add(rng.normal(size=(1, obs_dim)), rng.normal(size=(1, obs_dim)), rng.uniform(-1, 1, (1, act_dim)),
-                                np.array([rng.random() < 0.1], np.float32), np.array([rng.random() < 0.1]), [{}])
+        model.replay_buffer.add(
+            rng.normal(size=(1, obs_dim)),
+            rng.normal(size=(1, obs_dim)),
+            rng.uniform(-1, 1, (1, act_dim)),
+            np.array([rng.random() < 0.1], np.float32),
+            np.array([rng.random() < 0.1]),
+            [{}],
+        )
     model._setup_learn(1, None)
     return model
 
@@ -180,9 +232,13 @@ def _ours(preset_name: str, batch_size: int, obs_dim=19, act_dim=7):
 
     rng = np.random.default_rng(0)
     buf = ReplayBuffer(obs_dim, act_dim, 20_000)
-    buf.load_demonstrations(rng.normal(size=(10_000, obs_dim)).astype(np.float32), rng.uniform(-1, 1, (10_000, act_dim)).astype(np.float32),
-                            (rng.random(10_000) < 0.1).astype(np.float32), rng.normal(size=(10_000, obs_dim)).astype(np.float32),
-                            (rng.random(10_000) < 0.1).astype(np.float32))
+    buf.load_demonstrations(
+        rng.normal(size=(10_000, obs_dim)).astype(np.float32),
+        rng.uniform(-1, 1, (10_000, act_dim)).astype(np.float32),
+        (rng.random(10_000) < 0.1).astype(np.float32),
+        rng.normal(size=(10_000, obs_dim)).astype(np.float32),
+        (rng.random(10_000) < 0.1).astype(np.float32),
+    )
     agent = TD3(preset(preset_name, batch_size=batch_size), obs_dim, act_dim, box=buf.box(), seed=0)
     return agent, buf
 
@@ -205,7 +261,9 @@ def test_learner_updates_vs_stable_baselines3(benchmark, threads):
         def sb3_train(sb3=sb3, batch=batch):
             sb3.train(gradient_steps=n, batch_size=batch)
 
-        med = paired({"sb3": sb3_train, "td3": run(td3), "btd3": run(btd3), "ubtd3": run(ubtd3)}, rounds=7)
+        med = paired(
+            {"sb3": sb3_train, "td3": run(td3), "btd3": run(btd3), "ubtd3": run(ubtd3)}, rounds=7
+        )
         ups = {k: n / v for k, v in med.items()}
         lines += [
             f"batch {batch}: SB3 TD3.train {ups['sb3']:.0f} updates/s | ours td3 {ups['td3']:.0f} ({ups['td3'] / ups['sb3']:.2f}x SB3), "
@@ -213,7 +271,10 @@ def test_learner_updates_vs_stable_baselines3(benchmark, threads):
         ]
     benchmark.pedantic(run(td3), rounds=1)
     torch.set_num_threads(1)
-    report(f"gradient updates/s, fp32 CPU, {threads} thread(s), MLP 256x256, obs 19, act 7 (targets: 1.5x SB3 at batch 100, 1.2x at 256)", lines)
+    report(
+        f"gradient updates/s, fp32 CPU, {threads} thread(s), MLP 256x256, obs 19, act 7 (targets: 1.5x SB3 at batch 100, 1.2x at 256)",
+        lines,
+    )
 
 
 def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
@@ -228,7 +289,9 @@ def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
     torch.set_num_threads(1)
     steps = 1200
     cfg = tmp_path / "e2e.yaml"
-    cfg.write_text(f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 100000\n")
+    cfg.write_text(
+        f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 100000\n"
+    )
     os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
     train(tmp_path / "warm", str(cfg))  # dataset, numba, imports
     train(tmp_path / "ours", str(cfg))
@@ -246,23 +309,45 @@ def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
     ours_lite_ms = 1000.0 / statistics.median(sps)
 
     robosuite = import_robosuite()
-    env = GymWrapper(robosuite.make("Lift", robots="Panda", has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False,
-                                    reward_shaping=False, horizon=200))
-    model = SB3TD3("MlpPolicy", env, batch_size=100, learning_starts=0, train_freq=1, gradient_steps=1, policy_kwargs={"net_arch": [256, 256]},
-                   learning_rate=1e-3, device="cpu", seed=0)
+    env = GymWrapper(
+        robosuite.make(
+            "Lift",
+            robots="Panda",
+            has_renderer=False,
+            has_offscreen_renderer=False,
+            use_camera_obs=False,
+            reward_shaping=False,
+            horizon=200,
+        )
+    )
+    model = SB3TD3(
+        "MlpPolicy",
+        env,
+        batch_size=100,
+        learning_starts=0,
+        train_freq=1,
+        gradient_steps=1,
+        policy_kwargs={"net_arch": [256, 256]},
+        learning_rate=1e-3,
+        device="cpu",
+        seed=0,
+    )
     model.learn(200)  # warm
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     sb3_ms = (time.perf_counter() - t0) * 1000 / steps
     benchmark.pedantic(lambda: None, rounds=1)
     env_share = st["time_env_s"] / (st["time_env_s"] + st["time_learner_s"])
-    report(f"end to end: online training on Lift, 1 update/step, batch 100, 1 thread, {steps} steps", [
-        f"ours, dataset physics (lite_physics False, as robomimic)  {ours_ms:.2f} ms/env step (median over episodes)",
-        f"ours, lite_physics True (robosuite's default physics)     {ours_lite_ms:.2f} ms/env step",
-        f"SB3 TD3 + robosuite GymWrapper, default settings          {sb3_ms:.2f} ms/env step",
-        f"speed-up, same physics: {sb3_ms / ours_lite_ms:.2f}x; with the datasets' heavier physics: {sb3_ms / ours_ms:.2f}x (target >= 1.35x)",
-        f"our cell's wall time: env {env_share:.0%}, learner {1 - env_share:.0%}",
-    ])
+    report(
+        f"end to end: online training on Lift, 1 update/step, batch 100, 1 thread, {steps} steps",
+        [
+            f"ours, dataset physics (lite_physics False, as robomimic)  {ours_ms:.2f} ms/env step (median over episodes)",
+            f"ours, lite_physics True (robosuite's default physics)     {ours_lite_ms:.2f} ms/env step",
+            f"SB3 TD3 + robosuite GymWrapper, default settings          {sb3_ms:.2f} ms/env step",
+            f"speed-up, same physics: {sb3_ms / ours_lite_ms:.2f}x; with the datasets' heavier physics: {sb3_ms / ours_ms:.2f}x (target >= 1.35x)",
+            f"our cell's wall time: env {env_share:.0%}, learner {1 - env_share:.0%}",
+        ],
+    )
 
 
 def test_runner_throughput_two_workers_vs_one(benchmark, tmp_path):
@@ -273,23 +358,41 @@ def test_runner_throughput_two_workers_vs_one(benchmark, tmp_path):
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "HARNESS_CACHE": str(tmp_path / "cache")}
     cmd = [sys.executable, "-m", "harness.cli", "run", str(root / "suites" / "smoke.yaml")]
-    subprocess.run([*cmd, "--runs-dir", str(tmp_path / "warm"), "--workers", "2"], env=env, check=True, capture_output=True)  # datasets cached
+    subprocess.run(
+        [*cmd, "--runs-dir", str(tmp_path / "warm"), "--workers", "2"],
+        env=env,
+        check=True,
+        capture_output=True,
+    )  # datasets cached
     results = {}
     for workers in (1, 2):
         runs = tmp_path / f"w{workers}"
         t0 = time.perf_counter()
-        subprocess.run([*cmd, "--runs-dir", str(runs), "--workers", str(workers)], env=env, check=True, capture_output=True)
+        subprocess.run(
+            [*cmd, "--runs-dir", str(runs), "--workers", str(workers)],
+            env=env,
+            check=True,
+            capture_output=True,
+        )
         wall = time.perf_counter() - t0
-        statuses = [json.loads(p.read_text()) for p in sorted((runs / "smoke").glob("*/status.json"))]
+        statuses = [
+            json.loads(p.read_text()) for p in sorted((runs / "smoke").glob("*/status.json"))
+        ]
         overhead = statistics.median(s["run_seconds"] - s["wall_seconds"] for s in statuses)
         steps = sum(s["env_step"] for s in statuses)
         results[workers] = (wall, len(statuses) * 3600 / wall, steps / wall, overhead)
         shutil.rmtree(runs)
     benchmark.pedantic(lambda: None, rounds=1)
-    report("runner: smoke suite (12 cells), datasets cached, 2 cores", [
-        f"{w} worker(s): {r[0]:.0f} s wall, {r[1]:.0f} cells/hour, {r[2]:.0f} env steps/s summed; per-cell start-up overhead {r[3]:.1f} s (median)"
-        for w, r in results.items()
-    ] + [f"throughput ratio 2 vs 1 workers: {results[2][1] / results[1][1]:.2f}x (target >= 1.8x)"])
+    report(
+        "runner: smoke suite (12 cells), datasets cached, 2 cores",
+        [
+            f"{w} worker(s): {r[0]:.0f} s wall, {r[1]:.0f} cells/hour, {r[2]:.0f} env steps/s summed; per-cell start-up overhead {r[3]:.1f} s (median)"
+            for w, r in results.items()
+        ]
+        + [
+            f"throughput ratio 2 vs 1 workers: {results[2][1] / results[1][1]:.2f}x (target >= 1.8x)"
+        ],
+    )
 
 
 @pytest.mark.parametrize("name", ["lift", "can"])
@@ -316,6 +419,7 @@ def test_fast_step_vs_robosuite_step(benchmark, name):
         def go():
             for a in actions:
                 step(a)
+
         return go
 
     def physics_floor():
@@ -336,9 +440,24 @@ def test_fast_step_vs_robosuite_step(benchmark, name):
                 mujoco.mj_jacSite(m, d, fs.jacp, fs.jacr, fs.eef_site)
                 mujoco.mj_fullM(m, fs.mass_full, d.qM)
                 fs.ctrl[fs.arm_act] = F.osc_torques(
-                    fs.site_xpos, fs.site_xmat, fs.jacp, fs.jacr, fs.qpos, fs.qvel, fs.mass_full, fs.qfrc_bias,
-                    fs.qpos_idx, fs.qvel_idx, arm.goal_pos, arm.goal_ori, arm.kp, arm.kd,
-                    np.asarray(arm.initial_joint, dtype=np.float64), fs.arm_low, fs.arm_high)
+                    fs.site_xpos,
+                    fs.site_xmat,
+                    fs.jacp,
+                    fs.jacr,
+                    fs.qpos,
+                    fs.qvel,
+                    fs.mass_full,
+                    fs.qfrc_bias,
+                    fs.qpos_idx,
+                    fs.qvel_idx,
+                    arm.goal_pos,
+                    arm.goal_ori,
+                    arm.kp,
+                    arm.kd,
+                    np.asarray(arm.initial_joint, dtype=np.float64),
+                    fs.arm_low,
+                    fs.arm_high,
+                )
 
     def observation():
         for _ in actions:
@@ -346,30 +465,36 @@ def test_fast_step_vs_robosuite_step(benchmark, name):
             fast.env._get_observations()
             fast.observe_state()
 
-    med = paired({
-        "robosuite env.step": run(lambda a: slow.env.step(a)),
-        "fast step": run(fs),
-        "task.step, robosuite engine": run(slow.step),
-        "task.step, fast engine": run(fast.step),
-        "physics floor": physics_floor,
-        "physics (step1+step2)": physics_split,
-        "controller": controller,
-        "observation": observation,
-    }, rounds=15)
+    med = paired(
+        {
+            "robosuite env.step": run(lambda a: slow.env.step(a)),
+            "fast step": run(fs),
+            "task.step, robosuite engine": run(slow.step),
+            "task.step, fast engine": run(fast.step),
+            "physics floor": physics_floor,
+            "physics (step1+step2)": physics_split,
+            "controller": controller,
+            "observation": observation,
+        },
+        rounds=15,
+    )
     benchmark.pedantic(run(fs), rounds=3)
     ms = {k: v * 10 for k, v in med.items()}  # 100 env steps per call
     us_sub = {k: v * 1000 / n for k, v in ms.items()}
-    report(f"{name}: fast step vs robosuite's env.step (100 steps x 15 rounds, medians)", [
-        f"robosuite env.step        {ms['robosuite env.step']:.3f} ms/step ({1000 / ms['robosuite env.step']:.0f} steps/s)",
-        f"fast step                 {ms['fast step']:.3f} ms/step ({1000 / ms['fast step']:.0f} steps/s)  "
-        f"speed-up {ms['robosuite env.step'] / ms['fast step']:.2f}x (target >= 3x)",
-        f"task.step robosuite/fast  {ms['task.step, robosuite engine']:.3f} / {ms['task.step, fast engine']:.3f} ms/step  "
-        f"speed-up {ms['task.step, robosuite engine'] / ms['task.step, fast engine']:.2f}x (with the state-consistent observation)",
-        f"physics floor             {ms['physics floor']:.3f} ms/step (mj_step x {n}, no Python); fast step = "
-        f"{ms['fast step'] / ms['physics floor']:.2f}x the floor",
-        f"per substep: physics {us_sub['physics (step1+step2)']:.1f} us, controller {us_sub['controller']:.1f} us; "
-        f"per env step: observation {ms['observation'] * 1000:.0f} us",
-    ])
+    report(
+        f"{name}: fast step vs robosuite's env.step (100 steps x 15 rounds, medians)",
+        [
+            f"robosuite env.step        {ms['robosuite env.step']:.3f} ms/step ({1000 / ms['robosuite env.step']:.0f} steps/s)",
+            f"fast step                 {ms['fast step']:.3f} ms/step ({1000 / ms['fast step']:.0f} steps/s)  "
+            f"speed-up {ms['robosuite env.step'] / ms['fast step']:.2f}x (target >= 3x)",
+            f"task.step robosuite/fast  {ms['task.step, robosuite engine']:.3f} / {ms['task.step, fast engine']:.3f} ms/step  "
+            f"speed-up {ms['task.step, robosuite engine'] / ms['task.step, fast engine']:.2f}x (with the state-consistent observation)",
+            f"physics floor             {ms['physics floor']:.3f} ms/step (mj_step x {n}, no Python); fast step = "
+            f"{ms['fast step'] / ms['physics floor']:.2f}x the floor",
+            f"per substep: physics {us_sub['physics (step1+step2)']:.1f} us, controller {us_sub['controller']:.1f} us; "
+            f"per env step: observation {ms['observation'] * 1000:.0f} us",
+        ],
+    )
     fast.close()
     slow.close()
 
@@ -382,8 +507,10 @@ def test_end_to_end_cell_fast_vs_robosuite_engine(benchmark, tmp_path):
     torch.set_num_threads(1)
     os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
     steps = 2000
-    base = (f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\n"
-            "eval_every: 5\neval_episodes: 5\nrecord: false\n")
+    base = (
+        f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\n"
+        "eval_every: 5\neval_episodes: 5\nrecord: false\n"
+    )
     cfg = tmp_path / "warm.yaml"
     cfg.write_text(base)
     train(tmp_path / "warm", str(cfg))  # dataset, numba, imports
@@ -395,11 +522,14 @@ def test_end_to_end_cell_fast_vs_robosuite_engine(benchmark, tmp_path):
         train(tmp_path / engine, str(cfg))
         wall[engine] = (time.perf_counter() - t0) * 1000 / steps
     benchmark.pedantic(lambda: None, rounds=1)
-    report(f"end to end: online TD3 cell on Lift, {steps} env steps + evaluations (5 x 5 episodes), 1 thread", [
-        f"robosuite engine  {wall['robosuite']:.2f} ms per training env step (evaluations included)",
-        f"fast engine       {wall['fast']:.2f} ms per training env step",
-        f"speed-up          {wall['robosuite'] / wall['fast']:.2f}x (target >= 2x)",
-    ])
+    report(
+        f"end to end: online TD3 cell on Lift, {steps} env steps + evaluations (5 x 5 episodes), 1 thread",
+        [
+            f"robosuite engine  {wall['robosuite']:.2f} ms per training env step (evaluations included)",
+            f"fast engine       {wall['fast']:.2f} ms per training env step",
+            f"speed-up          {wall['robosuite'] / wall['fast']:.2f}x (target >= 2x)",
+        ],
+    )
 
 
 @pytest.mark.parametrize("dataset", ["lift-mg", "can-mg"])
@@ -418,14 +548,18 @@ def test_thesis_cell_cost_per_env_step(benchmark, tmp_path, dataset):
     lines = []
     for algorithm in ("td3", "btd3", "ubtd3"):
         cfg = tmp_path / f"{algorithm}.yaml"
-        cfg.write_text(f"algorithm: {algorithm}\ndataset: {dataset}\ndataset_demos: 10\ntask: {{horizon: 200, hold_steps: 20}}\n"
-                       f"budget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 5\neval_episodes: 5\nrecord: false\n")
+        cfg.write_text(
+            f"algorithm: {algorithm}\ndataset: {dataset}\ndataset_demos: 10\ntask: {{horizon: 200, hold_steps: 20}}\n"
+            f"budget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 5\neval_episodes: 5\nrecord: false\n"
+        )
         t0 = time.perf_counter()
         train(tmp_path / algorithm, str(cfg))
         total = time.perf_counter() - t0
         st = json.loads((tmp_path / algorithm / "status.json").read_text())
         per_step = total * 1000 / steps
-        lines.append(f"{algorithm:<6} {per_step:.2f} ms per training env step (evaluations included; env {st['time_env_s']:.0f} s, "
-                     f"learner {st['time_learner_s']:.0f} s of {total:.0f} s) -> 500k env steps = {per_step * 500:.0f} s = {per_step * 500 / 3600:.1f} h")
+        lines.append(
+            f"{algorithm:<6} {per_step:.2f} ms per training env step (evaluations included; env {st['time_env_s']:.0f} s, "
+            f"learner {st['time_learner_s']:.0f} s of {total:.0f} s) -> 500k env steps = {per_step * 500:.0f} s = {per_step * 500 / 3600:.1f} h"
+        )
     benchmark.pedantic(lambda: None, rounds=1)
     report(f"thesis cell cost on {dataset}, fast engine, 1 core", lines)
