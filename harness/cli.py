@@ -170,7 +170,8 @@ def main(argv: list[str] | None = None) -> int:
             raise
         # An unwritable or vanished path, met where no check named it first: still one line.
         print(
-            f"harness: error: {err.filename}: {err.strerror or err}; check the path and its permissions",
+            f"harness: error: {err.filename}: {err.strerror or err}; "
+            "check the path and its permissions",
             file=sys.stderr,
         )
         return 2

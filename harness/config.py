@@ -96,7 +96,8 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
                 value
             ):  # .nan would switch a bound off silently (nan > x is False)
                 raise HarnessError(
-                    f"{where}: expected a finite number, got {value!r} (use null where the key allows no bound)"
+                    f"{where}: expected a finite number, got {value!r} "
+                    "(use null where the key allows no bound)"
                 )
             return float(value)
         raise HarnessError(f"{where}: expected a number, got {value!r}")
@@ -181,12 +182,14 @@ def _expanded_size(node: yaml.Node, memo: dict[int, int]) -> int:
 
 
 def parse_yaml(text: str, path: str | Path) -> Any:
-    """Parse YAML safely (no tags, no code, no alias bombs); an error is one line with its line number."""
+    """Parse YAML safely (no tags, no code, no alias bombs); an error is one line with its
+    line number."""
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
         if node is not None and _expanded_size(node, {}) > MAX_YAML_NODES:
             raise HarnessError(
-                f"{path}: more than {MAX_YAML_NODES:,} values once its aliases (*name) are expanded; write the values out"
+                f"{path}: more than {MAX_YAML_NODES:,} values once its aliases (*name) are "
+                "expanded; write the values out"
             )
         return yaml.safe_load(text)
     except yaml.YAMLError as err:

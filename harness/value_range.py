@@ -59,7 +59,8 @@ def widened(interval: tuple[float, float], margin: float) -> tuple[float, float]
 
 
 def outside(q_min: float, q_max: float, interval: tuple[float, float], margin: float) -> bool:
-    """True where [q_min, q_max] is not inside the interval widened by `margin` widths (NaN: out)."""
+    """True where [q_min, q_max] is not inside the interval widened by `margin` widths
+    (NaN: out)."""
     low, high = widened(interval, margin)
     if math.isnan(q_min) or math.isnan(q_max):
         return True

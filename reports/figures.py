@@ -43,7 +43,8 @@ class Figure:
     ylabel: str
     unit_band: bool = False  # draw the [0, 1] band
     hline: float | None = None
-    band: str = "sd"  # sd: mean +-1 sd over seeds (the thesis' Q figures); ci95: Student-t 95% CI of the mean
+    # sd: mean +-1 sd over seeds (the thesis' Q figures); ci95: Student-t 95% CI of the mean
+    band: str = "sd"
 
 
 FIGURES = (
@@ -412,7 +413,8 @@ def draw_across_datasets(
             ax.set_ylim(-0.03, 1.03)
             ax.legend(frameon=False)
             fig.suptitle(
-                "IQM test success over all datasets (band = 95% stratified-bootstrap CI, 500 resamples)"
+                "IQM test success over all datasets "
+                "(band = 95% stratified-bootstrap CI, 500 resamples)"
             )
             written.append(
                 (

@@ -19,13 +19,20 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         best = scored.iloc[0]
         rest = scored.iloc[1:]
         in_ds = cells[cells["dataset"] == ds]
-        text = f"{ds}: highest final test success (IQM over seeds) is {best['label']} at {best['final_success_iqm']:.2f}"
+        text = (
+            f"{ds}: highest final test success (IQM over seeds) is {best['label']} "
+            f"at {best['final_success_iqm']:.2f}"
+        )
         if not (in_ds["final_success"] > 0).any():
-            text = f"{ds}: no cell succeeds at its last evaluation (final test success 0 for all {len(scored)} variants)"
+            text = (
+                f"{ds}: no cell succeeds at its last evaluation "
+                f"(final test success 0 for all {len(scored)} variants)"
+            )
         elif best["final_success_iqm"] == 0:
             some = in_ds[in_ds["final_success"] > 0]
             text = (
-                f"{ds}: every variant's final test success IQM is 0; cells with some final success: "
+                f"{ds}: every variant's final test success IQM is 0; "
+                "cells with some final success: "
                 + ", ".join(f"{r['cell']} ({r['final_success']:.2f})" for _, r in some.iterrows())
             )
         elif rest.empty:
@@ -44,7 +51,8 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         text += "."
         if not reached.empty:
             firsts = ", ".join(
-                f"{r['label']} {r['reached_50']} cells (median {r['env_steps_to_50_median']:.0f} env steps)"
+                f"{r['label']} {r['reached_50']} cells "
+                f"(median {r['env_steps_to_50_median']:.0f} env steps)"
                 for _, r in reached.iterrows()
             )
             text += f" Reached 50% test success at some evaluation: {firsts}."
@@ -54,13 +62,15 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     diverged = cells[cells["status"] == "diverged"]
     if len(diverged):
         lines.append(
-            f"Diverged (critic beyond q_bound or not finite): {len(diverged)} of {len(cells)} cells: {', '.join(diverged['cell'])}."
+            f"Diverged (critic beyond q_bound or not finite): {len(diverged)} of {len(cells)} "
+            f"cells: {', '.join(diverged['cell'])}."
         )
     unfinished = cells[~cells["status"].isin(["done", "diverged", "budget_exceeded"])]
     if len(unfinished):
         counts = unfinished["status"].value_counts()
         lines.append(
-            f"Not finished: {len(unfinished)} of {len(cells)} cells ({', '.join(f'{n} {s}' for s, n in counts.items())}); their numbers are partial."
+            f"Not finished: {len(unfinished)} of {len(cells)} cells "
+            f"({', '.join(f'{n} {s}' for s, n in counts.items())}); their numbers are partial."
         )
     missing = cells[
         cells["final_success"].isna()
@@ -68,6 +78,7 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     ]
     if len(missing):
         lines.append(
-            f"Ended without any evaluation, so left out of the aggregates (see cells): {', '.join(missing['cell'])}."
+            "Ended without any evaluation, so left out of the aggregates (see cells): "
+            f"{', '.join(missing['cell'])}."
         )
     return lines or ["No cells."]

@@ -71,18 +71,50 @@ HEADERS = {
     "env_steps_to_100_median": "env steps to 100% (median)",
 }
 GLOSSARY = {
-    "label": "the variant: algorithm, then [the config keys that set it apart from the suite's other cells of that algorithm and dataset]; seeds are the only thing averaged over",
-    "dataset": "a generated dataset's name, or task:file (with as many folders as tell two files apart)",
-    "cells / scored": "cells of the variant / cells with at least one evaluation (the others have no score and are left out of every aggregate: see status)",
-    "final success": "fraction of the last evaluation's test episodes that held success for hold_steps steps",
-    "IQM [95% CI]": "interquartile mean over seeds, 95% stratified-bootstrap CI (2000 resamples, seed 0); n/a with 1 seed",
-    "final / best return": "mean test return at the last / best evaluation (steps with reward 1: at most the hold plus interrupted holds)",
-    "reached_50 / 80 / 100": "cells whose test success reached 50% / 80% / 100% at some evaluation, of all cells",
-    "env steps to 50% / 80% / 100%": "median over the cells that reached it of the first online env step at which they did",
-    "learned": "cells whose mean test success over their last 10 evaluations is >= 0.8, of the cells with an evaluation",
-    "could not be pretrained": "cells whose batch Q (both critics, min/max over every update) left the true interval widened by half its width ([-0.5, 1.5] on [0, 1]) over the last 10% of pretraining, or that diverged while pretraining; of the cells the rule reads on (harness/value_range.py)",
-    "unstable online": "cells whose batch Q left the true interval widened by its width ([-1, 2] on [0, 1]) at some online log interval, or that diverged online",
-    "done / diverged / budget_exceeded / failed / in_progress": "how cells ended (harness/store.py); in_progress = pending, running or interrupted",
+    "label": (
+        "the variant: algorithm, then [the config keys that set it apart from the suite's other "
+        "cells of that algorithm and dataset]; seeds are the only thing averaged over"
+    ),
+    "dataset": (
+        "a generated dataset's name, or task:file (with as many folders as tell two files apart)"
+    ),
+    "cells / scored": (
+        "cells of the variant / cells with at least one evaluation (the others have no score and "
+        "are left out of every aggregate: see status)"
+    ),
+    "final success": (
+        "fraction of the last evaluation's test episodes that held success for hold_steps steps"
+    ),
+    "IQM [95% CI]": (
+        "interquartile mean over seeds, 95% stratified-bootstrap CI (2000 resamples, seed 0); "
+        "n/a with 1 seed"
+    ),
+    "final / best return": (
+        "mean test return at the last / best evaluation (steps with reward 1: at most the hold "
+        "plus interrupted holds)"
+    ),
+    "reached_50 / 80 / 100": (
+        "cells whose test success reached 50% / 80% / 100% at some evaluation, of all cells"
+    ),
+    "env steps to 50% / 80% / 100%": (
+        "median over the cells that reached it of the first online env step at which they did"
+    ),
+    "learned": (
+        "cells whose mean test success over their last 10 evaluations is >= 0.8, "
+        "of the cells with an evaluation"
+    ),
+    "could not be pretrained": (
+        "cells whose batch Q (both critics, min/max over every update) left the true interval "
+        "widened by half its width ([-0.5, 1.5] on [0, 1]) over the last 10% of pretraining, or "
+        "that diverged while pretraining; of the cells the rule reads on (harness/value_range.py)"
+    ),
+    "unstable online": (
+        "cells whose batch Q left the true interval widened by its width ([-1, 2] on [0, 1]) at "
+        "some online log interval, or that diverged online"
+    ),
+    "done / diverged / budget_exceeded / failed / in_progress": (
+        "how cells ended (harness/store.py); in_progress = pending, running or interrupted"
+    ),
 }
 PRETRAIN_VIEW = [
     "label",
@@ -97,13 +129,18 @@ PRETRAIN_VIEW = [
     "random_q_max_final_text",
 ]
 PRETRAIN_NOTE = (
-    "Batch Q min/max over all pretraining log points (both critics); final = the last pretraining log point; "
-    "random = critic 1 on fresh random pairs from the demonstrations' box (K = 1 for every cell). Mean ± sd over seeds."
+    "Batch Q min/max over all pretraining log points (both critics); "
+    "final = the last pretraining log point; "
+    "random = critic 1 on fresh random pairs from the demonstrations' box (K = 1 for every cell). "
+    "Mean ± sd over seeds."
 )
 DATA_NOTE = (
-    "What the cells learnt from (each cell's dataset.json): demos, samples, the share of demos that succeed, mean demo length, "
-    "the content digest (content: our generator's, over every array and attribute; file: sha256 of the bytes); "
-    "public_* = the public robomimic dataset of that name (robomimic v0.1 documentation; mg rollouts are 150 steps)."
+    "What the cells learnt from (each cell's dataset.json): demos, samples, "
+    "the share of demos that succeed, mean demo length, "
+    "the content digest (content: our generator's, over every array and attribute; "
+    "file: sha256 of the bytes); "
+    "public_* = the public robomimic dataset of that name "
+    "(robomimic v0.1 documentation; mg rollouts are 150 steps)."
 )
 CELL_VIEW = [
     "cell",
@@ -129,12 +166,17 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
     lines = [
         f"Suite **{m.get('suite')}**: {m.get('description') or '(no description)'}",
         f"{len(cells)} cells ({', '.join(f'{n} {s}' for s, n in statuses.items())}); "
-        f"variants {', '.join(dict.fromkeys(cells['label']))}; datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
+        f"variants {', '.join(dict.fromkeys(cells['label']))}; "
+        f"datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
         f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",
         "Budget per cell: " + budgets + ".",
-        f"Code: git {m.get('git_commit') or 'unknown'}; host {m.get('host')}; versions: {versions}.",
-        "Aggregates over seeds: mean and sd (ddof 1); IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
-        "Figures: mean over seeds, only where every seed has reached, with a ±1 sd band (Q values) or a 95% CI of the mean (test success and return); the grey band is the [0, 1] range of true Q-values under the sparse reward.",
+        f"Code: git {m.get('git_commit') or 'unknown'}; host {m.get('host')}; "
+        f"versions: {versions}.",
+        "Aggregates over seeds: mean and sd (ddof 1); "
+        "IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
+        "Figures: mean over seeds, only where every seed has reached, "
+        "with a ±1 sd band (Q values) or a 95% CI of the mean (test success and return); "
+        "the grey band is the [0, 1] range of true Q-values under the sparse reward.",
     ]
     return lines
 
@@ -153,7 +195,8 @@ BUDGET_TEXT = {
 
 
 def _budget_line(budgets: list[dict]) -> str:
-    """'10000 pretraining steps; 20000 online env steps; wall limit 1500 s', 'a or b' where cells differ."""
+    """'10000 pretraining steps; 20000 online env steps; wall limit 1500 s', 'a or b' where
+    cells differ."""
     parts = []
     for key, text in BUDGET_TEXT.items():
         values = sorted({float(b[key]) for b in budgets if b.get(key) is not None})
@@ -201,22 +244,26 @@ MARK = ".harness-report"  # in every folder the report writer made: the only fol
 
 
 def _check_out(out: Path, run) -> None:
-    """Refuse, in one line, any --out whose replacement could lose something the writer did not make."""
+    """Refuse, in one line, any --out whose replacement could lose something the writer did not
+    make."""
     target, suite = out.resolve(), run.dir.resolve()
     cells = {(suite / c).resolve() for c in run.cells["cell"]}
     if target == suite or target in cells or any(p in cells for p in target.parents):
         raise HarnessError(
-            f"{out}: is the suite's run folder or one of its cells; give --out a new folder (default: {run.dir / 'report'})"
+            f"{out}: is the suite's run folder or one of its cells; "
+            f"give --out a new folder (default: {run.dir / 'report'})"
         )
     if target in suite.parents or target == Path.home().resolve() or target == Path.cwd().resolve():
         raise HarnessError(
-            f"{out}: holds the run store (or is your home or current folder); give --out a new folder"
+            f"{out}: holds the run store (or is your home or current folder); "
+            "give --out a new folder"
         )
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise HarnessError(f"{out}: exists and is not a folder; give another --out")
     if out.is_dir() and any(out.iterdir()) and not (out / MARK).is_file():
         raise HarnessError(
-            f"{out}: not empty and not a report folder (no {MARK}); give a new or empty folder, or remove it yourself"
+            f"{out}: not empty and not a report folder (no {MARK}); "
+            "give a new or empty folder, or remove it yourself"
         )
 
 
@@ -241,15 +288,21 @@ def _remove_ours(path: Path) -> None:
 
 
 ACROSS_NOTE = (
-    "Each variant over every dataset it ran on (Agarwal et al. 2021): the IQM of final test success over all its runs, "
-    "with a 95% CI from a bootstrap stratified by dataset; P(X > Y) is the chance that a run of X ends with higher final "
-    "test success than a run of Y on the same dataset (ties count half), averaged over the datasets both ran."
+    "Each variant over every dataset it ran on (Agarwal et al. 2021): "
+    "the IQM of final test success over all its runs, "
+    "with a 95% CI from a bootstrap stratified by dataset; "
+    "P(X > Y) is the chance that a run of X ends with higher final "
+    "test success than a run of Y on the same dataset (ties count half), "
+    "averaged over the datasets both ran."
 )
 
 
 def _img(out: Path, png: str, caption: str) -> str:
     data = base64.b64encode((out / "figures" / png).read_bytes()).decode()
-    return f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(caption)}'><figcaption>{html.escape(caption)}</figcaption></figure>"
+    return (
+        f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(caption)}'>"
+        f"<figcaption>{html.escape(caption)}</figcaption></figure>"
+    )
 
 
 def _across_sections(
@@ -297,7 +350,8 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     _remove_ours(out)  # a half-made report of a killed run
     out.mkdir(parents=True)
     (out / MARK).write_text(
-        f"report of suite {run.manifest.get('suite')} at {run.dir}; `harness report` replaces this folder\n"
+        f"report of suite {run.manifest.get('suite')} at {run.dir}; "
+        "`harness report` replaces this folder\n"
     )
     (out / "figures").mkdir()
 
@@ -400,15 +454,23 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     md += [
         "## Files",
         "",
-        "metrics.csv / metrics.parquet (tidy, every logged value), cells.csv, summary.csv, figures/*.png|svg",
+        "metrics.csv / metrics.parquet (tidy, every logged value), cells.csv, summary.csv, "
+        "figures/*.png|svg",
         "",
     ]
     (out / "report.md").write_text("\n".join(md))
     style = (
-        "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;font-size:12px;margin:1em 0}"
-        "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}img{max-width:100%}figure{margin:2em 0}"
+        "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}"
+        "table{border-collapse:collapse;font-size:12px;margin:1em 0}"
+        "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}"
+        "img{max-width:100%}figure{margin:2em 0}"
     )
-    page = f"<!doctype html><html><head><meta charset='utf-8'><title>Report: {html.escape(str(run.manifest.get('suite')))}</title><style>{style}</style></head><body>{''.join(parts)}</body></html>"
+    title = html.escape(str(run.manifest.get("suite")))
+    page = (
+        "<!doctype html><html><head><meta charset='utf-8'>"
+        f"<title>Report: {title}</title><style>{style}</style></head>"
+        f"<body>{''.join(parts)}</body></html>"
+    )
     (out / "index.html").write_text(page)
     _swap_in(out, final)
     return final

@@ -18,10 +18,11 @@ from reports.variants import dataset_labels, series_label, variant_labels
 class SuiteRun:
     dir: Path
     manifest: dict
-    cells: (
-        pd.DataFrame
-    )  # one row per cell: cell, algorithm, variant, label, dataset, seed, status, ...
-    metrics: pd.DataFrame  # tidy: cell, algorithm, variant, label, dataset, seed, status, phase, grad_step, env_step, episode, metric, value
+    # one row per cell: cell, algorithm, variant, label, dataset, seed, status, ...
+    cells: pd.DataFrame
+    # tidy: cell, algorithm, variant, label, dataset, seed, status, phase, grad_step, env_step,
+    # episode, metric, value
+    metrics: pd.DataFrame
 
 
 GROUP = [
@@ -48,7 +49,8 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     suite_dir = Path(suite_dir)
     if not (suite_dir / store.MANIFEST).is_file():
         raise HarnessError(
-            f"{suite_dir}: not a run store (no {store.MANIFEST}); give RUNS/<suite> as written by `harness run`"
+            f"{suite_dir}: not a run store (no {store.MANIFEST}); "
+            "give RUNS/<suite> as written by `harness run`"
         )
     manifest = json.loads((suite_dir / store.MANIFEST).read_text())
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
@@ -102,7 +104,8 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
             frames.append(m)
     if not frames or sum(len(f) for f in frames) == 0:
         raise HarnessError(
-            f"{suite_dir}: no metrics yet (no cell has logged anything); run `harness run` first, or wait"
+            f"{suite_dir}: no metrics yet (no cell has logged anything); "
+            "run `harness run` first, or wait"
         )
     cols = [
         "cell",

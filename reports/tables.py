@@ -165,7 +165,8 @@ def markdown_table(
 
 def pretraining(run) -> pd.DataFrame:
     """The thesis' pretraining question per algorithm x dataset (mean and sd over seeds): how far
-    batch Q leaves [0, 1] while learning from demonstrations only, and what random box pairs end at."""
+    batch Q leaves [0, 1] while learning from demonstrations only, and what random box pairs end
+    at."""
     m = run.metrics[run.metrics["phase"] == "pretrain"]
     if m.empty:
         return pd.DataFrame()

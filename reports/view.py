@@ -85,7 +85,8 @@ def view_cli(args) -> int:
         and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     ):
         raise HarnessError(
-            "no display here for the native viewer; use `harness view --web` (then open the URL it prints) or --save FILE"
+            "no display here for the native viewer; "
+            "use `harness view --web` (then open the URL it prints) or --save FILE"
         )
     live = getattr(args, "live", False)
     if live and not (target / store.MANIFEST).is_file():
@@ -97,11 +98,13 @@ def view_cli(args) -> int:
         if args.web:
             cmd[1:1] = ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.port)]
             print(
-                f"open {web_url(args.port, grpc)} (the web viewer with the recording; Ctrl-C to stop)",
+                f"open {web_url(args.port, grpc)} "
+                "(the web viewer with the recording; Ctrl-C to stop)",
                 flush=True,
             )
         live_file = target / store.LIVE_FILE
-        if live:  # running cells see it at their next flush and stream here too (harness/train/recording.py)
+        # running cells see it at their next flush and stream here too (harness/train/recording.py)
+        if live:
             live_file.write_text(proxy_url(grpc) + "\n")
             print(
                 f"live: running cells of {target.name} stream into this viewer as they train",

@@ -168,7 +168,9 @@ def load_demonstrations(
         raise
     except _MALFORMED as err:
         raise HarnessError(
-            f"{path}: corrupted or not a robomimic file ({err.__class__.__name__}: {str(err)[:200]}); if we generated it, delete it and generate it again"
+            f"{path}: corrupted or not a robomimic file "
+            f"({err.__class__.__name__}: {str(err)[:200]}); "
+            "if we generated it, delete it and generate it again"
         ) from None
 
 
@@ -268,13 +270,15 @@ def _demo_names(path: Path, f: h5py.File, filter_key: str | None) -> list[str]:
         if mask is None:
             have = list(f["mask"]) if "mask" in f else []
             raise HarnessError(
-                f"{path}: no filter key '{filter_key}' (mask/{filter_key}); available: {', '.join(have) or 'none'}"
+                f"{path}: no filter key '{filter_key}' (mask/{filter_key}); "
+                f"available: {', '.join(have) or 'none'}"
             )
         wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
         names = [n for n in names if n in wanted]
     if not names:
         raise HarnessError(
-            f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})"
+            f"{path}: holds no demonstrations "
+            f"(no data/demo_N groups{' in the filter' if filter_key else ''})"
         )
     return names
 
@@ -313,11 +317,13 @@ def _read_everything(path: Path, demo: h5py.Group, obs_keys: tuple[str, ...]) ->
 
 
 def _demo_arrays(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, ...]):
-    """(obs, next_obs, actions, rewards) as float32 after the value checks; None for an empty demo."""
+    """(obs, next_obs, actions, rewards) as float32 after the value checks; None for an
+    empty demo."""
     actions = demo["actions"][()]
     if actions.ndim != 2 or actions.dtype.kind not in "fiu":
         raise HarnessError(
-            f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, got {actions.dtype} of shape {actions.shape}"
+            f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, "
+            f"got {actions.dtype} of shape {actions.shape}"
         )
     if demo["rewards"].dtype.kind not in "fiub":
         raise HarnessError(
@@ -338,12 +344,14 @@ def _demo_arrays(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, .
             item = demo[group][k]
             if item.dtype.kind not in "fiub" or item.ndim < 1 or item.shape[0] != n:
                 raise HarnessError(
-                    f"{path}: data/{name}/{group}/{k} must be {n} rows of numbers (one per action), "
+                    f"{path}: data/{name}/{group}/{k} must be {n} rows of numbers "
+                    "(one per action), "
                     f"got {item.dtype} of shape {item.shape}"
                 )
     if np.abs(actions).max() > 1.0 + 1e-6:
         raise HarnessError(
-            f"{path}: data/{name}/actions has values outside [-1, 1] (max |a| = {np.abs(actions).max():.3g}); "
+            f"{path}: data/{name}/actions has values outside [-1, 1] "
+            f"(max |a| = {np.abs(actions).max():.3g}); "
             "the harness expects normalised OSC actions"
         )
     obs = np.concatenate([demo["obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)

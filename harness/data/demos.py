@@ -296,7 +296,8 @@ def _parse(name: str) -> tuple[str, str]:
         from harness.config import nearest
 
         raise HarnessError(
-            f"unknown dataset '{name}'{nearest(name, DATASET_NAMES)}; generated datasets: {', '.join(DATASET_NAMES)}"
+            f"unknown dataset '{name}'{nearest(name, DATASET_NAMES)}; "
+            f"generated datasets: {', '.join(DATASET_NAMES)}"
         )
     task, kind = name.split("-")
     return task, kind
@@ -336,7 +337,8 @@ def generate(
                 attempts += 1
                 if attempts > 20 * n + 20:
                     raise HarnessError(
-                        f"{name}: the {style.name} demonstrator keeps failing ({len(episodes)} of {n} after {attempts} attempts)"
+                        f"{name}: the {style.name} demonstrator keeps failing "
+                        f"({len(episodes)} of {n} after {attempts} attempts)"
                     )
                 if episodes or attempts > 1:
                     task.reset()
@@ -479,13 +481,15 @@ def dataset_info_cli(args) -> int:
     )
     print(f"success rate  {s['success_rate']:.1%}")
     print(
-        f"obs keys      {', '.join(s['obs_keys'])} ({s['obs_dim']} dims; file has: {', '.join(read_obs_keys(path))})"
+        f"obs keys      {', '.join(s['obs_keys'])} ({s['obs_dim']} dims; "
+        f"file has: {', '.join(read_obs_keys(path))})"
     )
     if "operators" in s:
         print("operators     " + ", ".join(f"{k}: {v}" for k, v in s["operators"].items()))
     w = np.asarray(s["obs_box_width"])
     print(
-        f"obs box       width per dim: min {w.min():.3g}, median {np.median(w):.3g}, max {w.max():.3g}"
+        f"obs box       width per dim: min {w.min():.3g}, median {np.median(w):.3g}, "
+        f"max {w.max():.3g}"
     )
     print(
         "action box    "

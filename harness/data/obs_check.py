@@ -45,7 +45,8 @@ def check_observations(
     missing = [k for k in stored_keys if k not in produced]
     if not keys:
         raise HarnessError(
-            f"{path}: none of the file's obs keys ({', '.join(stored_keys)}) is produced by {env_args['env_name']}"
+            f"{path}: none of the file's obs keys ({', '.join(stored_keys)}) "
+            f"is produced by {env_args['env_name']}"
         )
     task = make_task(
         TaskConfig(name=task_name_for_env(env_args["env_name"]), obs_keys=keys), env_args

@@ -93,7 +93,8 @@ def with_obs_keys(
     with _file_lock(out):
         if not out.exists():
             print(
-                f"dataset: {source.name}: obs keys {', '.join(why)} are not stored as the task computes them; "
+                f"dataset: {source.name}: obs keys {', '.join(why)} "
+                "are not stored as the task computes them; "
                 f"recomputing every obs from its states into {out}",
                 flush=True,
             )
@@ -150,7 +151,9 @@ def recompute(
                 for key in ("states", "actions", "rewards"):
                     if key not in demo:
                         raise HarnessError(
-                            f"{source}: data/{name} has no '{key}' to recompute obs keys from; choose task.obs_keys the file stores ({', '.join(read_obs_keys(source))})"
+                            f"{source}: data/{name} has no '{key}' to recompute obs keys from; "
+                            "choose task.obs_keys the file stores "
+                            f"({', '.join(read_obs_keys(source))})"
                         )
                 states, actions = demo["states"][()], demo["actions"][()]
                 if len(actions) == 0:

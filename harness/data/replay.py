@@ -101,7 +101,8 @@ class ReplayBuffer:
     def load_state_dict(self, state: dict) -> None:
         if int(state["fixed"]) != self.fixed:
             raise ValueError(
-                f"checkpoint has {state['fixed']} demonstration rows, the dataset gives {self.fixed}"
+                f"checkpoint has {state['fixed']} demonstration rows, "
+                f"the dataset gives {self.fixed}"
             )
         self.size, self.ptr = int(state["size"]), int(state["ptr"])
         s = slice(self.fixed, self.size)

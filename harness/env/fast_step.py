@@ -16,11 +16,11 @@ with lite_physics False robosuite runs `mj_forward` twice and then `mj_step`, wh
 and velocity stages give the same numbers (the equivalence tests in tests/test_fast_step.py
 check qpos, qvel, ctrl and observations against robosuite's own step).
 
-What is covered exactly, and checked by `harness.env.tasks.fast_step_unsupported`: one Panda arm on a fixed base,
-the BASIC composite controller with an OSC_POSE arm (fixed impedance, delta input, world
-frame, no interpolation, uncoupled position/orientation, no position/orientation limits) and
-a GRIP gripper, observables sampled at one rate without delay. Anything else returns a reason
-and the task uses robosuite's own step.
+What is covered exactly, and checked by `harness.env.tasks.fast_step_unsupported`: one Panda
+arm on a fixed base, the BASIC composite controller with an OSC_POSE arm (fixed impedance,
+delta input, world frame, no interpolation, uncoupled position/orientation, no
+position/orientation limits) and a GRIP gripper, observables sampled at one rate without
+delay. Anything else returns a reason and the task uses robosuite's own step.
 
 Not maintained by the fast step (nothing in our tasks reads them): the robot's `recent_*`
 history buffers (qpos, actions, torques, ee force/pose/velocity/acceleration) and the
@@ -102,7 +102,8 @@ class _ObservableClock:
         self.observables = [o for o in env._observables.values() if o._enabled]
 
     def shared_state(self):
-        """(time since last sample, sampled, period) if every enabled observable agrees, else None."""
+        """(time since last sample, sampled, period) if every enabled observable agrees,
+        else None."""
         first = self.observables[0]
         state = (first._time_since_last_sample, first._sampled, first._sampling_timestep)
         for o in self.observables:

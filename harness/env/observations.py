@@ -64,12 +64,14 @@ def preset_keys(obs_keys: tuple[str, ...] | str, task_name: str) -> tuple[str, .
         return tuple(obs_keys)
     if obs_keys not in OBS_PRESETS:
         raise ValueError(
-            f"obs_keys '{obs_keys}' is neither a list of keys nor a preset ({', '.join(OBS_PRESETS)})"
+            f"obs_keys '{obs_keys}' is neither a list of keys nor a preset "
+            f"({', '.join(OBS_PRESETS)})"
         )
     by_task = OBS_PRESETS[obs_keys]
     if task_name not in by_task:
         raise ValueError(
-            f"obs_keys preset '{obs_keys}' covers the tasks {', '.join(by_task)}, not '{task_name}'; list the keys instead"
+            f"obs_keys preset '{obs_keys}' covers the tasks {', '.join(by_task)}, "
+            f"not '{task_name}'; list the keys instead"
         )
     return by_task[task_name]
 

@@ -231,7 +231,9 @@ class RobosuiteTask:
                 self.env = robosuite.make(self.env_name, **kwargs)
             except TypeError as err:  # an env keyword this robosuite does not know (a newer file's)
                 raise HarnessError(
-                    f"robosuite {self.env_name} cannot be built from the dataset's env_args.env_kwargs with task.env_kwargs over them ({err}); remove the key with task.env_kwargs or use a matching robosuite"
+                    f"robosuite {self.env_name} cannot be built from the dataset's "
+                    f"env_args.env_kwargs with task.env_kwargs over them ({err}); "
+                    "remove the key with task.env_kwargs or use a matching robosuite"
                 ) from None
         self.env_kwargs = kwargs
         self.obs_keys = preset_keys(config.obs_keys, task_name_for_env(self.env_name))
@@ -463,7 +465,8 @@ class GymTask:
 
 
 def make_task(config: TaskConfig, env_args: dict | None = None) -> RobosuiteTask | GymTask:
-    """Build a task; with a dataset's `env_args`, the robosuite env is the one it was recorded in."""
+    """Build a task; with a dataset's `env_args`, the robosuite env is the one it was
+    recorded in."""
     if env_args is not None:
         expected = ROBOSUITE_TASKS.get(config.name)
         if expected is not None and env_args.get("env_name") != expected:
@@ -499,5 +502,6 @@ def task_name_for_env(env_name: str) -> str:
         if env == env_name:
             return task
     raise HarnessError(
-        f"robosuite env '{env_name}' has no task here; supported: {', '.join(ROBOSUITE_TASKS.values())}"
+        f"robosuite env '{env_name}' has no task here; "
+        f"supported: {', '.join(ROBOSUITE_TASKS.values())}"
     )

@@ -24,9 +24,10 @@ from harness import store
 # A cell gets this long past its own wall budget (which it enforces itself) before the runner
 # stops it from outside: the outside limit is for hangs, not for normal budget stops.
 WALL_SLACK_SECONDS = 15.0
-# memory_mb caps resident memory (RSS), watched from outside. The child also gets an address-space
-# rlimit this much higher as a backstop that fails a runaway allocation at once: torch, MuJoCo and
-# numba reserve a few GB of address space they never touch (a Lift cell: ~4.6 GB virtual, 0.9 GB RSS).
+# memory_mb caps resident memory (RSS), watched from outside. The child also gets an
+# address-space rlimit this much higher as a backstop that fails a runaway allocation at once:
+# torch, MuJoCo and numba reserve a few GB of address space they never touch (a Lift cell:
+# ~4.6 GB virtual, 0.9 GB RSS).
 VIRTUAL_HEADROOM_MB = 8192
 _MEMORY_MARKERS = (
     "MemoryError",
@@ -40,9 +41,9 @@ _MEMORY_MARKERS = (
 class CellResult:
     cell_dir: str
     returncode: int | None
-    killed_for: (
-        str | None
-    )  # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C, "lost_node" / "held" (Ray)
+    # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C,
+    # "lost_node" / "held" (Ray)
+    killed_for: str | None
     seconds: float
     error: str | None = None  # the cell could not be started at all (its folder unwritable, ...)
 
@@ -346,7 +347,8 @@ class RayExecutor:
                     if resumable:  # not a crash of its own (SIGSEGV after failing, a memory abort)
                         n = lost[job.cell_dir] = lost.get(job.cell_dir, 0) + 1
                         print(
-                            f"harness: {Path(job.cell_dir).name} {lost_how}; resuming it from its checkpoint "
+                            f"harness: {Path(job.cell_dir).name} {lost_how}; "
+                            "resuming it from its checkpoint "
                             f"on a node with room ({n}/{self.retries})",
                             file=sys.stderr,
                         )

@@ -90,7 +90,8 @@ def _check_runs_dir(runs_dir: Path, suite_dir: Path) -> None:
         probe.unlink()
     except OSError as err:
         raise HarnessError(
-            f"{suite_dir}: cannot write the run store there ({err.strerror}); give --runs-dir a folder you can write"
+            f"{suite_dir}: cannot write the run store there ({err.strerror}); "
+            "give --runs-dir a folder you can write"
         ) from None
 
 
@@ -139,7 +140,8 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
             else f"cell {stale[0]} is no longer in the suite"
         )
         raise HarnessError(
-            f"{suite_dir}: the suite changed since these runs ({what}); use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
+            f"{suite_dir}: the suite changed since these runs ({what}); "
+            "use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
         )
     aside = suite_dir.with_name(f"{suite_dir.name}.old-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     for entry in list(suite_dir.iterdir()):
@@ -210,7 +212,10 @@ class ProgressView:
         counts = (
             ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none finished yet"
         )
-        head = f"{self.finished}/{self.total} cells finished ({counts}); running {len(self.running)}; ETA {self._eta(workers)}"
+        head = (
+            f"{self.finished}/{self.total} cells finished ({counts}); "
+            f"running {len(self.running)}; ETA {self._eta(workers)}"
+        )
         rows = [
             f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s"
             for c, t in self.running.items()
@@ -361,12 +366,14 @@ def run_suite(args) -> int:
 
 def _print_plan(suite: Suite, suite_dir: Path, kind: str, workers: int) -> None:
     print(
-        f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ (executor {kind}, {workers} workers)"
+        f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ "
+        f"(executor {kind}, {workers} workers)"
     )
     for cell in suite.cells:
         b = cell.config.budget
         print(
-            f"  {cell.id}: pretrain {b.pretrain_steps}, env_steps {b.env_steps}, grad_steps {b.grad_steps}, "
+            f"  {cell.id}: pretrain {b.pretrain_steps}, env_steps {b.env_steps}, "
+            f"grad_steps {b.grad_steps}, "
             f"wall {b.wall_seconds}s, memory {b.memory_mb} MB"
         )
 
@@ -399,7 +406,8 @@ def _cells_to_run(
         todo.append(Job(str(d), b.wall_seconds, b.memory_mb))
     if skipped:
         print(
-            f"harness: {skipped} cells already finished or failed (see `harness status {suite_dir}`; --retry-failed reruns failed ones)",
+            f"harness: {skipped} cells already finished or failed "
+            f"(see `harness status {suite_dir}`; --retry-failed reruns failed ones)",
             file=sys.stderr,
         )
     return todo, skipped

@@ -153,7 +153,10 @@ def _valid_key(key: str) -> str | None:
     keys = learner_keys()
     if parts[0] in LEARNERS:  # <algorithm>.<learner key>
         if len(parts) != 2 or parts[1] not in keys[parts[0]]:
-            return f"'{key}': {parts[0]}.<key> takes a key of its learner{nearest(parts[-1], sorted(keys[parts[0]]))}"
+            return (
+                f"'{key}': {parts[0]}.<key> takes a key of its learner"
+                f"{nearest(parts[-1], sorted(keys[parts[0]]))}"
+            )
         return None
     cls: Any = TrainConfig
     for i, part in enumerate(parts):
@@ -162,13 +165,15 @@ def _valid_key(key: str) -> str | None:
             options = names + [f"{p}.<learner key>" for p in LEARNERS] if i == 0 else names
             return f"unknown key '{key}'{nearest(part, names)}; valid: {', '.join(options)}"
         hint = get_type_hints(cls)[part]
-        if (
-            part == "learner"
-        ):  # learner.<key>: a key of some learner; each cell checks its own strictly
+        if part == "learner":
+            # learner.<key>: a key of some learner; each cell checks its own strictly
             if i + 1 < len(parts):
                 every = sorted(set().union(*keys.values()))
                 if len(parts) != i + 2 or parts[i + 1] not in every:
-                    return f"unknown key '{key}'{nearest(parts[-1], every)}; learner keys: {', '.join(every)}"
+                    return (
+                        f"unknown key '{key}'{nearest(parts[-1], every)}; "
+                        f"learner keys: {', '.join(every)}"
+                    )
             return None
         if is_dataclass(hint):
             cls = hint
@@ -247,7 +252,8 @@ def load_suite(path: str | Path) -> Suite:
             if i >= first_include:
                 raise loc.error(
                     where_path,
-                    f"duplicate cells: {_describe(combo)} is the same run as {resolved_seen[fingerprint]}",
+                    f"duplicate cells: {_describe(combo)} "
+                    f"is the same run as {resolved_seen[fingerprint]}",
                 )
             continue  # e.g. ubtd3.k_state values on a td3 cell: one run, not several
         resolved_seen[fingerprint] = _describe(combo)
@@ -263,7 +269,8 @@ def _check_name(name: str, loc: _Located) -> str:
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", name):
         raise loc.error(
             ("name",),
-            f"name '{name}' must start with a letter or digit, then letters, digits, '.', '_' or '-' (it names a folder under --runs-dir)",
+            f"name '{name}' must start with a letter or digit, then letters, digits, "
+            "'.', '_' or '-' (it names a folder under --runs-dir)",
         )
     return name
 
@@ -380,5 +387,6 @@ def _check_dataset(cfg: TrainConfig, loc: _Located, where: tuple) -> None:
         hint = nearest(spec, DATASET_NAMES)
         raise loc.error(
             where,
-            f"dataset '{spec}' is neither a generated dataset ({', '.join(DATASET_NAMES)}) nor an existing file{hint}",
+            f"dataset '{spec}' is neither a generated dataset ({', '.join(DATASET_NAMES)}) "
+            f"nor an existing file{hint}",
         )

@@ -40,5 +40,6 @@ def load_checkpoint(path: str | Path) -> dict:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # any unpickling problem means the file is unusable
         raise HarnessError(
-            f"{path}: not a usable checkpoint ({err.__class__.__name__}: {str(err).splitlines()[0][:200]})"
+            f"{path}: not a usable checkpoint "
+            f"({err.__class__.__name__}: {str(err).splitlines()[0][:200]})"
         ) from None

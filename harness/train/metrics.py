@@ -18,20 +18,30 @@ METRICS: dict[str, str] = {
     # On replay batches: the q* values reduce over every update since the previous log (as the
     # thesis' figures, Spinning Up's epoch statistics, do; algorithms/q_window.py); the rest are
     # the logged update's own batch. Pretraining batches are all demonstrations.
-    "q1_min": "min of critic 1's Q(s, a) over the batches of every update since the last log (thesis Fig. 7-1)",
+    "q1_min": (
+        "min of critic 1's Q(s, a) over the batches of every update since the last log "
+        "(thesis Fig. 7-1)"
+    ),
     "q1_max": "max of critic 1's Q(s, a) over those batches (Fig. 7-1)",
     "q1_mean": "mean of critic 1's batch-mean Q(s, a) over those updates (Fig. 7-2)",
     "q2_min": "as q1_min, critic 2",
     "q2_max": "as q1_max, critic 2",
     "q2_mean": "as q1_mean, critic 2",
-    "critic_loss": "the critic loss minimised at this step (sum over both critics; UBTD3 includes the random-pair term)",
+    "critic_loss": (
+        "the critic loss minimised at this step "
+        "(sum over both critics; UBTD3 includes the random-pair term)"
+    ),
     "actor_loss": "the latest actor loss (-mean Q1(s, pi(s)); TD3+BC adds the BC term)",
-    "target_min": "min over the logged update's batch of the TD target r + gamma (1 - d) min_i Q'_i(s', a~), before clipping",
+    "target_min": (
+        "min over the logged update's batch of the TD target "
+        "r + gamma (1 - d) min_i Q'_i(s', a~), before clipping"
+    ),
     "target_max": "max of the TD target before clipping",
     "target_clip_frac": "fraction of the batch's TD targets changed by BTD3's clipping (0 for td3)",
     "random_loss": "UBTD3 only: sum over critics of MSE(y^, Q_i(s^, a^)) on the random pairs",
     # On random pairs drawn uniformly from the demonstrations' box itself (K = 1, whatever the
-    # cell's k_state/k_action, so every cell is measured on the same box; every algorithm, Fig. 7-3).
+    # cell's k_state/k_action, so every cell is measured on the same box; every algorithm,
+    # Fig. 7-3).
     "rand_q1_min": "min of critic 1's Q on diag_pairs fresh random box pairs",
     "rand_q1_max": "max of critic 1's Q on random box pairs",
     "rand_q1_mean": "mean of critic 1's Q on random box pairs",
@@ -44,13 +54,23 @@ METRICS: dict[str, str] = {
     "train_length": "steps in the training episode",
     # Evaluation (phase eval: after pretraining, every eval_every training episodes and/or every
     # eval_every_steps online env steps).
-    "eval_return": "mean return over eval_episodes deterministic episodes (Fig. 7-4): the number of success steps, so hold_steps for an episode that lifts and holds at once; an interrupted hold (success, a drop, success again) counts every success step and can exceed hold_steps, up to horizon",
+    "eval_return": (
+        "mean return over eval_episodes deterministic episodes (Fig. 7-4): "
+        "the number of success steps, so hold_steps for an episode that lifts and holds at once; "
+        "an interrupted hold (success, a drop, success again) counts every success step "
+        "and can exceed hold_steps, up to horizon"
+    ),
     "eval_success": "fraction of evaluation episodes that held success for hold_steps",
     "eval_length": "mean evaluation episode length",
-    "bias_mean": "mean over evaluation steps of Q1(s_t, pi(s_t)) - G_t, G_t the realised discounted return (terminal on success, 0 past a truncation)",
+    "bias_mean": (
+        "mean over evaluation steps of Q1(s_t, pi(s_t)) - G_t, "
+        "G_t the realised discounted return (terminal on success, 0 past a truncation)"
+    ),
     "bias_std": "std of that estimation bias over evaluation steps",
     # Speed (phase online, logged at episode ends).
-    "env_steps_per_s": "env steps per wall-clock second since the last episode end (updates included)",
+    "env_steps_per_s": (
+        "env steps per wall-clock second since the last episode end (updates included)"
+    ),
 }
 
 

@@ -158,7 +158,8 @@ class CellRecorder:
             return True
         except Exception as err:  # noqa: BLE001 (a viewer's trouble is never the cell's)
             print(
-                f"harness: live viewer at {url} unreachable ({err.__class__.__name__}); recording to the file only",
+                f"harness: live viewer at {url} unreachable ({err.__class__.__name__}); "
+                "recording to the file only",
                 flush=True,
             )
             self._live = None

@@ -88,7 +88,8 @@ class TrainConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     """The online task (name, obs keys, horizon, hold_steps)."""
     learner: dict[str, Any] = field(default_factory=dict)
-    """Overrides on the learner's config (e.g. {k_state: 2.0} on TD3Config); resolved in full in the run folder."""
+    """Overrides on the learner's config (e.g. {k_state: 2.0} on TD3Config); resolved in full in
+    the run folder."""
     budget: Budget = field(default_factory=Budget)
     """Pretraining length and the bounds that stop the cell."""
     eval_every: int | None = 5
@@ -138,7 +139,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.algorithm not in LEARNERS:
             raise ValueError(
-                f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}{nearest(self.algorithm, LEARNERS)}"
+                f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}"
+                f"{nearest(self.algorithm, LEARNERS)}"
             )
         for name in (
             "eval_episodes",
@@ -272,7 +274,8 @@ class Trainer:
             t = demos.transitions
             if t.obs.shape[1] != obs_dim or t.actions.shape[1] != act_dim:
                 raise HarnessError(
-                    f"{demos.path}: demos have obs/action dims {t.obs.shape[1]}/{t.actions.shape[1]}, "
+                    f"{demos.path}: demos have obs/action dims "
+                    f"{t.obs.shape[1]}/{t.actions.shape[1]}, "
                     f"the task gives {obs_dim}/{act_dim}: check task.obs_keys"
                 )
             mean, std, box = demos.obs_mean, demos.obs_std, demos.box
@@ -388,7 +391,8 @@ class Trainer:
         for i in range(cfg.eval_episodes):
             if self._wall_exceeded():
                 return None  # no partial evaluation is logged; the phase loop stops the cell next
-            # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest continue it.
+            # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest
+            # continue it.
             seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.evaluations == 0)
             seed = cfg.seed + EVAL_SEED_OFFSET if seeded else None
             episodes.append(eval_episode(self.agent, self.eval_task, cfg.task.hold_steps, seed))
@@ -572,7 +576,8 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
             cfg
         ):
             raise HarnessError(
-                f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it"
+                f"{run_dir} holds a run of a different config; "
+                "give a new --out, or omit CONFIG to resume it"
             )
         return cfg
     if config_path is None:
@@ -616,12 +621,14 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
             replace(read_run_config(None, run_dir), device=cfg.device) != cfg
         ):  # another run began here meanwhile
             raise HarnessError(
-                f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it"
+                f"{run_dir} holds a run of a different config; "
+                "give a new --out, or omit CONFIG to resume it"
             )
         previous = store.read_status(run_dir)
         if previous.get("status") in store.FINISHED:
             print(
-                f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); nothing to do"
+                f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); "
+                "nothing to do"
             )
             return previous["status"]
         return Trainer(cfg, run_dir, demos).run()
