@@ -154,7 +154,8 @@ def test_demo_replays_succeed_alike(demo_file):
             drift = max(drift, float(np.max(np.abs(ref.sim_state() - fast.sim_state()))))
         outcomes.append(tuple(succeeded))
     print(
-        f"\n{name}: replayed {len(demos)} demos, success (robosuite, fast) {outcomes}, max state drift {drift:.3g}"
+        f"\n{name}: replayed {len(demos)} demos, success (robosuite, fast) {outcomes}, "
+        f"max state drift {drift:.3g}"
     )
     assert all(a == b for a, b in outcomes)
     assert all(a for a, _ in outcomes), "open-loop replay of the generated demos should succeed"

@@ -102,7 +102,8 @@ def test_bad_worker_counts_on_the_command_line(tmp_path, workers):
 def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path, capsys):
     bomb = 'name: f\nbase: {}\na: &a ["x","x","x","x","x","x","x","x","x"]\n'
     for i in range(1, 10):
-        bomb += f"{chr(97 + i)}: &{chr(97 + i)} [*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)},*{chr(96 + i)}]\n"
+        refs = ",".join([f"*{chr(96 + i)}"] * 9)  # nine aliases of the previous list
+        bomb += f"{chr(97 + i)}: &{chr(97 + i)} [{refs}]\n"
     (tmp_path / "bomb.yaml").write_text(bomb)
     assert len(bomb) < 600
     t0 = time.monotonic()
@@ -170,8 +171,8 @@ def test_bad_device_on_the_command_line_leaves_no_run_folder(tmp_path, tiny_conf
 def test_a_running_cell_refuses_a_second_writer(tmp_path):
     cfg = tmp_path / "c.yaml"
     cfg.write_text(
-        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
-        "budget: {env_steps: 5000}\nrecord: false\n"
+        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+        "learner: {hidden: [32, 32]}\nbudget: {env_steps: 5000}\nrecord: false\n"
     )
     run = tmp_path / "run"
     first = harness("train", str(cfg), "--out", str(run), wait=False)
@@ -222,7 +223,9 @@ def test_a_rerun_waits_for_a_cell_still_stopping_and_skips_one_held_by_hand(tmp_
         [
             sys.executable,
             "-c",
-            f"from harness import store\nimport time, pathlib\nwith store.folder_lock(pathlib.Path('{cell}'), store.CELL_LOCK, 'x'):\n    print('held', flush=True); time.sleep(120)",
+            "from harness import store\nimport time, pathlib\n"
+            f"with store.folder_lock(pathlib.Path('{cell}'), store.CELL_LOCK, 'x'):\n"
+            "    print('held', flush=True); time.sleep(120)",
         ],
         stdout=subprocess.PIPE,
     )

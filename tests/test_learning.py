@@ -17,7 +17,8 @@ def test_near_pure_behaviour_cloning_lifts_the_cube(tmp_path):
     cfg = tmp_path / "bc.yaml"
     cfg.write_text(
         "algorithm: td3bc\ndataset: lift-ph\ndataset_demos: 200\nlearner: {bc_alpha: 0.01}\n"
-        "budget: {pretrain_steps: 6000, grad_steps: 6000, env_steps: null}\neval_episodes: 10\nlog_every: 500\nrecord: false\n"
+        "budget: {pretrain_steps: 6000, grad_steps: 6000, env_steps: null}\n"
+        "eval_episodes: 10\nlog_every: 500\nrecord: false\n"
     )
     assert train(tmp_path / "run", str(cfg)) == "done"
     last = store.read_status(tmp_path / "run")["last_eval"]

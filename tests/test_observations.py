@@ -148,8 +148,10 @@ def test_a_cell_on_the_thesis_preset_pretrains_on_recomputed_obs_and_runs_online
 
     path = tmp_path / "c.yaml"
     path.write_text(
-        "algorithm: btd3\ndataset: lift-ph\ndataset_demos: 3\ntask: {obs_keys: thesis, horizon: 30}\n"
-        "learner: {hidden: [16, 16]}\nbudget: {pretrain_steps: 20, env_steps: 60}\neval_every: 1\neval_episodes: 1\nrecord: false\n"
+        "algorithm: btd3\ndataset: lift-ph\ndataset_demos: 3\n"
+        "task: {obs_keys: thesis, horizon: 30}\n"
+        "learner: {hidden: [16, 16]}\nbudget: {pretrain_steps: 20, env_steps: 60}\n"
+        "eval_every: 1\neval_episodes: 1\nrecord: false\n"
     )
     assert train(tmp_path / "run", str(path)) == "done"
     stored = load_config(tmp_path / "run" / store.CONFIG)

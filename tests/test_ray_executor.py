@@ -105,11 +105,11 @@ def test_ray_executor_gives_the_local_executors_results(tmp_path):
     for cell in cells:
         a, b = (tmp_path / x / "r" / cell for x in ("ray", "local"))
         assert store.read_status(a)["status"] == store.read_status(b)["status"] == "done"
-        strip = lambda p: [
+        strip = lambda p: [  # noqa: E731
             ln
             for ln in (p / store.METRICS).read_text().splitlines()
             if ",env_steps_per_s," not in ln
-        ]  # noqa: E731
+        ]
         assert strip(a) == strip(b), cell
 
 

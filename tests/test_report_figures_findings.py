@@ -93,11 +93,13 @@ def test_findings_name_the_best_variant_and_whether_its_ci_is_clear():
     )
     lines = findings(summary(cells), cells)
     assert lines[0].startswith(
-        "lift-mg: highest final test success (IQM over seeds) is btd3 at 1.00; its 95% CI is clear of every other variant's."
+        "lift-mg: highest final test success (IQM over seeds) is btd3 at 1.00; "
+        "its 95% CI is clear of every other variant's."
     )
     assert "btd3 4/4 cells (median 1000 env steps)" in lines[0]
     assert lines[1].startswith(
-        "can-mg: highest final test success (IQM over seeds) is btd3 at 0.30; its 95% CI overlaps td3's"
+        "can-mg: highest final test success (IQM over seeds) is btd3 at 0.30; "
+        "its 95% CI overlaps td3's"
     )
     assert any("td3-can-mg-3" in ln and "left out" in ln for ln in lines)
     assert any(ln.startswith("Not finished: 1 of 16 cells (1 failed)") for ln in lines)
@@ -114,8 +116,10 @@ def test_findings_do_not_call_a_suite_with_some_success_a_suite_with_none():
     )
     lines = findings(summary(cells), cells)
     assert lines[0].startswith(
-        "lift-mg: every variant's final test success IQM is 0; cells with some final success: td3-lift-mg-3 (0.40)."
+        "lift-mg: every variant's final test success IQM is 0; "
+        "cells with some final success: td3-lift-mg-3 (0.40)."
     )
     assert lines[1].startswith(
-        "lift-ph: no cell succeeds at its last evaluation (final test success 0 for all 2 variants)."
+        "lift-ph: no cell succeeds at its last evaluation "
+        "(final test success 0 for all 2 variants)."
     )

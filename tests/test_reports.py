@@ -155,7 +155,8 @@ def test_bad_report_input_is_one_line(tmp_path):
     with pytest.raises(HarnessError, match="not a run store"):
         write_report(tmp_path)
     (tmp_path / "manifest.json").write_text(
-        '{"cells": {"x": {"config": {"algorithm": "td3", "seed": 0, "dataset": null}}}, "cell_order": ["x"]}'
+        '{"cells": {"x": {"config": {"algorithm": "td3", "seed": 0, "dataset": null}}}, '
+        '"cell_order": ["x"]}'
     )
     with pytest.raises(HarnessError, match="no metrics yet"):
         write_report(tmp_path)
@@ -234,8 +235,8 @@ def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
 def test_recording_cut_by_sigkill_is_readable_up_to_its_last_flush(tmp_path):
     cfg = tmp_path / "c.yaml"
     cfg.write_text(
-        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [32, 32]}\n"
-        "budget: {env_steps: 100000}\nlog_every: 5\neval_every: 1000\n"
+        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+        "learner: {hidden: [32, 32]}\nbudget: {env_steps: 100000}\nlog_every: 5\neval_every: 1000\n"
     )
     run = tmp_path / "suite" / "cell"
     proc = subprocess.Popen(
@@ -372,8 +373,10 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
     LIVE_FILE = store.LIVE_FILE
 
     (tmp_path / "l.yaml").write_text(
-        "name: l\nbase:\n  algorithm: td3\n  dataset: null\n  task: {name: Pendulum-v1, horizon: 50}\n"
-        "  learner: {hidden: [16]}\n  budget: {env_steps: 100}\n  log_every: 10\nmatrix:\n  seed: [0]\n"
+        "name: l\nbase:\n  algorithm: td3\n  dataset: null\n"
+        "  task: {name: Pendulum-v1, horizon: 50}\n"
+        "  learner: {hidden: [16]}\n  budget: {env_steps: 100}\n  log_every: 10\n"
+        "matrix:\n  seed: [0]\n"
     )
     runs = tmp_path / "runs"
     assert (
@@ -419,8 +422,8 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
         assert url.startswith("rerun+http://127.0.0.1:") and url.endswith("/proxy")
         cfg = tmp_path / "c.yaml"
         cfg.write_text(
-            "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16]}\n"
-            "budget: {env_steps: 600}\nlog_every: 5\n"
+            "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+            "learner: {hidden: [16]}\nbudget: {env_steps: 600}\nlog_every: 5\n"
         )
         res = subprocess.run(
             [
@@ -440,7 +443,8 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
             res.stdout + res.stderr
         )
         assert read_recording(runs / "l" / "by_hand" / store.RECORDING)  # the file is whole as well
-        # What the viewer's proxy holds, as a second viewer would get it: the streamed cell's series.
+        # What the viewer's proxy holds, as a second viewer would get it: the streamed cell's
+        # series.
         from reports.view import _rerun_cli
 
         got = tmp_path / "got.rrd"

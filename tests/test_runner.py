@@ -189,7 +189,9 @@ def test_second_runner_on_the_same_folder_refuses_and_dead_holders_leave_no_lock
         [
             sys.executable,
             "-c",
-            f"from harness.run.runner import suite_lock\nimport time\nwith suite_lock(__import__('pathlib').Path('{d}')):\n    print('held', flush=True); time.sleep(60)",
+            "from harness.run.runner import suite_lock\nimport time\n"
+            f"with suite_lock(__import__('pathlib').Path('{d}')):\n"
+            "    print('held', flush=True); time.sleep(60)",
         ],
         stdout=subprocess.PIPE,
     )
@@ -224,7 +226,8 @@ def test_ctrl_c_stops_cleanly_and_a_later_run_continues(tmp_path):
 def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
     suite = tmp_path / "d.yaml"
     suite.write_text(
-        "name: d\nbase:\n  dataset_demos: 1\n  dataset_seed: 7\n  task: {horizon: 20}\n  learner: {hidden: [16]}\n"
+        "name: d\nbase:\n  dataset_demos: 1\n  dataset_seed: 7\n  task: {horizon: 20}\n"
+        "  learner: {hidden: [16]}\n"
         "  budget: {pretrain_steps: 20, env_steps: 20}\n  eval_episodes: 1\n  record: false\n"
         "matrix:\n  algorithm: [td3]\n  dataset: [lift-ph]\n  task.obs_keys: [robomimic, thesis]\n"
     )

@@ -72,7 +72,8 @@ matrix:
         ),
         (
             ("algorithm: [td3, ubtd3]", "algorithm: [td3, utd3]"),
-            r":5: cell \{algorithm: utd3, seed: 0\}: algorithm 'utd3' is not one of .*did you mean 'ubtd3'",
+            r":5: cell \{algorithm: utd3, seed: 0\}: "
+            r"algorithm 'utd3' is not one of .*did you mean 'ubtd3'",
         ),
         (("  seed: [0]", "  seed: [zero]"), r":6: .*seed: expected a whole number, got 'zero'"),
         (("  seed: [0]", "  seed: []"), r":6: matrix.seed is empty"),

@@ -221,6 +221,7 @@ def test_the_thesis_contribution_is_exactly_the_tagged_lines():
         "return u * (k * (high - low)) + (high + low) / 2",
         "s_hat, a_hat = self._random_pairs(self._n_random, self.gen, cfg.k_state, cfg.k_action)",
         "y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)",
-        "y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, cfg.target_bounds)",
+        "y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, "
+        "cfg.target_bounds)",
         "loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)",
     ]

@@ -118,7 +118,8 @@ def test_online_only_gymnasium_task(tmp_path):
     cfg = tmp_path / "pendulum.yaml"
     cfg.write_text(
         "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
-        "learner: {hidden: [32, 32]}\nbudget: {env_steps: 150}\neval_every: 1\neval_episodes: 1\nrecord: false\n"
+        "learner: {hidden: [32, 32]}\nbudget: {env_steps: 150}\n"
+        "eval_every: 1\neval_episodes: 1\nrecord: false\n"
     )
     run = tmp_path / "run"
     assert train(run, str(cfg)) == "done"
@@ -147,7 +148,8 @@ def _wait_for(predicate, timeout=120):
 @pytest.mark.parametrize(
     "sig, extra",
     [
-        # SIGTERM's exact resume is also pinned in the default run by test_faults' killed-runner test
+        # SIGTERM's exact resume is also pinned in the default run by test_faults'
+        # killed-runner test
         pytest.param(signal.SIGTERM, "", marks=pytest.mark.slow),
         (signal.SIGKILL, "eval_fresh_starts: true\n"),
     ],
@@ -179,8 +181,9 @@ def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig
 def _pendulum(tmp_path, name, extra=""):
     cfg = tmp_path / f"{name}.yaml"
     cfg.write_text(
-        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\nlearner: {hidden: [16, 16]}\n"
-        "budget: {env_steps: 200}\neval_every: 1\neval_episodes: 2\nrecord: false\n" + extra
+        "algorithm: td3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+        "learner: {hidden: [16, 16]}\nbudget: {env_steps: 200}\n"
+        "eval_every: 1\neval_episodes: 2\nrecord: false\n" + extra
     )
     return cfg
 

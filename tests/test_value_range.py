@@ -58,7 +58,8 @@ def test_q_window_reduces_over_every_update_since_the_last_read():
     w.add(torch.tensor([[0.0, 2.0], [1.0, 1.0]]))
     w.add(torch.tensor([[-1.0, 0.5], [3.0, 0.0]]))
     out = {k: float(v) for k, v in w.read().items()}
-    # critic 1: min -1, max 2, mean of the batch means (1 + -0.25) / 2; critic 2: 0, 3, (1 + 1.5) / 2
+    # critic 1: min -1, max 2, mean of the batch means (1 + -0.25) / 2;
+    # critic 2: 0, 3, (1 + 1.5) / 2
     assert out == {
         "q1_min": -1.0,
         "q1_max": 2.0,

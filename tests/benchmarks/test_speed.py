@@ -64,10 +64,13 @@ def test_task_layer_vs_raw_robosuite_step(benchmark, name):
     benchmark.pedantic(ours, rounds=3)
     r = med["task layer"] / med["raw robosuite"]
     report(
-        f"{name}: env step through the task layer vs raw env.step (same env, 100 steps x 20 rounds)",
+        f"{name}: env step through the task layer vs raw env.step "
+        "(same env, 100 steps x 20 rounds)",
         [
-            f"task layer     {med['task layer'] * 10:.3f} ms/step  ({100 / med['task layer']:.0f} steps/s)",
-            f"raw robosuite  {med['raw robosuite'] * 10:.3f} ms/step  ({100 / med['raw robosuite']:.0f} steps/s)",
+            f"task layer     {med['task layer'] * 10:.3f} ms/step  "
+            f"({100 / med['task layer']:.0f} steps/s)",
+            f"raw robosuite  {med['raw robosuite'] * 10:.3f} ms/step  "
+            f"({100 / med['raw robosuite']:.0f} steps/s)",
             f"overhead       {100 * (r - 1):+.1f}%  (target <= +5%)",
         ],
     )
@@ -154,8 +157,10 @@ def test_episode_vs_robosuite_default_config(benchmark):
         "lift: whole episode (reset + 200 steps)",
         [f"{n:<72} {med[n] * 1000:5.0f} ms/episode" for n in names]
         + [
-            f"same physics: task layer {med[names[2]] / med[names[0]]:.2f}x faster than robosuite with hard reset + all observables",
-            f"lite physics: task layer {med[names[3]] / med[names[1]]:.2f}x faster than robosuite's default config",
+            f"same physics: task layer {med[names[2]] / med[names[0]]:.2f}x faster "
+            "than robosuite with hard reset + all observables",
+            f"lite physics: task layer {med[names[3]] / med[names[1]]:.2f}x faster "
+            "than robosuite's default config",
         ],
     )
 
@@ -266,13 +271,16 @@ def test_learner_updates_vs_stable_baselines3(benchmark, threads):
         )
         ups = {k: n / v for k, v in med.items()}
         lines += [
-            f"batch {batch}: SB3 TD3.train {ups['sb3']:.0f} updates/s | ours td3 {ups['td3']:.0f} ({ups['td3'] / ups['sb3']:.2f}x SB3), "
-            f"btd3 {ups['btd3']:.0f}, ubtd3 {ups['ubtd3']:.0f} (UBTD3 costs {100 * (ups['btd3'] / ups['ubtd3'] - 1):+.0f}% per update vs BTD3)",
+            f"batch {batch}: SB3 TD3.train {ups['sb3']:.0f} updates/s | "
+            f"ours td3 {ups['td3']:.0f} ({ups['td3'] / ups['sb3']:.2f}x SB3), "
+            f"btd3 {ups['btd3']:.0f}, ubtd3 {ups['ubtd3']:.0f} "
+            f"(UBTD3 costs {100 * (ups['btd3'] / ups['ubtd3'] - 1):+.0f}% per update vs BTD3)",
         ]
     benchmark.pedantic(run(td3), rounds=1)
     torch.set_num_threads(1)
     report(
-        f"gradient updates/s, fp32 CPU, {threads} thread(s), MLP 256x256, obs 19, act 7 (targets: 1.5x SB3 at batch 100, 1.2x at 256)",
+        f"gradient updates/s, fp32 CPU, {threads} thread(s), MLP 256x256, obs 19, act 7 "
+        "(targets: 1.5x SB3 at batch 100, 1.2x at 256)",
         lines,
     )
 
@@ -290,7 +298,8 @@ def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
     steps = 1200
     cfg = tmp_path / "e2e.yaml"
     cfg.write_text(
-        f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 100000\n"
+        "algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\n"
+        f"budget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 100000\n"
     )
     os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
     train(tmp_path / "warm", str(cfg))  # dataset, numba, imports
@@ -341,10 +350,13 @@ def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
     report(
         f"end to end: online training on Lift, 1 update/step, batch 100, 1 thread, {steps} steps",
         [
-            f"ours, dataset physics (lite_physics False, as robomimic)  {ours_ms:.2f} ms/env step (median over episodes)",
-            f"ours, lite_physics True (robosuite's default physics)     {ours_lite_ms:.2f} ms/env step",
+            "ours, dataset physics (lite_physics False, as robomimic)  "
+            f"{ours_ms:.2f} ms/env step (median over episodes)",
+            "ours, lite_physics True (robosuite's default physics)     "
+            f"{ours_lite_ms:.2f} ms/env step",
             f"SB3 TD3 + robosuite GymWrapper, default settings          {sb3_ms:.2f} ms/env step",
-            f"speed-up, same physics: {sb3_ms / ours_lite_ms:.2f}x; with the datasets' heavier physics: {sb3_ms / ours_ms:.2f}x (target >= 1.35x)",
+            f"speed-up, same physics: {sb3_ms / ours_lite_ms:.2f}x; "
+            f"with the datasets' heavier physics: {sb3_ms / ours_ms:.2f}x (target >= 1.35x)",
             f"our cell's wall time: env {env_share:.0%}, learner {1 - env_share:.0%}",
         ],
     )
@@ -386,11 +398,13 @@ def test_runner_throughput_two_workers_vs_one(benchmark, tmp_path):
     report(
         "runner: smoke suite (12 cells), datasets cached, 2 cores",
         [
-            f"{w} worker(s): {r[0]:.0f} s wall, {r[1]:.0f} cells/hour, {r[2]:.0f} env steps/s summed; per-cell start-up overhead {r[3]:.1f} s (median)"
+            f"{w} worker(s): {r[0]:.0f} s wall, {r[1]:.0f} cells/hour, "
+            f"{r[2]:.0f} env steps/s summed; per-cell start-up overhead {r[3]:.1f} s (median)"
             for w, r in results.items()
         ]
         + [
-            f"throughput ratio 2 vs 1 workers: {results[2][1] / results[1][1]:.2f}x (target >= 1.8x)"
+            f"throughput ratio 2 vs 1 workers: {results[2][1] / results[1][1]:.2f}x "
+            "(target >= 1.8x)"
         ],
     )
 
@@ -481,17 +495,22 @@ def test_fast_step_vs_robosuite_step(benchmark, name):
     benchmark.pedantic(run(fs), rounds=3)
     ms = {k: v * 10 for k, v in med.items()}  # 100 env steps per call
     us_sub = {k: v * 1000 / n for k, v in ms.items()}
+    task_robosuite, task_fast = ms["task.step, robosuite engine"], ms["task.step, fast engine"]
     report(
         f"{name}: fast step vs robosuite's env.step (100 steps x 15 rounds, medians)",
         [
-            f"robosuite env.step        {ms['robosuite env.step']:.3f} ms/step ({1000 / ms['robosuite env.step']:.0f} steps/s)",
-            f"fast step                 {ms['fast step']:.3f} ms/step ({1000 / ms['fast step']:.0f} steps/s)  "
+            f"robosuite env.step        {ms['robosuite env.step']:.3f} ms/step "
+            f"({1000 / ms['robosuite env.step']:.0f} steps/s)",
+            f"fast step                 {ms['fast step']:.3f} ms/step "
+            f"({1000 / ms['fast step']:.0f} steps/s)  "
             f"speed-up {ms['robosuite env.step'] / ms['fast step']:.2f}x (target >= 3x)",
-            f"task.step robosuite/fast  {ms['task.step, robosuite engine']:.3f} / {ms['task.step, fast engine']:.3f} ms/step  "
-            f"speed-up {ms['task.step, robosuite engine'] / ms['task.step, fast engine']:.2f}x (with the state-consistent observation)",
-            f"physics floor             {ms['physics floor']:.3f} ms/step (mj_step x {n}, no Python); fast step = "
-            f"{ms['fast step'] / ms['physics floor']:.2f}x the floor",
-            f"per substep: physics {us_sub['physics (step1+step2)']:.1f} us, controller {us_sub['controller']:.1f} us; "
+            f"task.step robosuite/fast  {task_robosuite:.3f} / {task_fast:.3f} ms/step  "
+            f"speed-up {task_robosuite / task_fast:.2f}x (with the state-consistent observation)",
+            f"physics floor             {ms['physics floor']:.3f} ms/step "
+            f"(mj_step x {n}, no Python); "
+            f"fast step = {ms['fast step'] / ms['physics floor']:.2f}x the floor",
+            f"per substep: physics {us_sub['physics (step1+step2)']:.1f} us, "
+            f"controller {us_sub['controller']:.1f} us; "
             f"per env step: observation {ms['observation'] * 1000:.0f} us",
         ],
     )
@@ -508,7 +527,8 @@ def test_end_to_end_cell_fast_vs_robosuite_engine(benchmark, tmp_path):
     os.environ.setdefault("HARNESS_CACHE", str(tmp_path / "cache"))
     steps = 2000
     base = (
-        f"algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\nbudget: {{pretrain_steps: 0, env_steps: {steps}}}\n"
+        "algorithm: td3\ndataset: lift-ph\ndataset_demos: 2\n"
+        f"budget: {{pretrain_steps: 0, env_steps: {steps}}}\n"
         "eval_every: 5\neval_episodes: 5\nrecord: false\n"
     )
     cfg = tmp_path / "warm.yaml"
@@ -523,9 +543,11 @@ def test_end_to_end_cell_fast_vs_robosuite_engine(benchmark, tmp_path):
         wall[engine] = (time.perf_counter() - t0) * 1000 / steps
     benchmark.pedantic(lambda: None, rounds=1)
     report(
-        f"end to end: online TD3 cell on Lift, {steps} env steps + evaluations (5 x 5 episodes), 1 thread",
+        f"end to end: online TD3 cell on Lift, {steps} env steps + evaluations "
+        "(5 x 5 episodes), 1 thread",
         [
-            f"robosuite engine  {wall['robosuite']:.2f} ms per training env step (evaluations included)",
+            f"robosuite engine  {wall['robosuite']:.2f} ms per training env step "
+            "(evaluations included)",
             f"fast engine       {wall['fast']:.2f} ms per training env step",
             f"speed-up          {wall['robosuite'] / wall['fast']:.2f}x (target >= 2x)",
         ],
@@ -549,8 +571,10 @@ def test_thesis_cell_cost_per_env_step(benchmark, tmp_path, dataset):
     for algorithm in ("td3", "btd3", "ubtd3"):
         cfg = tmp_path / f"{algorithm}.yaml"
         cfg.write_text(
-            f"algorithm: {algorithm}\ndataset: {dataset}\ndataset_demos: 10\ntask: {{horizon: 200, hold_steps: 20}}\n"
-            f"budget: {{pretrain_steps: 0, env_steps: {steps}}}\neval_every: 5\neval_episodes: 5\nrecord: false\n"
+            f"algorithm: {algorithm}\ndataset: {dataset}\ndataset_demos: 10\n"
+            "task: {horizon: 200, hold_steps: 20}\n"
+            f"budget: {{pretrain_steps: 0, env_steps: {steps}}}\n"
+            "eval_every: 5\neval_episodes: 5\nrecord: false\n"
         )
         t0 = time.perf_counter()
         train(tmp_path / algorithm, str(cfg))
@@ -558,8 +582,10 @@ def test_thesis_cell_cost_per_env_step(benchmark, tmp_path, dataset):
         st = json.loads((tmp_path / algorithm / "status.json").read_text())
         per_step = total * 1000 / steps
         lines.append(
-            f"{algorithm:<6} {per_step:.2f} ms per training env step (evaluations included; env {st['time_env_s']:.0f} s, "
-            f"learner {st['time_learner_s']:.0f} s of {total:.0f} s) -> 500k env steps = {per_step * 500:.0f} s = {per_step * 500 / 3600:.1f} h"
+            f"{algorithm:<6} {per_step:.2f} ms per training env step "
+            f"(evaluations included; env {st['time_env_s']:.0f} s, "
+            f"learner {st['time_learner_s']:.0f} s of {total:.0f} s) "
+            f"-> 500k env steps = {per_step * 500:.0f} s = {per_step * 500 / 3600:.1f} h"
         )
     benchmark.pedantic(lambda: None, rounds=1)
     report(f"thesis cell cost on {dataset}, fast engine, 1 core", lines)
