@@ -332,18 +332,16 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     out = Path(os.path.abspath(run.dir / "report" if out is None else out))
     old = out.with_name(out.name + ".old")
     if not out.exists() and (old / MARK).is_file():
-        old.rename(
-            out
-        )  # killed between the two renames of _swap_in: the previous report comes back
+        # killed between the two renames of _swap_in: the previous report comes back
+        old.rename(out)
     if (
         default
         and out.is_dir()
         and not (out / MARK).exists()
         and {"index.html", "report.md"} <= {p.name for p in out.iterdir()}
     ):
-        (out / MARK).write_text(
-            "made by an earlier harness version\n"
-        )  # the default report folder is ours
+        # the default report folder is ours
+        (out / MARK).write_text("made by an earlier harness version\n")
     _check_out(out, run)
     final = out
     out = final.with_name(final.name + ".new")

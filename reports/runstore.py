@@ -25,11 +25,8 @@ class SuiteRun:
     metrics: pd.DataFrame
 
 
-GROUP = [
-    "algorithm",
-    "variant",
-    "dataset",
-]  # what every aggregate keeps apart (reports/variants.py)
+# what every aggregate keeps apart (reports/variants.py)
+GROUP = ["algorithm", "variant", "dataset"]
 
 
 DATA_FACTS = ("demos", "samples", "success_rate", "mean_length", "sha256")

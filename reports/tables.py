@@ -36,9 +36,8 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
     has_q = m["metric"].isin(["q1_min"]).any()
     diverged = cell["status"] == "diverged"
     diverged_online = diverged and (onl["metric"] == "q1_min").any()
-    q_range = (
-        cell["q_range"] if isinstance(cell["q_range"], tuple) else None
-    )  # None reads back as NaN
+    # None reads back as NaN
+    q_range = cell["q_range"] if isinstance(cell["q_range"], tuple) else None
     out: dict = {"not_pretrained": "", "unstable_online": ""}
     if len(pre):
         tail_from = pre["grad_step"].max() * (1.0 - PRETRAIN_TAIL)

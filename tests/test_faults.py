@@ -109,9 +109,8 @@ def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path, capsys):
     t0 = time.monotonic()
     code = main(["run", str(tmp_path / "bomb.yaml"), "--dry-run"])
     one_line_error(code, capsys.readouterr().err, "aliases", "bomb.yaml")
-    assert (
-        time.monotonic() - t0 < 5
-    )  # a correctness bound (billions of nodes otherwise), not a speed target
+    # a correctness bound (billions of nodes otherwise), not a speed target
+    assert time.monotonic() - t0 < 5
 
 
 def test_a_suite_of_include_rules_only_runs_just_those(tmp_path):
@@ -133,9 +132,8 @@ def test_dot_names_never_become_folders_outside_the_store(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(text)
     ids = [c.id for c in load_suite(tmp_path / "s.yaml").cells]
     assert all(not i.startswith(".") for i in ids) and len(set(ids)) == 2, ids
-    (tmp_path / "..yaml").write_text(
-        BASE.replace("name: f\n", "")
-    )  # the name defaults to the stem '.'
+    # the name defaults to the stem '.'
+    (tmp_path / "..yaml").write_text(BASE.replace("name: f\n", ""))
     code = main(["run", str(tmp_path / "..yaml"), "--dry-run"])
     one_line_error(code, capsys.readouterr().err, "must start with a letter or digit")
 
@@ -152,9 +150,8 @@ def test_ray_missing_leaves_the_store_untouched(tmp_path, capsys, monkeypatch):
 
 def test_an_unwritable_runs_dir_is_one_line(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(BASE)
-    (tmp_path / "afile").write_text(
-        "not a folder"
-    )  # root ignores permission bits: a file in the path fails for everyone
+    # root ignores permission bits: a file in the path fails for everyone
+    (tmp_path / "afile").write_text("not a folder")
     code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "afile" / "runs")])
     one_line_error(code, capsys.readouterr().err, "cannot write the run store")
     assert (tmp_path / "afile").read_text() == "not a folder"
@@ -233,9 +230,8 @@ def test_a_rerun_waits_for_a_cell_still_stopping_and_skips_one_held_by_hand(tmp_
     try:
         code, out = harness("run", str(suite), "--runs-dir", str(runs), timeout=120)
         assert "skipping seed0" in out and "Traceback" not in out, out
-        assert (
-            store.read_status(cell)["status"] == "pending"
-        )  # untouched: never started, never marked running
+        # untouched: never started, never marked running
+        assert store.read_status(cell)["status"] == "pending"
     finally:
         holder.kill()
         holder.wait()

@@ -108,9 +108,8 @@ def test_report_files_tables_and_labels(suite_run, tmp_path):
     assert set(tidy["cell"]) == {"td3__seed0", "td3__seed1", "ubtd3__seed0", "ubtd3__seed1"}
     assert {"pretrain", "online", "eval"} <= set(tidy["phase"])
     html = (out / "index.html").read_text()
-    assert "data:image/png;base64," in html and "http" not in html.replace(
-        "http-equiv", ""
-    )  # opens offline
+    # opens offline
+    assert "data:image/png;base64," in html and "http" not in html.replace("http-equiv", "")
     assert "Suite **rep**" in (out / "report.md").read_text()
     # The dataset's facts, as each cell recorded them, beside the public file's figures.
     facts = json.loads((suite_run / "td3__seed0" / store.DATASET).read_text())
@@ -259,9 +258,8 @@ def test_recording_cut_by_sigkill_is_readable_up_to_its_last_flush(tmp_path):
             for r in csv.DictReader(fh)
             if r["metric"] == "q1_max"
         ]
-    assert (
-        len(got) >= 10 and got == expected[: len(got)]
-    )  # a prefix of what was logged, nothing corrupt
+    # a prefix of what was logged, nothing corrupt
+    assert len(got) >= 10 and got == expected[: len(got)]
 
 
 def test_per_cell_steps_to_success():

@@ -94,9 +94,8 @@ def test_failures_hangs_and_memory_hogs_are_recorded_while_the_rest_completes(tm
     assert (
         st["seed103"]["status"] == "budget_exceeded" and st["seed103"]["stop_reason"] == "memory_mb"
     )
-    assert (
-        "injected failure" in (d / "seed101" / store.LOG).read_text()
-    )  # the traceback is in the log
+    # the traceback is in the log
+    assert "injected failure" in (d / "seed101" / store.LOG).read_text()
     # `harness status` shows all of it.
     code, out = harness("status", str(d))
     assert (
@@ -127,9 +126,8 @@ def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(
     assert code == 0, out
     assert "1 cells already finished" in out
     assert store.read_status(cell)["status"] == "done" and store.read_status(cell)["resumed"]
-    assert metrics(cell) == metrics(
-        runs / "straight" / "seed1"
-    )  # same final metrics as uninterrupted
+    # same final metrics as uninterrupted
+    assert metrics(cell) == metrics(runs / "straight" / "seed1")
 
     store.write_status(runs / "p" / "seed0", status="failed")
     code, out = harness("run", str(suite), "--runs-dir", str(runs))

@@ -59,7 +59,6 @@ def test_shipped_smoke_suite_end_to_end(tmp_path):
         assert read_recording(c / "recording.rrd"), f"{c.name}: recording unreadable or empty"
     merged = tmp_path / "smoke.rrd"
     harness("view", suite_dir, "--save", merged, env=env)
-    in_merged = {
-        p.split("/")[2] for p in read_recording(merged) if p.count("/") >= 3
-    }  # /panel/cell/metric
+    # /panel/cell/metric
+    in_merged = {p.split("/")[2] for p in read_recording(merged) if p.count("/") >= 3}
     assert in_merged == {c.name for c in cells}

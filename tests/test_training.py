@@ -194,10 +194,8 @@ def test_warm_up_defaults_resolve_by_whether_there_are_demos():
     online = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1")))
     assert (online.start_steps, online.update_after) == (10_000, 1_000)  # Spinning Up's
     pretrained = resolve(TrainConfig(dataset="lift-ph"))
-    assert (pretrained.start_steps, pretrained.update_after) == (
-        0,
-        0,
-    )  # online with the pretrained policy
+    # online with the pretrained policy
+    assert (pretrained.start_steps, pretrained.update_after) == (0, 0)
     mine = resolve(
         TrainConfig(
             dataset=None, task=TaskConfig(name="Pendulum-v1"), start_steps=5, update_after=7
@@ -281,9 +279,8 @@ def test_train_prints_progress_lines_into_its_log(tmp_path, tiny_config):
 
 
 def test_evaluations_by_env_steps_fall_on_multiples_mid_episode(tmp_path, tiny_config):
-    cfg = tiny_config(
-        extra="eval_every: null\neval_every_steps: 50\n"
-    )  # horizon 40: some land mid-episode
+    # horizon 40: some land mid-episode
+    cfg = tiny_config(extra="eval_every: null\neval_every_steps: 50\n")
     assert train(tmp_path / "run", str(cfg)) == "done"
     with open(tmp_path / "run" / store.METRICS) as fh:
         steps = sorted(

@@ -181,9 +181,8 @@ class FastStep:
         arm, grip = self.arm, self.grip
         clock_state = self.clock.shared_state()
         if clock_state is None:
-            return env.step(action)[
-                0
-            ]  # observables out of step with each other: robosuite's own path
+            # observables out of step with each other: robosuite's own path
+            return env.step(action)[0]
         t, sampled, period = clock_state
         dt = env.model_timestep
         m, d = self.m, self.d

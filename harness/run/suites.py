@@ -211,9 +211,8 @@ def _cell_id(keys: dict[str, Any], varying: list[str]) -> str:
         else:
             parts.append(f"{k.split('.')[-1]}={v}")
     text = re.sub(r"[^A-Za-z0-9_.=+\-]", "-", "__".join(parts))
-    return (
-        re.sub(r"^\.+", lambda m: "-" * len(m.group()), text) or "cell"
-    )  # never '.', '..' or hidden
+    # never '.', '..' or hidden
+    return re.sub(r"^\.+", lambda m: "-" * len(m.group()), text) or "cell"
 
 
 # ---------------------------------------------------------------------------------------------

@@ -9,9 +9,8 @@ from pathlib import Path
 
 from harness import store
 
-PROGRESS_SECONDS = float(
-    os.environ.get("HARNESS_PROGRESS_SECONDS", "30")
-)  # a progress line at most this often
+# a progress line at most this often
+PROGRESS_SECONDS = float(os.environ.get("HARNESS_PROGRESS_SECONDS", "30"))
 
 
 class Reporter:

@@ -190,9 +190,8 @@ class CellRecorder:
             )
 
     def flush(self) -> None:
-        just_connected = (
-            self._follow_live_viewer()
-        )  # if so, it was sent all of metrics.csv, these rows too
+        # if so, it was sent all of metrics.csv, these rows too
+        just_connected = self._follow_live_viewer()
         if self._live and not just_connected:
             try:
                 self._send(self._live[1], self._buf)

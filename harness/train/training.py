@@ -334,9 +334,8 @@ class Trainer:
 
     def _restore(self) -> bool:
         if not self._ckpt_path.exists():
-            self.metrics.truncate(
-                self.metrics.header_length
-            )  # rows of a run killed before its first checkpoint
+            # rows of a run killed before its first checkpoint
+            self.metrics.truncate(self.metrics.header_length)
             return False
         state = load_checkpoint(self._ckpt_path)
         self.agent.load_state_dict(state["agent"])
@@ -344,9 +343,8 @@ class Trainer:
         self.c = Counters(**state["counters"])  # a checkpoint from before `evaluations` gets 0
         self._pending_task_rng = state["task_rng"]
         if self.cfg.eval_fresh_starts and self.c.evaluations > 0:
-            self.eval_task.reset(
-                seed=self.cfg.seed + EVAL_SEED_OFFSET
-            )  # the model is rebuilt as in the first run
+            # the model is rebuilt as in the first run
+            self.eval_task.reset(seed=self.cfg.seed + EVAL_SEED_OFFSET)
             self.eval_task.set_rng_state(state["eval_task_rng"])
         torch.set_rng_state(state["torch_rng"])
         self.metrics.truncate(int(state["metrics_offset"]))
@@ -487,9 +485,8 @@ class Trainer:
     def _first_observation(self) -> np.ndarray:
         obs, _ = self.task.reset(seed=self.cfg.seed)
         if self._pending_task_rng is not None and self.c.episode > 0:
-            self.task.set_rng_state(
-                self._pending_task_rng
-            )  # the model is rebuilt as in the first run
+            # the model is rebuilt as in the first run
+            self.task.set_rng_state(self._pending_task_rng)
             obs, _ = self.task.reset()
         return obs
 
@@ -607,9 +604,8 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
         from harness.data.obs_from_states import with_obs_keys
 
         obs_keys = tuple(cfg.task.obs_keys)  # resolved: the preset's keys for this task
-        demos_path = with_obs_keys(
-            source, obs_keys, cfg.task.env_kwargs
-        )  # keys the file lacks: from its states
+        # keys the file lacks: from its states
+        demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)
         demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
