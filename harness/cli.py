@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 
@@ -166,6 +167,14 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and the like
         return 0
     except OSError as err:
+        if err.errno == errno.ENOSPC:  # anywhere, a file named or not: one line
+            where = f" writing {err.filename}" if err.filename else ""
+            print(
+                f"harness: error: no space left on device{where}; free space and run the command "
+                "again (cells resume from their last checkpoints)",
+                file=sys.stderr,
+            )
+            return 2
         if err.filename is None:
             raise
         # An unwritable or vanished path, met where no check named it first: still one line.

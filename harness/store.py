@@ -28,7 +28,11 @@ FINISHED = ("done", "diverged", "budget_exceeded")  # a rerun of the suite skips
 MANIFEST = "manifest.json"
 CONFIG = "config.yaml"
 STATUS = "status.json"
-METRICS = "metrics.csv"
+METRICS = (
+    "metrics.csv"  # tidy rows of METRIC_COLUMNS, one per (step, metric): harness/train/metrics.py
+)
+METRIC_COLUMNS = ("phase", "grad_step", "env_step", "episode", "metric", "value")
+PHASES = ("pretrain", "online", "eval")
 CHECKPOINT = "checkpoint.pt"
 DATASET = "dataset.json"  # the demonstrations' facts: file, demos, samples, success rate, digest
 LOG = "train.log"
@@ -97,11 +101,44 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def read_status(cell_dir: str | Path) -> dict:
+    """The cell's status.json ({"status": "pending"} where there is none yet). A file that is
+    not a JSON object with a known status is one line naming it (a wrong shape never reaches
+    the runner, `harness status` or a report as a traceback)."""
     path = Path(cell_dir) / STATUS
     try:
-        return json.loads(path.read_text())
-    except (FileNotFoundError, ValueError):
+        text = path.read_text()
+    except FileNotFoundError:
         return {"status": "pending"}
+    try:
+        status = json.loads(text)
+    except ValueError:
+        return {"status": "pending"}  # a half-written file of an older version: as if none
+    if not isinstance(status, dict) or status.get("status", "pending") not in STATUSES:
+        raise HarnessError(
+            f"{path}: not a cell status (a JSON object with a status of {', '.join(STATUSES)} "
+            "expected); delete it and rerun `harness run`: the cell resumes from its checkpoint"
+        )
+    return status
+
+
+def read_manifest(suite_dir: str | Path) -> dict:
+    """The suite's manifest.json, checked: a JSON object whose `cells` is a mapping. Missing is
+    a HarnessError too; callers that accept a new suite check `exists()` first."""
+    path = Path(suite_dir) / MANIFEST
+    try:
+        manifest = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise HarnessError(
+            f"{Path(suite_dir)}: not a suite run folder (no {MANIFEST}); give RUNS/<suite>"
+        ) from None
+    except (ValueError, UnicodeDecodeError):
+        manifest = None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("cells", {}), dict):
+        raise HarnessError(
+            f"{path}: not a suite manifest (damaged or cut short); delete it and rerun "
+            "`harness run SUITE.yaml` to write it again (the cells' folders are kept and resume)"
+        )
+    return manifest
 
 
 def write_status(cell_dir: str | Path, **fields) -> dict:

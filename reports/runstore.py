@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,6 +12,7 @@ import yaml
 
 from harness import store
 from harness.errors import HarnessError
+from harness.store import METRIC_COLUMNS, PHASES
 from reports.variants import dataset_labels, series_label, variant_labels
 
 
@@ -42,6 +44,47 @@ def _dataset_facts(cell_dir: Path) -> dict:
     return {f"data_{k}": facts.get(k) for k in DATA_FACTS} if isinstance(facts, dict) else {}
 
 
+_NAME = r"[A-Za-z_][A-Za-z0-9_]*"
+_INT = r"\d+"
+
+
+def read_metrics(path: Path) -> pd.DataFrame:
+    """A cell's metrics.csv, every row checked: a row that does not parse (a NUL, a cut or
+    garbled line) is a HarnessError naming the file and line. A last line without its newline
+    is a row being written (or cut by a kill) and is left out, as a resume would cut it."""
+    raw = path.read_bytes()
+    if b"\x00" in raw:
+        line = raw.count(b"\n", 0, raw.index(b"\x00")) + 1
+        raise HarnessError(
+            f"{path}: line {line} holds NUL bytes (a damaged file); the report reads no further"
+        )
+    text = raw.decode("utf-8", errors="replace")
+    if not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    header = ",".join(METRIC_COLUMNS)
+    if not text.startswith(header + "\n"):
+        raise HarnessError(f"{path}: line 1 is not the header {header}")
+    m = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    ok = (
+        m["phase"].isin(PHASES)
+        & m["metric"].str.fullmatch(_NAME)
+        & m[["grad_step", "env_step", "episode"]].apply(lambda c: c.str.fullmatch(_INT)).all(axis=1)
+    )
+    value = pd.to_numeric(m["value"], errors="coerce")  # repr floats, nan, inf, -inf
+    ok &= value.notna() | m["value"].eq("nan")
+    if not ok.all():
+        first = int((~ok).to_numpy().argmax())
+        raise HarnessError(
+            f"{path}: line {first + 2} is not a metrics row ({','.join(m.iloc[first])!r})"
+        )
+    return m.assign(
+        grad_step=m["grad_step"].astype("int64"),
+        env_step=m["env_step"].astype("int64"),
+        episode=m["episode"].astype("int64"),
+        value=value.astype("float64"),
+    )
+
+
 def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     suite_dir = Path(suite_dir)
     if not (suite_dir / store.MANIFEST).is_file():
@@ -49,7 +92,7 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
             f"{suite_dir}: not a run store (no {store.MANIFEST}); "
             "give RUNS/<suite> as written by `harness run`"
         )
-    manifest = json.loads((suite_dir / store.MANIFEST).read_text())
+    manifest = store.read_manifest(suite_dir)
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
     configs = {}
     for cell in order:
@@ -81,17 +124,7 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
         cell_rows.append(row)
         path = d / store.METRICS
         if path.is_file() and path.stat().st_size > 0:
-            m = pd.read_csv(
-                path,
-                dtype={
-                    "phase": str,
-                    "metric": str,
-                    "grad_step": "int64",
-                    "env_step": "int64",
-                    "episode": "int64",
-                    "value": "float64",
-                },
-            )
+            m = read_metrics(path)
             m = m.assign(
                 **{
                     k: row[k]

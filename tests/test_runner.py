@@ -96,6 +96,8 @@ def test_failures_hangs_and_memory_hogs_are_recorded_while_the_rest_completes(tm
     )
     # the traceback is in the log
     assert "injected failure" in (d / "seed101" / store.LOG).read_text()
+    # the runner's own line for the failed cell carries the reason's one line
+    assert "seed101: failed (RuntimeError: injected failure)" in out, out
     # `harness status` shows all of it.
     code, out = harness("status", str(d))
     assert (

@@ -167,11 +167,14 @@ def load_demonstrations(
     except HarnessError:
         raise
     except _MALFORMED as err:
-        raise HarnessError(
-            f"{path}: corrupted or not a robomimic file "
-            f"({err.__class__.__name__}: {str(err)[:200]}); "
-            "if we generated it, delete it and generate it again"
-        ) from None
+        raise _malformed(path, err) from None
+
+
+def _malformed(path: Path, err: Exception) -> HarnessError:
+    return HarnessError(
+        f"{path}: corrupted or not a robomimic file ({err.__class__.__name__}: {str(err)[:200]}); "
+        "if we generated it, delete it and generate it again"
+    )
 
 
 def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demonstrations:
@@ -356,17 +359,45 @@ def _demo_arrays(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, .
         )
     obs = np.concatenate([demo["obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
     nobs = np.concatenate([demo["next_obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
-    return obs.astype(np.float32), nobs.astype(np.float32), actions.astype(np.float32), rewards
+    out = obs.astype(np.float32), nobs.astype(np.float32), actions.astype(np.float32), rewards
+    for group, arr in zip(
+        ("obs", "next_obs"), out[:2]
+    ):  # finite in float64 is not finite in float32
+        if not np.isfinite(arr).all():
+            row, col = np.argwhere(~np.isfinite(arr))[0]
+            key, offset = _column_key(demo[group], obs_keys, int(col))
+            raise HarnessError(
+                f"{path}: data/{name}/{group}/{key} row {row} (dim {offset}) is beyond float32's "
+                "range (inf after the cast the learner reads); the file is damaged"
+            )
+    return out
+
+
+def _column_key(group: h5py.Group, obs_keys: tuple[str, ...], col: int) -> tuple[str, int]:
+    """Which obs key (and which of its dims) column `col` of the concatenated obs comes from."""
+    for k in obs_keys:
+        width = int(np.prod(group[k].shape[1:]))
+        if col < width:
+            return k, col
+        col -= width
+    return obs_keys[-1], col
 
 
 def read_obs_keys(path: str | Path) -> list[str]:
     """The obs keys of a file's first demo (for `demos info` and error messages)."""
     path = Path(path)
-    with _open(path) as f:
-        names = sorted((k for k in f.get("data", {}) if k.startswith("demo_")), key=demo_sort_key)
-        if not names or "obs" not in f["data"][names[0]]:
-            return []
-        return list(f["data"][names[0]]["obs"])
+    try:
+        with _open(path) as f:
+            names = sorted(
+                (k for k in f.get("data", {}) if k.startswith("demo_")), key=demo_sort_key
+            )
+            if not names or "obs" not in f["data"][names[0]]:
+                return []
+            return list(f["data"][names[0]]["obs"])
+    except HarnessError:
+        raise
+    except _MALFORMED as err:
+        raise _malformed(path, err) from None
 
 
 @dataclass
@@ -463,8 +494,11 @@ def source_digest(path: str | Path) -> str:
     """Our generator's content digest where the file has one (it names the data, not the bytes),
     else the sha256 of the file's bytes (a public robomimic file)."""
     path = Path(path)
-    with _open(path) as f:
-        digest = f["data"].attrs.get(DIGEST_ATTR) if "data" in f else None
+    try:
+        with _open(path) as f:
+            digest = f["data"].attrs.get(DIGEST_ATTR) if "data" in f else None
+    except _MALFORMED as err:
+        raise _malformed(path, err) from None
     if digest is not None:
         return f"content:{digest.decode() if isinstance(digest, bytes) else digest}"
     h = hashlib.sha256()

@@ -398,6 +398,10 @@ def make_dataset(
     """Generate `name` into `out` (default the cache) once; concurrent callers wait and reuse it."""
     path = Path(out) if out is not None else cache_path(name, demos, seed)
     _parse(name)
+    if out is None and path.exists():
+        return (
+            path  # written whole by tmp + rename: reading it needs no lock (nor a writable cache)
+        )
     with _file_lock(path):
         if path.exists() and out is None:
             return path

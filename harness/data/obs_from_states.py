@@ -23,9 +23,11 @@ import h5py
 import numpy as np
 
 from harness.data.datasets import (
+    _MALFORMED,
     COMPLETE_ATTR,
     DIGEST_ATTR,
     Episode,
+    _malformed,
     _open,
     demo_sort_key,
     read_obs_keys,
@@ -65,8 +67,11 @@ def _must_recompute(source: Path, obs_keys: tuple[str, ...]) -> list[str]:
     (harness/env/observations.py) unless we wrote the file: a public file's key of the same name
     (robomimic's robot0_eef_vel_lin) is another definition than the one the task uses online."""
     stored = read_obs_keys(source)
-    with _open(source) as f:
-        ours = _SOURCE_ATTR in f["data"].attrs if "data" in f else False
+    try:
+        with _open(source) as f:
+            ours = _SOURCE_ATTR in f["data"].attrs if "data" in f else False
+    except _MALFORMED as err:
+        raise _malformed(source, err) from None
     return [k for k in obs_keys if k not in stored or (k in DERIVED and not ours)]
 
 
@@ -90,6 +95,8 @@ def with_obs_keys(
     if not why:
         return source
     out = derived_path(source, obs_keys, env_kwargs)
+    if out.exists():
+        return out  # written whole by tmp + rename: reading it needs no lock (nor a writable cache)
     with _file_lock(out):
         if not out.exists():
             print(

@@ -4,7 +4,6 @@ isolate failures, resume what was interrupted; and `harness status`."""
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import platform
 import shutil
@@ -129,7 +128,7 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     manifest = suite_dir / store.MANIFEST
     stale = []
     if manifest.exists():
-        old = json.loads(manifest.read_text()).get("cells", {})
+        old = store.read_manifest(suite_dir).get("cells", {})
         stale = [c for c in old if c not in {cell.id for cell in suite.cells}]
     if not (mismatched or stale):
         return
@@ -153,7 +152,7 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
 
 def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
     path = suite_dir / store.MANIFEST
-    old = json.loads(path.read_text()) if path.exists() else {}
+    old = store.read_manifest(suite_dir) if path.exists() else {}
     manifest = {
         "suite": suite.name,
         "suite_file": str(suite.path),
@@ -187,10 +186,11 @@ class ProgressView:
     def start(self, cell: str) -> None:
         self.running[cell] = time.monotonic()
 
-    def done(self, cell: str, status: str) -> None:
+    def done(self, cell: str, status: str, reason: str | None = None) -> None:
         self.durations.append(time.monotonic() - self.running.pop(cell, time.monotonic()))
         self.counts[status] = self.counts.get(status, 0) + 1
-        print(f"[{self.finished}/{self.total}] {cell}: {status}", file=sys.stderr, flush=True)
+        why = f" ({reason})" if reason else ""
+        print(f"[{self.finished}/{self.total}] {cell}: {status}{why}", file=sys.stderr, flush=True)
         self._lines = 0
 
     @property
@@ -268,8 +268,11 @@ def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
             if c.config.dataset in DATASET_NAMES
             else Path(c.config.dataset).expanduser()
         )
-        if path.exists() and needs_recompute(path, c.config.task.obs_keys):
-            recompute[(str(path), c.config.task.obs_keys)] = path.name
+        try:
+            if path.exists() and needs_recompute(path, c.config.task.obs_keys):
+                recompute[(str(path), c.config.task.obs_keys)] = path.name
+        except HarnessError as err:  # a damaged file: its cells fail on it, the others go on
+            print(f"harness: {err}", file=sys.stderr)
     jobs = [
         (
             f"obs of {label} from its states",
@@ -428,11 +431,17 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> Non
             )
 
     def on_done(job: Job, result) -> None:
+        reason = None
         try:
-            status = settle_status(result, job.memory_mb)["status"]
+            settled = settle_status(result, job.memory_mb)
+            status = settled["status"]
+            if status == "failed" and settled.get("error"):  # the reason's one line
+                reason = str(settled["error"]).splitlines()[0][:300]
         except OSError as err:
             status = f"unrecorded ({err.strerror}: {err.filename})"
-        view.done(Path(job.cell_dir).name, status)
+        except HarnessError as err:  # a status file damaged from outside
+            status = f"unrecorded ({err})"
+        view.done(Path(job.cell_dir).name, status, reason)
 
     def on_sigint(_sig, _frame) -> None:
         print(

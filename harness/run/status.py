@@ -3,7 +3,6 @@ run store alone (no torch, robosuite or suite loading: it answers in well under 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from harness import store
@@ -43,7 +42,7 @@ def status_cli(args) -> int:
                 f"{suite_dir}: not a suite run folder (no {store.MANIFEST}); give RUNS/<suite>"
             )
     else:
-        manifest = json.loads((suite_dir / store.MANIFEST).read_text())
+        manifest = store.read_manifest(suite_dir)
         cells = manifest.get("cell_order") or list(manifest["cells"])
     width = max(len(c) for c in cells)
     print(f"{'cell':<{width}}  {'status':<15} {'progress':<20} {'wall':>8}  last evaluation")

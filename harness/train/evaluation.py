@@ -9,6 +9,7 @@ makes G_t a lower bound there; terminal success stops the sum as the TD target d
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,8 +46,14 @@ class EvalEpisode:
     """eef_pos and object_pos per step, for the recording's trajectories."""
 
 
-def eval_episode(agent: Agent, task, hold_steps: int, seed: int | None) -> EvalEpisode:
-    """Run the deterministic policy from task.reset(seed) until the episode is over."""
+STOP_CHECK_STEPS = 10  # how often (env steps) an episode asks whether to stop
+
+
+def eval_episode(
+    agent: Agent, task, hold_steps: int, seed: int | None, stop: Callable[[], bool] | None = None
+) -> EvalEpisode | None:
+    """Run the deterministic policy from task.reset(seed) until the episode is over; None if
+    `stop()` turns true on the way (a signal, the wall budget: a cell stops within seconds)."""
     obs, info = task.reset(seed=seed)
     observations, actions, rewards, terminals = [], [], [], []
     path = {"eef_pos": [info.get("eef_pos")], "object_pos": [info.get("object_pos")]}
@@ -62,6 +69,8 @@ def eval_episode(agent: Agent, task, hold_steps: int, seed: int | None) -> EvalE
         obs = next_obs
         if info["episode_over"]:
             break
+        if stop is not None and len(rewards) % STOP_CHECK_STEPS == 0 and stop():
+            return None
     bias = None
     if agent.has_critic:
         q = agent.q_value(np.stack(observations), np.stack(actions))

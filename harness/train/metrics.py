@@ -10,8 +10,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-COLUMNS = ("phase", "grad_step", "env_step", "episode", "metric", "value")
-PHASES = ("pretrain", "online", "eval")
+from harness import store
+from harness.errors import HarnessError
+from harness.store import METRIC_COLUMNS
+
+COLUMNS, PHASES = METRIC_COLUMNS, store.PHASES  # the run store's format (harness/store.py)
 
 # name -> meaning. Q values are the critics' outputs on normalised observations.
 METRICS: dict[str, str] = {
@@ -114,6 +117,29 @@ class MetricsWriter:
         """Byte length of what is on disk after a flush (stored in checkpoints)."""
         self.flush()
         return self._fh.tell()
+
+    def check_covers(self, offset: int) -> None:
+        """A checkpoint's offset must lie within the file, just after a whole row: a file cut
+        shorter (or into a row) cannot be resumed from that checkpoint."""
+        self.flush()
+        size = self.path.stat().st_size
+        if offset > size:
+            raise HarnessError(f"{self.path}: {size} bytes, shorter than the checkpoint's {offset}")
+        if offset > self.header_length:
+            with open(self.path, "rb") as fh:
+                fh.seek(offset - 1)
+                if fh.read(1) != b"\n":
+                    raise HarnessError(
+                        f"{self.path}: the checkpoint's offset {offset} is not at a row's end"
+                    )
+
+    def restart(self) -> None:
+        """Back to the header alone (a cell starting over), whatever the file held."""
+        self.flush()
+        self._fh.truncate(0)
+        self._fh.seek(0)
+        self._fh.write(",".join(COLUMNS) + "\n")
+        self._fh.flush()
 
     def truncate(self, offset: int) -> None:
         """Cut the file back to `offset` (rows logged after the checkpoint being resumed)."""

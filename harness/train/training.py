@@ -13,7 +13,9 @@ current episode finish (at most `horizon` steps) before the cell checkpoints and
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import errno
 import os
 import re
 import signal
@@ -44,7 +46,7 @@ from harness.env.tasks import (
 )
 from harness.errors import HarnessError
 from harness.train.budgets import Budget
-from harness.train.checkpoint import load_checkpoint, save_checkpoint
+from harness.train.checkpoint import load_checkpoint, previous_path, save_checkpoint
 from harness.train.evaluation import eval_episode, evaluation_row
 from harness.train.metrics import MetricsWriter
 from harness.train.progress import Reporter
@@ -165,6 +167,10 @@ class TrainConfig:
         for name in ("seed", "dataset_seed"):
             if not 0 <= getattr(self, name) < 2**32:
                 raise ValueError(f"{name} must be in [0, 2^32), got {getattr(self, name)}")
+        if self.dataset_demos is not None and self.dataset_demos < 1:
+            raise ValueError(
+                f"dataset_demos must be >= 1 (or null for the full size), got {self.dataset_demos}"
+            )
         if self.q_bound is not None and self.q_bound <= 0:
             raise ValueError(f"q_bound must be > 0, got {self.q_bound}")
         if self.q_range is not None and (
@@ -302,6 +308,7 @@ class Trainer:
         self.c = Counters()
         self.t_env = self.t_learn = 0.0
         self.stop_signal: str | None = None
+        self._eval_cut = False  # an evaluation was cut short by a stop or the wall budget
         self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
         self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
         self._elapsed0 = 0.0
@@ -315,6 +322,13 @@ class Trainer:
     def _wall_exceeded(self) -> bool:
         w = self.cfg.budget.wall_seconds
         return w is not None and self._elapsed() >= w
+
+    def _interrupt(self) -> tuple[str, str]:
+        """Stop on a signal with a checkpoint here, unless an evaluation was cut short: then the
+        last checkpoint stands and the evaluation runs again on resume, so the resume is exact."""
+        if not self._eval_cut:
+            self._checkpoint()
+        return "interrupted", str(self.stop_signal)
 
     def _on_signal(self, signum, _frame) -> None:
         self.stop_signal = signal.Signals(signum).name
@@ -333,11 +347,28 @@ class Trainer:
         save_checkpoint(self._ckpt_path, state)
 
     def _restore(self) -> bool:
-        if not self._ckpt_path.exists():
-            # rows of a run killed before its first checkpoint
-            self.metrics.truncate(self.metrics.header_length)
+        """Continue from the newest usable checkpoint: its digest holds and metrics.csv still
+        covers its offset with whole rows. Else the one before it (checkpoint.prev.pt), else
+        start over; each step back is one line in train.log, never a silent resume."""
+        state = None
+        for path in (self._ckpt_path, previous_path(self._ckpt_path)):
+            if not path.exists():
+                continue
+            try:
+                candidate = load_checkpoint(path)
+                self.metrics.check_covers(int(candidate["metrics_offset"]))
+            except HarnessError as err:
+                print(f"harness: {err}; going back to an earlier checkpoint", flush=True)
+                continue
+            state = candidate
+            if path != self._ckpt_path:
+                print(f"harness: resuming from {path.name}", flush=True)
+            break
+        if state is None:
+            if self._ckpt_path.exists() or previous_path(self._ckpt_path).exists():
+                print("harness: no usable checkpoint; the cell starts over", flush=True)
+            self.metrics.restart()  # rows of a run killed before its first checkpoint
             return False
-        state = load_checkpoint(self._ckpt_path)
         self.agent.load_state_dict(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
         self.c = Counters(**state["counters"])  # a checkpoint from before `evaluations` gets 0
@@ -385,15 +416,24 @@ class Trainer:
 
     # -- evaluation -----------------------------------------------------------------------------
     def evaluate(self) -> dict[str, float] | None:
+        """The eval_episodes test episodes and their row; None, logging nothing, where a stop
+        signal or the wall budget cuts them short (checked every few env steps)."""
         cfg, episodes = self.cfg, []
+        stop = lambda: self.stop_signal is not None or self._wall_exceeded()  # noqa: E731
         for i in range(cfg.eval_episodes):
-            if self._wall_exceeded():
-                return None  # no partial evaluation is logged; the phase loop stops the cell next
             # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest
             # continue it.
             seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.evaluations == 0)
             seed = cfg.seed + EVAL_SEED_OFFSET if seeded else None
-            episodes.append(eval_episode(self.agent, self.eval_task, cfg.task.hold_steps, seed))
+            episode = (
+                None
+                if stop()
+                else eval_episode(self.agent, self.eval_task, cfg.task.hold_steps, seed, stop)
+            )
+            if episode is None:
+                self._eval_cut = True  # the eval env has moved on: no checkpoint may follow
+                return None
+            episodes.append(episode)
         row = evaluation_row(episodes)
         self.c.evaluations += 1
         self._write("eval", row)
@@ -435,7 +475,10 @@ class Trainer:
         self.t_learn += time.perf_counter() - t0
         self.c.pretrain_done = True
         self.evaluate()
-        self._checkpoint()
+        if self.stop_signal:
+            return self._interrupt()
+        if not self._eval_cut:
+            self._checkpoint()
         if cfg.budget.grad_steps is not None and self.c.grad_step >= cfg.budget.grad_steps:
             return "done", "grad_steps"
         return None
@@ -475,9 +518,8 @@ class Trainer:
             # The episode is over (success held for hold_steps, or the horizon).
             self._end_episode(ep_return, ep_len, info, time.perf_counter() - ep_t0)
             if self.stop_signal:
-                self._checkpoint()
-                return "interrupted", self.stop_signal
-            if self.c.episode % cfg.checkpoint_every == 0:
+                return self._interrupt()
+            if self.c.episode % cfg.checkpoint_every == 0 and not self._eval_cut:
                 self._checkpoint()
             obs, _ = self.task.reset()
             ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
@@ -641,6 +683,18 @@ def train_cli(args) -> int:
             store.write_status(run_dir, status="failed", error=str(err))
         raise
     except Exception as err:
+        if isinstance(err, OSError) and err.errno == errno.ENOSPC:
+            # Not a failure of the cell: it stops at its last checkpoint and a rerun resumes it.
+            with contextlib.suppress(OSError):
+                store.write_status(
+                    run_dir, status="interrupted", stop_reason="no space left on device"
+                )
+            print(
+                "harness: no space left on device; the cell stops at its last checkpoint: "
+                "free space and rerun to resume it",
+                file=sys.stderr,
+            )
+            return 3
         # MemoryError, or torch's allocator failing under the memory_mb rlimit.
         if isinstance(err, MemoryError) or "can't allocate memory" in str(err):
             store.write_status(

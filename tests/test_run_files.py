@@ -1,0 +1,324 @@
+"""A run's own files are evidence too: a damaged checkpoint, metrics.csv, status.json or
+manifest.json is one line and a defined repair (an earlier checkpoint, or starting over), never
+a silent resume, a traceback or NUL padding; a dataset value beyond float32 is a data error."""
+
+import errno
+import os
+import shutil
+import signal
+import struct
+import subprocess
+import time
+import zipfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+from test_faults import one_line_error
+from test_runner import harness, metrics
+
+from harness import store
+from harness.cli import main
+from harness.data.datasets import DIGEST_ATTR, load_demonstrations
+from harness.errors import HarnessError
+from harness.train.checkpoint import DIGEST, content_digest, load_checkpoint, previous_path
+from harness.train.training import train
+from reports.runstore import read_metrics
+
+SUITE = """\
+name: rf
+base:
+  algorithm: btd3
+  dataset: null
+  task: {name: Pendulum-v1, horizon: 50}
+  learner: {hidden: [32, 32]}
+  budget: {env_steps: 600}
+  start_steps: 100
+  update_after: 100
+  eval_every: 2
+  eval_episodes: 1
+  checkpoint_every: 1
+  log_every: 25
+  record: false
+matrix:
+  seed: [0]
+"""
+
+
+@pytest.fixture(scope="module")
+def cells(tmp_path_factory):
+    """A straight run of one cell, and the same cell killed (SIGKILL) after a few checkpoints."""
+    root = tmp_path_factory.mktemp("run-files")
+    (root / "rf.yaml").write_text(SUITE)
+    code, out = harness("run", str(root / "rf.yaml"), "--runs-dir", str(root / "straight"))
+    assert code == 0, out
+    straight = root / "straight" / "rf" / "seed0"
+    cut = root / "cut"
+    proc = harness("train", str(straight / store.CONFIG), "--out", str(cut), wait=False)
+    t0 = time.time()
+    while not (
+        previous_path(cut / store.CHECKPOINT).exists()
+        and (cut / store.METRICS).read_text().count("train_return") >= 5
+    ):
+        assert time.time() - t0 < 120 and proc.poll() is None
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    return straight, cut
+
+
+def resume(cut: Path, tmp: Path, name: str, damage) -> tuple[Path, str]:
+    """A copy of the killed cell, damaged by `damage(copy)`, resumed to the end."""
+    cell = tmp / name
+    shutil.copytree(cut, cell)
+    damage(cell)
+    code, out = harness("train", "--out", str(cell))
+    assert code == 0 and "Traceback" not in out, out
+    assert store.read_status(cell)["status"] == "done"
+    assert b"\x00" not in (cell / store.METRICS).read_bytes()
+    return cell, out
+
+
+def flip(path: Path, at: int) -> None:
+    data = bytearray(path.read_bytes())
+    data[at] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def tensor_byte(path: Path) -> int:
+    """The offset of the first data byte of the checkpoint's largest tensor record (torch's
+    format is a zip; a flip there changes a tensor, where one in a header may go unread)."""
+    with zipfile.ZipFile(path) as z:
+        info = max(z.infolist(), key=lambda i: i.file_size)
+    with open(path, "rb") as fh:
+        fh.seek(info.header_offset + 26)
+        name_len, extra_len = struct.unpack("<HH", fh.read(4))
+    return info.header_offset + 30 + name_len + extra_len
+
+
+def test_a_flipped_checkpoint_goes_back_to_the_one_before(cells, tmp_path):
+    straight, cut = cells
+    ckpt = lambda c: c / store.CHECKPOINT  # noqa: E731
+    cell, out = resume(cut, tmp_path, "flip", lambda c: flip(ckpt(c), tensor_byte(ckpt(c))))
+    assert "checkpoint.pt" in out and "resuming from checkpoint.prev.pt" in out
+    assert metrics(cell) == metrics(straight)
+
+
+def test_an_empty_checkpoint_is_one_line_and_the_one_before_serves(cells, tmp_path):
+    straight, cut = cells
+    cell, out = resume(cut, tmp_path, "empty", lambda c: (c / store.CHECKPOINT).write_bytes(b""))
+    assert "not a usable checkpoint" in out and "resuming from checkpoint.prev.pt" in out
+    assert metrics(cell) == metrics(straight)
+
+
+def test_no_usable_checkpoint_starts_over_and_says_so(cells, tmp_path):
+    straight, cut = cells
+
+    def both(c):
+        flip(c / store.CHECKPOINT, tensor_byte(c / store.CHECKPOINT))
+        (c / "checkpoint.prev.pt").write_bytes(b"nonsense")
+
+    cell, out = resume(cut, tmp_path, "both", both)
+    assert "the cell starts over" in out
+    assert metrics(cell) == metrics(straight)
+
+
+def test_metrics_cut_below_the_checkpoint_never_pads(cells, tmp_path):
+    """metrics.csv cut mid-row below the newest checkpoint's offset: that checkpoint is refused
+    (the file no longer covers it) and an earlier one, or a fresh start, takes over."""
+    straight, cut = cells
+    offset = int(load_checkpoint(cut / store.CHECKPOINT)["metrics_offset"])
+
+    def cut_metrics(c):
+        with open(c / store.METRICS, "r+b") as fh:
+            fh.truncate(offset - 7)
+
+    cell, out = resume(cut, tmp_path, "short", cut_metrics)
+    assert "shorter than the checkpoint" in out or "not at a row's end" in out
+    assert metrics(cell) == metrics(straight)
+
+
+def test_byte_flip_sweep_over_a_checkpoint_never_resumes_silently(cells):
+    """A flip every ~500 bytes: each copy either fails to load (one line) or loads the very
+    same content (a flip in bytes the loader never reads: zip padding, a name it ignores)."""
+    _, cut = cells
+    path = previous_path(cut / store.CHECKPOINT)
+    good = torch.load(path, weights_only=True)[DIGEST]
+    data = path.read_bytes()
+    refused = same = 0
+    for at in range(0, len(data), 499):
+        bad = bytearray(data)
+        bad[at] ^= 0x55
+        path.with_suffix(".flip").write_bytes(bytes(bad))
+        try:
+            state = load_checkpoint(path.with_suffix(".flip"))
+        except HarnessError as err:
+            assert "\n" not in str(err)
+            refused += 1
+            continue
+        assert content_digest(state) == good, f"silent change at byte {at}"
+        same += 1
+    print(f"{len(data)} bytes, {refused + same} flips: {refused} refused, {same} harmless")
+    assert refused > 0
+
+
+@pytest.mark.parametrize("damage", ["[1, 2]", '{"status": "exploded"}'])
+def test_a_status_of_the_wrong_shape_is_one_line_everywhere(cells, tmp_path, damage, capsys):
+    straight, _ = cells
+    suite = tmp_path / "store"
+    shutil.copytree(straight.parent, suite)
+    (suite / "seed0" / store.STATUS).write_text(damage)
+    for argv in (["status", str(suite)], ["report", str(suite), "--out", str(tmp_path / "r")]):
+        one_line_error(main(argv), capsys.readouterr().err, "status.json", "delete it")
+
+
+def test_a_truncated_manifest_is_one_line_everywhere(cells, tmp_path, capsys):
+    straight, _ = cells
+    suite = tmp_path / "rf"
+    shutil.copytree(straight.parent, suite)
+    text = (suite / store.MANIFEST).read_text()
+    (suite / store.MANIFEST).write_text(text[: len(text) // 2])
+    (tmp_path / "rf.yaml").write_text(SUITE)
+    for argv in (
+        ["status", str(suite)],
+        ["report", str(suite), "--out", str(tmp_path / "r")],
+        ["run", str(tmp_path / "rf.yaml"), "--runs-dir", str(tmp_path)],
+    ):
+        one_line_error(main(argv), capsys.readouterr().err, "manifest.json", "delete it")
+
+
+def test_a_report_refuses_a_metrics_row_that_does_not_parse(cells, tmp_path):
+    straight, _ = cells
+    path = tmp_path / "metrics.csv"
+    lines = (straight / store.METRICS).read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:5]) + "online,12,x,3,train_return,1.0\n" + "".join(lines[5:]))
+    with pytest.raises(HarnessError, match=r"metrics.csv: line 6 is not a metrics row"):
+        read_metrics(path)
+    path.write_bytes(b"".join(s.encode() for s in lines[:3]) + b"\x00" * 40 + b"\n")
+    with pytest.raises(HarnessError, match="line 4 holds NUL bytes"):
+        read_metrics(path)
+    path.write_text("".join(lines) + "online,12,3")  # a row being written: left out
+    assert len(read_metrics(path)) == len(lines) - 1
+
+
+def test_a_complete_cached_dataset_reads_from_a_read_only_cache(tmp_path, monkeypatch):
+    from test_faults import read_only
+
+    from harness.data.demos import resolve_dataset
+
+    monkeypatch.setenv("HARNESS_CACHE", str(tmp_path / "cache"))
+    path = resolve_dataset("lift-ph", 2, 0)
+    with read_only(path.parent):
+        assert resolve_dataset("lift-ph", 2, 0) == path  # no lock file to create
+        assert len(load_demonstrations(path, ("object",)).demo_names) == 2
+
+
+def test_a_value_beyond_float32_is_a_data_error_naming_the_array(tmp_path):
+    from harness.data.demos import resolve_dataset
+
+    src = resolve_dataset("lift-ph", 2, 0)
+    path = tmp_path / "big.hdf5"
+    shutil.copy(src, path)
+    with h5py.File(path, "r+") as f:
+        data = f["data"]
+        del data.attrs[DIGEST_ATTR]  # a file without our digest, as every public file is
+        obs = data["demo_1/obs/object"]
+        big = obs[()].astype(np.float64)
+        big[3, 2] = 1e300  # finite in float64, inf in float32
+        del data["demo_1/obs/object"]
+        data["demo_1/obs/object"] = big
+    with pytest.raises(HarnessError, match=r"demo_1/obs/object row 3 \(dim 2\) is beyond float32"):
+        load_demonstrations(path, ("object", "robot0_eef_pos"))
+
+
+def test_dataset_demos_below_one_is_refused_when_the_suite_loads(tmp_path, capsys):
+    suite = tmp_path / "s.yaml"
+    suite.write_text(SUITE.replace("algorithm: btd3", "algorithm: btd3\n  dataset_demos: 0"))
+    code = main(["run", str(suite), "--runs-dir", str(tmp_path / "runs")])
+    one_line_error(code, capsys.readouterr().err, "s.yaml:", "dataset_demos must be >= 1")
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.slow
+def test_a_stop_inside_a_long_evaluation_is_acted_on_within_seconds(tmp_path):
+    """SIGTERM while a cell evaluates (400 test episodes, seconds): it stops at once,
+    the last checkpoint stands, and the resume equals a straight run."""
+    cfg = tmp_path / "cell.yaml"
+    cfg.write_text(
+        "algorithm: btd3\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+        "learner: {hidden: [32, 32]}\nbudget: {env_steps: 250}\nstart_steps: 100\n"
+        "update_after: 100\neval_every: 4\neval_episodes: 400\ncheckpoint_every: 1\n"
+        "log_every: 25\nrecord: false\n"
+    )
+    straight = tmp_path / "straight"
+    assert train(straight, str(cfg)) == "done"
+    cut = tmp_path / "cut"
+    proc = harness("train", str(cfg), "--out", str(cut), wait=False)
+    t0 = time.time()
+    while store.read_status(cut).get("phase") != "online" or not (cut / store.CHECKPOINT).exists():
+        assert time.time() - t0 < 120 and proc.poll() is None
+        time.sleep(0.02)
+    while "eval_return" not in (cut / store.METRICS).read_text():  # the first evaluation is done
+        time.sleep(0.02)
+    while store.read_status(cut).get("episode", 0) < 4:  # the second one has begun
+        time.sleep(0.01)
+    sent = time.time()
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    waited = time.time() - sent
+    assert store.read_status(cut)["status"] == "interrupted"
+    assert waited < 3, f"stopped {waited:.1f} s after SIGTERM"
+    code, out = harness("train", "--out", str(cut))
+    assert code == 0, out
+    assert metrics(cut) == metrics(straight)
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 24 MB tmpfs: the test fills it and frees it. Skips where mounting is not allowed."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    res = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=24m", "tmpfs", str(mnt)], capture_output=True
+    )
+    if res.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {res.stderr.decode().strip()}")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def _fill(mnt: Path, leave: int) -> Path:
+    ballast = mnt / "ballast"
+    free = os.statvfs(mnt).f_bavail * os.statvfs(mnt).f_frsize
+    with open(ballast, "wb") as fh:
+        try:
+            fh.write(b"\0" * max(0, free - leave))
+        except OSError as err:
+            assert err.errno == errno.ENOSPC
+    return ballast
+
+
+@pytest.mark.slow
+def test_disk_full_mid_suite_is_one_line_and_a_rerun_after_freeing_space_is_exact(
+    cells, small_disk, tmp_path
+):
+    straight, _ = cells
+    (tmp_path / "rf.yaml").write_text(SUITE)
+    runs = small_disk / "runs"
+    proc = harness("run", str(tmp_path / "rf.yaml"), "--runs-dir", str(runs), wait=False)
+    t0 = time.time()
+    cell = runs / "rf" / "seed0"
+    while not (cell / store.CHECKPOINT).exists():
+        assert time.time() - t0 < 120 and proc.poll() is None
+        time.sleep(0.02)
+    ballast = _fill(small_disk, leave=0)
+    out = proc.communicate(timeout=120)[0].decode()
+    assert proc.returncode != 0 and "Traceback" not in out, out
+    assert "no space left on device" in out.lower(), out
+    ballast.unlink()
+    code, out = harness("run", str(tmp_path / "rf.yaml"), "--runs-dir", str(runs))
+    assert code == 0, out
+    assert store.read_status(cell)["status"] == "done"
+    assert metrics(cell) == metrics(straight)
