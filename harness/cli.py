@@ -130,6 +130,24 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--out", default=None, help="report folder (default: RUNS/<suite>/report)")
     report.set_defaults(handler=_lazy("reports.report", "report_cli"))
 
+    export = sub.add_parser(
+        "export",
+        help="the run store as TensorBoard event files, W&B offline runs and/or a score table",
+        description="Every export rewrites its outputs whole from the run store as it is now "
+        "(a running suite exports what it has logged so far; nothing is appended).",
+    )
+    export.add_argument("suite_dir", help="RUNS/<suite>")
+    export.add_argument(
+        "--tensorboard", metavar="DIR", help="one TensorBoard run per cell (the tensorboard extra)"
+    )
+    export.add_argument(
+        "--wandb", metavar="DIR", help="W&B offline runs, no network (the wandb extra)"
+    )
+    export.add_argument(
+        "--scores", metavar="FILE.csv", help="one row per cell: final success, env steps to 50%%"
+    )
+    export.set_defaults(handler=_lazy("reports.export", "export_cli"))
+
     view = sub.add_parser(
         "view", help="merge a suite's (or one cell's) Rerun recordings and open the viewer"
     )
