@@ -58,6 +58,13 @@ HPARAM_METRICS = {  # tag -> (per_cell column, what the hparams dashboard calls 
     "hparams/final_success": ("final_success", "final test success"),
     "hparams/env_steps_to_50": ("env_steps_to_50", "env steps to 50% test success"),
 }
+SESSION_STATUS = {  # store status -> the hparams dashboard's (pending and interrupted: unknown)
+    "done": "STATUS_SUCCESS",
+    "budget_exceeded": "STATUS_SUCCESS",
+    "diverged": "STATUS_FAILURE",
+    "failed": "STATUS_FAILURE",
+    "running": "STATUS_RUNNING",
+}
 STEP_OF_PHASE = {"pretrain": "grad_step", "online": "env_step", "eval": "env_step"}
 
 
@@ -270,7 +277,7 @@ def _tb_cell(tb: Any, folder: Path, cell: Cell, wall: float) -> None:
     )
     emit(0, text_pb("cell", about))
     emit(0, text_pb("config", _indented(cell.config_text)))
-    emit(0, hp.hparams_pb(cell.hparams, trial_id=cell.cell, start_time_secs=wall))
+    emit(0, hp.hparams_pb(cell.hparams, trial_id=cell.name, start_time_secs=wall))
     for phase, grad, env, value, metric in zip(
         cell.rows["phase"],
         cell.rows["grad_step"],
@@ -285,7 +292,25 @@ def _tb_cell(tb: Any, folder: Path, cell: Cell, wall: float) -> None:
         if not math.isnan(cell.scores[column]):
             value_pb = summary_pb2.Summary.Value(tag=tag, simple_value=cell.scores[column])
             emit(cell.env_step, summary_pb2.Summary(value=[value_pb]))
+    if cell.status in SESSION_STATUS:
+        emit(cell.env_step, _session_end(SESSION_STATUS[cell.status], wall))
     writer.close()
+
+
+def _session_end(status: str, wall: float) -> Any:
+    """The hparams dashboard's Status column (summary_v2 has no writer for it without TF)."""
+    from tensorboard.compat.proto import summary_pb2
+    from tensorboard.plugins.hparams import api_pb2, metadata, plugin_data_pb2
+
+    info = plugin_data_pb2.SessionEndInfo(status=api_pb2.Status.Value(status), end_time_secs=wall)
+    data = plugin_data_pb2.HParamsPluginData(session_end_info=info)
+    summary = summary_pb2.Summary()
+    summary.value.add(
+        tag=metadata.SESSION_END_INFO_TAG,
+        metadata=metadata.create_summary_metadata(data),
+        tensor=metadata.NULL_TENSOR,
+    )
+    return summary
 
 
 def write_tensorboard(run: SuiteRun, out: Path, cells: list[Cell] | None = None) -> Path:
@@ -487,11 +512,11 @@ def _check_scores(path: Path, run: SuiteRun) -> None:
 def export_cli(args) -> int:
     written = export(args.suite_dir, args.tensorboard, args.wandb, args.scores)
     if "tensorboard" in written:
-        print(
-            f"tensorboard: {written['tensorboard']}  (tensorboard --logdir {written['tensorboard']})"
-        )
+        tb = written["tensorboard"]
+        print(f"tensorboard: {tb}  (view: tensorboard --logdir {tb})")
     if "wandb" in written:
-        print(f"wandb:       {written['wandb']}  (upload: wandb sync {written['wandb']})")
+        wb = written["wandb"]
+        print(f"wandb:       {wb}  (upload: wandb sync {wb})")
     if "scores" in written:
         print(f"scores:      {written['scores']}")
     return 0

@@ -236,7 +236,16 @@ def test_tensorboard_holds_every_metric_the_config_and_the_hparams(tiny, tmp_pat
         )
         content = ea.PluginTagToContent("hparams")["_hparams_/session_start_info"]
         start = plugin_data_pb2.HParamsPluginData.FromString(content).session_start_info
-        assert set(start.hparams) == swept and start.group_name == cell
+        assert set(start.hparams) == swept and start.group_name == _folder(cell)
+        status = store.read_status(tiny / cell)["status"]
+        end = ea.PluginTagToContent("hparams").get("_hparams_/session_end_info")
+        end_info = (
+            plugin_data_pb2.HParamsPluginData.FromString(end).session_end_info if end else None
+        )
+        # api.proto's Status: 1 success, 2 failure, 3 running; none for a pending cell
+        assert (end_info and end_info.status) == {"done": 1, "diverged": 2, "running": 3}.get(
+            status
+        )
         assert start.hparams["learner.k_state"].number_value == _parts(cell)[2]
         assert start.hparams["variant"].string_value == _parts(cell)[0]
         final, to50 = _expected_scores(rows)
