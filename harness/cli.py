@@ -20,6 +20,19 @@ def _lazy(module: str, function: str):
     return handler
 
 
+class _VersionAction(argparse.Action):
+    """--version: the package version and git commit (the manifest records the same)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from harness.version import version_line
+
+        print(version_line())
+        parser.exit()
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -34,6 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harness",
         description="Offline-to-online RL benchmark harness (TD3 / BTD3 / UBTD3 on robosuite).",
+    )
+    parser.add_argument(
+        "--version", action=_VersionAction, help="package version and git commit, and exit"
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 

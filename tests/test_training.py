@@ -301,3 +301,32 @@ def test_a_learner_that_is_not_a_td3_preset_runs_through_the_same_loop(tmp_path,
     assert not any(n.startswith(("q1", "rand_q", "bias")) for n in names), names
     online = [int(r["grad_step"]) for r in rows if r["phase"] == "online"]
     assert online and set(online) == {200}  # 200 pretraining steps, not one more online
+
+
+def test_an_online_only_progress_line_has_no_pretraining_and_no_success(tmp_path):
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "train",
+            str(_pendulum(tmp_path, "p")),
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "HARNESS_PROGRESS_SECONDS": "0"},
+        timeout=600,
+    )
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith("[online]")]
+    assert res.returncode == 0 and lines, res.stdout
+    assert all(" | grad " in ln and "pretraining" not in ln and "success" not in ln for ln in lines)
+    assert any("last eval: return " in ln for ln in lines), lines
+
+
+def test_version_names_the_package_and_the_commit():
+    res = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "--version"], capture_output=True, text=True
+    )
+    assert res.returncode == 0 and res.stdout.startswith("harness 0.1.0 (commit "), res.stdout

@@ -22,6 +22,7 @@ from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.run.status import cell_progress
 from harness.run.suites import Suite, load_suite
+from harness.version import git_commit
 
 LOCK = ".lock"
 PACKAGES = (
@@ -47,25 +48,6 @@ def _versions() -> dict[str, str]:
         with contextlib.suppress(metadata.PackageNotFoundError):
             out[name] = metadata.version(name)
     return out
-
-
-def _git_commit() -> str | None:
-    try:
-        here = Path(__file__).resolve().parent
-        res = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
-        )
-        if res.returncode != 0:
-            return None
-        dirty = subprocess.run(
-            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-        return res.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
 @contextlib.contextmanager
@@ -160,7 +142,7 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
         "description": suite.description,
         "cells": {c.id: {"keys": c.keys, "config": to_mapping(c.config)} for c in suite.cells},
         "cell_order": [c.id for c in suite.cells],
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(),
         "versions": _versions(),
         "host": socket.gethostname(),
         "platform": platform.platform(),

@@ -16,8 +16,13 @@ PROGRESS_SECONDS = float(os.environ.get("HARNESS_PROGRESS_SECONDS", "30"))
 class Reporter:
     """Writes status.json on every call and, at most every PROGRESS_SECONDS, one plain line."""
 
-    def __init__(self, run_dir: Path, pretrain_steps: int, env_steps: int | None):
+    def __init__(
+        self, run_dir: Path, pretrain_steps: int, env_steps: int | None, has_success: bool = True
+    ):
+        """pretrain_steps 0: an online-only cell (no pretraining fragment in the line);
+        has_success False: a task without a success notion (a Gymnasium env: return only)."""
         self.dir, self.pretrain_steps, self.env_steps = run_dir, pretrain_steps, env_steps
+        self.has_success = has_success
         self._last: tuple[float, int, bool | None] = (time.monotonic(), 0, None)
         self._last_eval: tuple[float, float] | None = None
 
@@ -46,20 +51,25 @@ class Reporter:
         now = time.monotonic()
         steps = c.env_step if c.pretrain_done else c.grad_step
         last_t, last_steps, last_phase = self._last
-        if (
-            last_phase != c.pretrain_done
-        ):  # a start, a resume or the switch to online: a new baseline
+        if last_phase != c.pretrain_done:  # a start, a resume or the switch to online
             self._last = (now, steps, c.pretrain_done)
             return
         if now - last_t < PROGRESS_SECONDS:
             return
         unit = "env steps/s" if c.pretrain_done else "grad steps/s"
         ev = self._last_eval
-        line = (
-            f"[{phase or 'start'}] grad {c.grad_step}/{self.pretrain_steps} pretraining | "
-            f"env {c.env_step}/{self.env_steps or '-'} | episode {c.episode} | "
-            f"{(steps - last_steps) / max(now - last_t, 1e-9):.0f} {unit} | last eval: "
-            f"{'-' if ev is None else f'return {ev[0]:.2f}, success {ev[1]:.0%}'} | {elapsed:.0f} s"
+        last = "-" if ev is None else f"return {ev[0]:.2f}"
+        if ev is not None and self.has_success:
+            last += f", success {ev[1]:.0%}"
+        env = f"env {c.env_step}/{self.env_steps or '-'}"
+        if self.pretrain_steps:
+            steps_text = f"grad {c.grad_step}/{self.pretrain_steps} pretraining | {env}"
+        else:
+            steps_text = f"{env} | grad {c.grad_step}"
+        rate = (steps - last_steps) / max(now - last_t, 1e-9)
+        print(
+            f"[{phase or 'start'}] {steps_text} | episode {c.episode} | {rate:.0f} {unit} | "
+            f"last eval: {last} | {elapsed:.0f} s",
+            flush=True,
         )
-        print(line, flush=True)
         self._last = (now, steps, c.pretrain_done)

@@ -313,7 +313,12 @@ class Trainer:
         self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
         self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
-        self.reporter = Reporter(run_dir, cfg.budget.pretrain_steps, cfg.budget.env_steps)
+        self.reporter = Reporter(
+            run_dir,
+            cfg.budget.pretrain_steps if demos is not None else 0,
+            cfg.budget.env_steps,
+            has_success=cfg.task.name in ROBOSUITE_TASKS,
+        )
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _elapsed(self) -> float:
