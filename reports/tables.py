@@ -37,7 +37,7 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
     diverged = cell["status"] == "diverged"
     diverged_online = diverged and (onl["metric"] == "q1_min").any()
     # None reads back as NaN
-    q_range = cell["q_range"] if isinstance(cell["q_range"], tuple) else None
+    q_range = cell.get("q_range") if isinstance(cell.get("q_range"), tuple) else None
     out: dict = {"not_pretrained": "", "unstable_online": ""}
     if len(pre):
         tail_from = pre["grad_step"].max() * (1.0 - PRETRAIN_TAIL)
