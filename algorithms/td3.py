@@ -145,6 +145,17 @@ def sample_box(low, high, k: float, n: int, generator=None):
     return u * (k * (high - low)) + (high + low) / 2  # UBTD3: uniform in the K-scaled box
 
 
+def random_pair_q(critic, box_obs, box_act, n: int, generator=None) -> dict[str, torch.Tensor]:
+    """rand_q{i}_min/max/mean: each critic's Q on n fresh pairs drawn from the box itself (K = 1,
+    thesis Fig. 7-3); shared by every critic learner so the numbers mean the same everywhere."""
+    s_hat, a_hat = sample_box(*box_obs, 1.0, n, generator), sample_box(*box_act, 1.0, n, generator)
+    q = critic(s_hat, a_hat)
+    out = {}
+    for i in range(q.shape[0]):
+        out[f"rand_q{i + 1}_min"], out[f"rand_q{i + 1}_max"], out[f"rand_q{i + 1}_mean"] = q[i].min(), q[i].max(), q[i].mean()
+    return out
+
+
 def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], polyak: float) -> None:
     """theta' <- polyak * theta' + (1 - polyak) * theta, in place, all tensors at once."""
     torch._foreach_lerp_(targets, sources, 1.0 - polyak)
@@ -337,12 +348,7 @@ class TD3:
         """Q on fresh random pairs from the demonstration box itself (K = 1 whatever the cell's
         k_state/k_action, so a K sweep is measured on one box), for every algorithm (thesis Fig.
         7-3); its own RNG, so measuring never changes training."""
-        s_hat, a_hat = self._random_pairs(self.cfg.diag_pairs, self.diag_gen, 1.0, 1.0)
-        q = self.critic(s_hat, a_hat)
-        out = {}
-        for i in range(q.shape[0]):
-            out[f"rand_q{i + 1}_min"], out[f"rand_q{i + 1}_max"], out[f"rand_q{i + 1}_mean"] = q[i].min(), q[i].max(), q[i].mean()
-        return out
+        return random_pair_q(self.critic, self.box_obs, self.box_act, self.cfg.diag_pairs, self.diag_gen)
 
     def state_dict(self) -> dict:
         return {
