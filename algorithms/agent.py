@@ -20,6 +20,9 @@ class Batch(NamedTuple):
     rew: torch.Tensor
     next_obs: torch.Tensor
     done: torch.Tensor
+    mc_return: torch.Tensor | None = None
+    """Discounted Monte-Carlo return from s on, per row (algorithms/calql.py's
+    discounted_returns); only a learner whose `needs_mc_return` is True reads it (Cal-QL)."""
 
 
 Box = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # obs_min, obs_max, act_min, act_max (raw)
