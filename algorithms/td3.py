@@ -77,20 +77,25 @@ class TD3Config:
     def __post_init__(self) -> None:
         if self.batch_size < 1 or self.policy_delay < 1:
             raise ValueError("batch_size and policy_delay must be >= 1")
-        if not 0.0 <= self.polyak <= 1.0 or not 0.0 <= self.gamma < 1.0:
-            raise ValueError("need 0 <= polyak <= 1 and 0 <= gamma < 1")
-        if self.target_bounds is not None and (len(self.target_bounds) != 2 or self.target_bounds[0] > self.target_bounds[1]):
-            raise ValueError(f"target_bounds must be [low, high] with low <= high, got {self.target_bounds}")
+        check_critic_settings(self)
         if self.k_state <= 0 or self.k_action <= 0:
             raise ValueError("k_state and k_action must be > 0")
-        if not self.hidden or min(self.hidden) < 1:
-            raise ValueError(f"hidden must list layer widths >= 1, got {list(self.hidden)}")
-        if self.pi_lr <= 0 or self.q_lr <= 0:
-            raise ValueError(f"pi_lr and q_lr must be > 0, got {self.pi_lr} and {self.q_lr}")
         if min(self.act_noise, self.target_noise, self.noise_clip, self.random_weight) < 0 or self.n_random < 0 or self.diag_pairs < 1:
             raise ValueError("act_noise, target_noise, noise_clip, random_weight and n_random must be >= 0, diag_pairs >= 1")
         if self.bc_alpha is not None and self.bc_alpha <= 0:
             raise ValueError(f"bc_alpha must be > 0 (or null for no BC term), got {self.bc_alpha}")
+
+
+def check_critic_settings(cfg) -> None:
+    """The checks every critic learner's config shares (TD3Config, sac.SACConfig)."""
+    if not 0.0 <= cfg.polyak <= 1.0 or not 0.0 <= cfg.gamma < 1.0:
+        raise ValueError("need 0 <= polyak <= 1 and 0 <= gamma < 1")
+    if cfg.target_bounds is not None and (len(cfg.target_bounds) != 2 or cfg.target_bounds[0] > cfg.target_bounds[1]):
+        raise ValueError(f"target_bounds must be [low, high] with low <= high, got {cfg.target_bounds}")
+    if not cfg.hidden or min(cfg.hidden) < 1:
+        raise ValueError(f"hidden must list layer widths >= 1, got {list(cfg.hidden)}")
+    if cfg.pi_lr <= 0 or cfg.q_lr <= 0:
+        raise ValueError(f"pi_lr and q_lr must be > 0, got {cfg.pi_lr} and {cfg.q_lr}")
 
 
 # A paper's change is a small config delta.
@@ -145,7 +150,10 @@ def sample_box(low, high, k: float, n: int, generator=None):
     return u * (k * (high - low)) + (high + low) / 2  # UBTD3: uniform in the K-scaled box
 
 
-def random_pair_q(critic, box_obs, box_act, n: int, generator=None) -> dict[str, torch.Tensor]:
+def random_pair_q(
+    critic: nn.Module, box_obs: tuple[torch.Tensor, torch.Tensor], box_act: tuple[torch.Tensor, torch.Tensor],
+    n: int, generator: torch.Generator | None = None,
+) -> dict[str, torch.Tensor]:
     """rand_q{i}_min/max/mean: each critic's Q on n fresh pairs drawn from the box itself (K = 1,
     thesis Fig. 7-3); shared by every critic learner so the numbers mean the same everywhere."""
     s_hat, a_hat = sample_box(*box_obs, 1.0, n, generator), sample_box(*box_act, 1.0, n, generator)
@@ -154,6 +162,39 @@ def random_pair_q(critic, box_obs, box_act, n: int, generator=None) -> dict[str,
     for i in range(q.shape[0]):
         out[f"rand_q{i + 1}_min"], out[f"rand_q{i + 1}_max"], out[f"rand_q{i + 1}_mean"] = q[i].min(), q[i].max(), q[i].mean()
     return out
+
+
+def learner_state(agent, nets: tuple[str, ...], optimisers: tuple[str, ...]) -> dict:
+    """What every critic learner here checkpoints: its named networks and optimisers, the
+    observation statistics, the box, the update count, all RNGs and the Q window."""
+    return {
+        **{name: getattr(agent, name).state_dict() for name in (*nets, *optimisers)},
+        "obs_mean": agent.obs_mean.cpu(),
+        "obs_std": agent.obs_std.cpu(),
+        "box": [x.cpu() for x in (*agent.box_obs, *agent.box_act)],
+        "updates": agent.updates,
+        "np_rng": agent.np_rng.bit_generator.state,
+        "gen": agent.gen.get_state(),
+        "diag_gen": agent.diag_gen.get_state(),
+        "q_window": agent.q_window.state_dict(),
+    }
+
+
+def load_learner_state(agent, state: dict, nets: tuple[str, ...], optimisers: tuple[str, ...]) -> None:
+    """Restore what learner_state saved, onto the agent's device."""
+    for name in nets:
+        getattr(agent, name).load_state_dict(state[name])
+    for name in optimisers:  # an optimiser keeps the given tensors: copy, never share
+        getattr(agent, name).load_state_dict(copy.deepcopy(state[name]))
+    d = agent.device
+    agent.obs_mean, agent.obs_std = state["obs_mean"].to(d), state["obs_std"].to(d)
+    b = [x.to(d) for x in state["box"]]
+    agent.box_obs, agent.box_act = (b[0], b[1]), (b[2], b[3])
+    agent.updates = int(state["updates"])
+    agent.np_rng.bit_generator.state = state["np_rng"]
+    agent.gen.set_state(state["gen"])
+    agent.diag_gen.set_state(state["diag_gen"])
+    agent.q_window.load_state_dict(state.get("q_window"), d)
 
 
 def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], polyak: float) -> None:
@@ -350,37 +391,12 @@ class TD3:
         7-3); its own RNG, so measuring never changes training."""
         return random_pair_q(self.critic, self.box_obs, self.box_act, self.cfg.diag_pairs, self.diag_gen)
 
+    _NETS = ("actor", "critic", "actor_targ", "critic_targ")
+    _OPTIMISERS = ("pi_opt", "q_opt")
+
     def state_dict(self) -> dict:
-        return {
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "actor_targ": self.actor_targ.state_dict(),
-            "critic_targ": self.critic_targ.state_dict(),
-            "pi_opt": self.pi_opt.state_dict(),
-            "q_opt": self.q_opt.state_dict(),
-            "obs_mean": self.obs_mean.cpu(),
-            "obs_std": self.obs_std.cpu(),
-            "box": [x.cpu() for x in (*self.box_obs, *self.box_act)],
-            "updates": self.updates,
-            "last_pi_loss": self._last_pi_loss.cpu(),
-            "np_rng": self.np_rng.bit_generator.state,
-            "gen": self.gen.get_state(),
-            "diag_gen": self.diag_gen.get_state(),
-            "q_window": self.q_window.state_dict(),
-        }
+        return {**learner_state(self, self._NETS, self._OPTIMISERS), "last_pi_loss": self._last_pi_loss.cpu()}
 
     def load_state_dict(self, state: dict) -> None:
-        for name in ("actor", "critic", "actor_targ", "critic_targ"):
-            getattr(self, name).load_state_dict(state[name])
-        for name in ("pi_opt", "q_opt"):  # an optimiser keeps the given tensors: copy, never share
-            getattr(self, name).load_state_dict(copy.deepcopy(state[name]))
-        d = self.device
-        self.obs_mean, self.obs_std = state["obs_mean"].to(d), state["obs_std"].to(d)
-        b = [x.to(d) for x in state["box"]]
-        self.box_obs, self.box_act = (b[0], b[1]), (b[2], b[3])
-        self.updates = int(state["updates"])
-        self._last_pi_loss = state["last_pi_loss"].to(d)
-        self.np_rng.bit_generator.state = state["np_rng"]
-        self.gen.set_state(state["gen"])
-        self.diag_gen.set_state(state["diag_gen"])
-        self.q_window.load_state_dict(state.get("q_window"), d)
+        load_learner_state(self, state, self._NETS, self._OPTIMISERS)
+        self._last_pi_loss = state["last_pi_loss"].to(self.device)
