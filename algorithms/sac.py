@@ -1,0 +1,323 @@
+"""SAC (Haarnoja et al. 2018, the "Algorithms and Applications" version with a learned
+temperature) behind the harness' Agent interface, a peer for the TD3 presets (read td3.py first).
+
+A tanh-squashed Gaussian actor with the change-of-variables correction on its log-prob, the
+twin critics of td3.py (TwinCritic, one batched module) with Polyak targets, and the temperature
+alpha learned towards a target entropy of -|A|. Defaults are stable-baselines3's SAC, so the
+issue's side-by-side check against SB3 runs both with one set of numbers: SB3 learns alpha, while
+Spinning Up's SAC keeps it fixed at 0.2, so Spinning Up's numbers (lr 1e-3, batch 100) are not
+a learned-temperature SAC.
+
+The thesis' bound is a switch here as on TD3: `target_bounds` clips the TD target after the min
+over critics and the entropy term, before the loss, with BTD3's own clamp (td3.td_target);
+`grep -n "bound[:]" algorithms/sac.py` prints where.
+
+Maths in pure functions (`tanh_log_det`, `squashed_gaussian`, `temperature_loss`,
+`soft_value`, `soft_td_target`, `sac_actor_loss`) tested on hand numbers in
+tests/test_sac_math.py. The learner's `_next_value` and `_critic_loss` are the two places
+calql.py changes.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from algorithms.agent import Batch, Box
+from algorithms.q_window import QWindow
+from algorithms.td3 import (
+    TwinCritic,
+    check_critic_settings,
+    critic_loss,
+    learner_state,
+    load_learner_state,
+    mlp,
+    polyak_update,
+    random_pair_q,
+    td_target,
+)
+
+CriticLoss = tuple[torch.Tensor, torch.Tensor, dict]
+"""(loss, Q(s, a_data) of shape (2, B), extra metrics) from a learner's _critic_loss."""
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+"""The actor's log std is clamped to this range (SB3's and the Cal-QL code's bounds)."""
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """SAC settings; defaults are stable-baselines3's SAC (sb3 2.x `SAC.__init__`)."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden layer widths of actor and critics (ReLU); SB3's net_arch [256, 256]."""
+    pi_lr: float = 3e-4
+    """Actor learning rate (Adam), also the temperature's; SB3's learning_rate 3e-4."""
+    q_lr: float = 3e-4
+    """Critic learning rate (Adam); SB3's learning_rate 3e-4."""
+    batch_size: int = 256
+    """Transitions per gradient step; SB3's batch_size 256."""
+    gamma: float = 0.99
+    """Discount factor; SB3's 0.99."""
+    polyak: float = 0.995
+    """Target critics: theta' <- polyak * theta' + (1 - polyak) * theta; SB3's tau 0.005."""
+    target_bounds: tuple[float, float] | None = None  # bound: the bounds of the TD target
+    """Clip TD targets to [low, high] as BTD3 does (the thesis' (0, 1)). None = no clipping."""
+    backup_entropy: bool = True
+    """Subtract alpha * log pi(a'|s') in the target (SAC's soft backup)."""
+    log_std_offset: float = 0.0
+    """Added to the actor's raw log std before clamping (0: SB3)."""
+    orthogonal_init: bool = False
+    """Orthogonal weights (gain sqrt 2, last layer 1e-2), zero biases; False: PyTorch's (SB3)."""
+    diag_pairs: int = 1000
+    """Random box pairs used for the random-pair Q diagnostics (as TD3Config.diag_pairs)."""
+
+    def __post_init__(self) -> None:
+        if self.batch_size < 1 or self.diag_pairs < 1:
+            raise ValueError("batch_size and diag_pairs must be >= 1")
+        check_critic_settings(self)
+
+
+# ---------------------------------------------------------------------------------------------
+# The maths, as pure functions.
+# ---------------------------------------------------------------------------------------------
+def tanh_log_det(u: torch.Tensor) -> torch.Tensor:
+    """sum_j log(1 - tanh(u_j)^2) over the last dim, as 2 (log 2 - u - softplus(-2u)): exact,
+    and finite where tanh(u) rounds to +-1 (Spinning Up's form; SB3 adds 1e-6 instead)."""
+    return (2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))).sum(dim=-1)
+
+
+def squashed_gaussian(mean, log_std, eps):
+    """(a, log pi(a|s)) for a = tanh(u), u = mean + exp(log_std) * eps, eps ~ N(0, I):
+    log pi(a|s) = log N(u; mean, std) - sum_j log(1 - tanh(u_j)^2)."""
+    u = mean + log_std.exp() * eps
+    log_normal = (-0.5 * eps**2 - log_std - 0.5 * math.log(2.0 * math.pi)).sum(dim=-1)
+    return torch.tanh(u), log_normal - tanh_log_det(u)
+
+
+def temperature_loss(log_alpha, log_pi, target_entropy: float):
+    """-log alpha * mean(log pi + target entropy) (SB3's ent_coef_loss): alpha grows while the
+    policy's entropy -log pi is below the target and shrinks above it."""
+    return -(log_alpha * (log_pi.detach() + target_entropy)).mean()
+
+
+def soft_value(q_targ, log_pi, alpha):
+    """V(s') = min_i Q'_i(s', a') - alpha log pi(a'|s'), a' ~ pi(s'); q_targ is (2, ...)."""
+    return torch.min(q_targ[0], q_targ[1]) - alpha * log_pi
+
+
+def soft_td_target(rew, done, v_next, gamma: float, bounds=None):
+    """(y, y before clipping): y = r + gamma (1 - d) V(s'), through td3.td_target with V as both
+    critics' value (min(V, V) = V), so the bound is BTD3's own clamp, after min and entropy."""
+    return td_target(rew, done, v_next, v_next, gamma, bounds)  # bound: BTD3's clamp on y
+
+
+def sac_actor_loss(q_pi, log_pi, alpha):
+    """mean(alpha log pi(a|s) - min_i Q_i(s, a)), a ~ pi(s) reparameterised; q_pi is (2, N)."""
+    return (alpha * log_pi - torch.min(q_pi[0], q_pi[1])).mean()
+
+
+# ---------------------------------------------------------------------------------------------
+# Networks.
+# ---------------------------------------------------------------------------------------------
+class TanhGaussianActor(nn.Module):
+    """obs -> (mean, log std) of a Gaussian over pre-tanh actions, one MLP with 2|A| outputs."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], log_std_offset: float):
+        super().__init__()
+        self.net = mlp([obs_dim, *hidden, 2 * act_dim])
+        self.log_std_offset = log_std_offset
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean, log_std = self.net(obs).chunk(2, dim=-1)
+        return mean, (log_std + self.log_std_offset).clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def sample(self, obs: torch.Tensor, eps: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """eps (B, A): one action per state; (B, N, A): N per state from one forward pass."""
+        mean, log_std = self(obs)
+        if eps.dim() > mean.dim():
+            mean, log_std = mean.unsqueeze(-2), log_std.unsqueeze(-2)
+        return squashed_gaussian(mean, log_std, eps)
+
+
+def _orthogonal(rows: int, cols: int, gain: float) -> torch.Tensor:
+    return nn.init.orthogonal_(torch.empty(rows, cols), gain=gain)
+
+
+@torch.no_grad()
+def orthogonal_init_(actor: TanhGaussianActor, critic: TwinCritic) -> None:
+    """The Cal-QL code's init (JaxCQL/model.py): orthogonal weights of gain sqrt 2 on hidden
+    layers and 1e-2 on the output, zero biases; per critic on TwinCritic's stacked weights."""
+    linears = [m for m in actor.net if isinstance(m, nn.Linear)]
+    for i, lin in enumerate(linears):
+        gain = 1e-2 if i == len(linears) - 1 else math.sqrt(2.0)
+        lin.weight.copy_(_orthogonal(lin.out_features, lin.in_features, gain))
+        lin.bias.zero_()
+    for i, (w, b) in enumerate(zip(critic.weights, critic.biases)):
+        gain = 1e-2 if i == len(critic.weights) - 1 else math.sqrt(2.0)
+        for k in range(w.shape[0]):  # w[k] is (in, out): nn.Linear's weight transposed
+            w[k].copy_(_orthogonal(w.shape[2], w.shape[1], gain).T)
+        b.zero_()
+
+
+# ---------------------------------------------------------------------------------------------
+# The learner.
+# ---------------------------------------------------------------------------------------------
+class SAC:
+    """SAC behind the harness' Agent interface: a temperature, critic and actor step per update."""
+
+    has_critic = True
+    learns_online = True
+    box_from_replay = False
+    demo_fraction: float | None = None
+    """Share of each batch drawn from the demonstrations; None = uniform over one buffer."""
+    needs_mc_return = False
+    """True: batches must carry Batch.mc_return (Cal-QL)."""
+
+    def __init__(
+        self,
+        config: SACConfig,
+        obs_dim: int,
+        act_dim: int,
+        obs_mean: np.ndarray | None = None,
+        obs_std: np.ndarray | None = None,
+        box: Box | None = None,
+        seed: int = 0,
+        device: str = "cpu",
+    ):
+        self.cfg = config
+        self.batch_size, self.gamma = config.batch_size, config.gamma
+        self.device = torch.device(device)
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        torch.manual_seed(seed)
+        self.actor = TanhGaussianActor(obs_dim, act_dim, config.hidden, config.log_std_offset)
+        self.critic = TwinCritic(obs_dim + act_dim, config.hidden)
+        if config.orthogonal_init:
+            orthogonal_init_(self.actor, self.critic)
+        self.actor, self.critic = self.actor.to(self.device), self.critic.to(self.device)
+        self.critic_targ = copy.deepcopy(self.critic).requires_grad_(False)
+        # alpha = 1 at the start (log 0): SB3's ent_coef "auto" and the Cal-QL code's Scalar(0.0).
+        self.log_alpha = torch.zeros((), device=self.device, requires_grad=True)
+        self.target_entropy = -float(act_dim)
+        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
+        self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, fused=True)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.pi_lr, fused=True)
+        self._online: list[torch.Tensor] = list(self.critic.parameters())
+        self._targets: list[torch.Tensor] = list(self.critic_targ.parameters())
+        self.obs_mean = self._tensor(np.zeros(obs_dim) if obs_mean is None else obs_mean)
+        self.obs_std = self._tensor(np.ones(obs_dim) if obs_std is None else obs_std)
+        ones_o, ones_a = np.ones(obs_dim), np.ones(act_dim)
+        self.set_box(*(box if box is not None else (-ones_o, ones_o, -ones_a, ones_a)))
+        self.updates = 0
+        self.np_rng = np.random.default_rng([seed, 1])  # exploration
+        self.gen = torch.Generator(device=self.device).manual_seed(seed + 2)  # update sampling
+        self.diag_gen = torch.Generator(device=self.device).manual_seed(seed + 3)  # diagnostics
+        self.q_window = QWindow()
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _tensor(self, x) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)
+
+    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
+        return (obs - self.obs_mean) / self.obs_std
+
+    def set_box(self, obs_min, obs_max, act_min, act_max) -> None:
+        """The box the random-pair diagnostics draw from, kept in normalised observation space."""
+        t = self._tensor
+        self.box_obs = (self.normalize(t(obs_min)), self.normalize(t(obs_max)))
+        self.box_act = (t(act_min), t(act_max))
+
+    def _noise(self, *shape: int) -> torch.Tensor:
+        return torch.randn(shape, generator=self.gen, device=self.device)
+
+    def _next_value(self, next_obs: torch.Tensor, alpha: torch.Tensor) -> torch.Tensor:
+        """V(s') for the target, one a' ~ pi(s') per row (no grad)."""
+        a2, log_pi2 = self.actor.sample(next_obs, self._noise(next_obs.shape[0], self.act_dim))
+        entropy_alpha = alpha if self.cfg.backup_entropy else torch.zeros_like(alpha)
+        return soft_value(self.critic_targ(next_obs, a2), log_pi2, entropy_alpha)
+
+    def _critic_loss(self, obs, next_obs, batch: Batch, y) -> CriticLoss:
+        """(loss, Q(s, a) of shape (2, B), extra metrics): the sum over critics of MSE(y, Q_i)."""
+        q = self.critic(obs, batch.act)
+        return critic_loss(q, y), q, {}
+
+    # -- interface ----------------------------------------------------------------------------
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        """tanh(mean) when not exploring; a sample of the squashed Gaussian when exploring."""
+        mean, log_std = self.actor(self.normalize(self._tensor(obs).unsqueeze(0)))
+        u = mean
+        if explore:
+            u = mean + log_std.exp() * self._tensor(self.np_rng.standard_normal(self.act_dim))
+        return np.clip(torch.tanh(u)[0].cpu().numpy().astype(np.float64), -1.0, 1.0)
+
+    @torch.no_grad()
+    def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
+        return self.critic.q1(self.normalize(self._tensor(obs)), self._tensor(act)).cpu().numpy()
+
+    def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
+        """SB3's order: temperature, critics, actor (on the stepped critics), then targets."""
+        cfg = self.cfg
+        obs, next_obs = self.normalize(batch.obs), self.normalize(batch.next_obs)
+        pi, log_pi = self.actor.sample(obs, self._noise(obs.shape[0], self.act_dim))
+        alpha = self.log_alpha.detach().exp()  # this update's alpha, before its own step
+        loss_alpha = temperature_loss(self.log_alpha, log_pi, self.target_entropy)
+        self.alpha_opt.zero_grad(set_to_none=True)
+        loss_alpha.backward()
+        self.alpha_opt.step()
+
+        with torch.no_grad():
+            v = self._next_value(next_obs, alpha)
+            rew, done, bounds = batch.rew, batch.done, cfg.target_bounds
+            y, y_raw = soft_td_target(rew, done, v, cfg.gamma, bounds)  # bound: before the loss
+        loss_q, q, extra = self._critic_loss(obs, next_obs, batch, y)
+        self.q_opt.zero_grad(set_to_none=True)
+        loss_q.backward()
+        self.q_opt.step()
+        self.q_window.add(q)
+
+        self.critic.requires_grad_(False)  # the actor's gradient reaches only its actions
+        loss_pi = sac_actor_loss(self.critic(obs, pi), log_pi, alpha)
+        self.critic.requires_grad_(True)
+        self.pi_opt.zero_grad(set_to_none=True)
+        loss_pi.backward()
+        self.pi_opt.step()
+        polyak_update(self._targets, self._online, cfg.polyak)
+        self.updates += 1
+
+        if not want_metrics:
+            return None
+        return {
+            "critic_loss": loss_q.detach(),
+            "actor_loss": loss_pi.detach(),
+            "target_min": y_raw.min(),
+            "target_max": y_raw.max(),
+            "target_clip_frac": (y != y_raw).float().mean(),
+            "alpha": alpha,
+            "entropy": -log_pi.detach().mean(),
+            **extra,
+            **self.q_window.read(),
+        }
+
+    @torch.no_grad()
+    def diagnostics(self) -> dict[str, torch.Tensor]:
+        """rand_q* on fresh pairs from the K = 1 box, exactly as TD3's; its own RNG."""
+        n = self.cfg.diag_pairs
+        return random_pair_q(self.critic, self.box_obs, self.box_act, n, self.diag_gen)
+
+    _NETS = ("actor", "critic", "critic_targ")
+    _OPTIMISERS = ("pi_opt", "q_opt", "alpha_opt")
+
+    def state_dict(self) -> dict:
+        """Networks, optimisers, alpha, statistics, box, RNGs, Q window (td3.learner_state)."""
+        state = learner_state(self, self._NETS, self._OPTIMISERS)
+        return {**state, "log_alpha": self.log_alpha.detach().cpu()}
+
+    def load_state_dict(self, state: dict) -> None:
+        load_learner_state(self, state, self._NETS, self._OPTIMISERS)
+        with torch.no_grad():  # in place: alpha_opt holds this very tensor
+            self.log_alpha.copy_(state["log_alpha"])
