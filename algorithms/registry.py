@@ -10,6 +10,9 @@ from typing import Any
 
 from algorithms.agent import Agent
 from algorithms.bc import BC, BCConfig
+from algorithms.calql import CQL, CQLConfig
+from algorithms.calql import PRESETS as CQL_PRESETS
+from algorithms.sac import SAC, SACConfig
 from algorithms.td3 import PRESETS, TD3, TD3Config
 
 
@@ -26,6 +29,8 @@ class Learner:
 LEARNERS: dict[str, Learner] = {
     **{name: Learner(TD3Config, TD3, delta) for name, delta in PRESETS.items()},
     "bc": Learner(BCConfig, BC),
+    "sac": Learner(SACConfig, SAC),
+    **{name: Learner(CQLConfig, CQL, delta) for name, delta in CQL_PRESETS.items()},
 }
 
 
