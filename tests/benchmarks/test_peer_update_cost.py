@@ -1,0 +1,65 @@
+"""What one gradient update costs for each peer learner beside TD3 (`make bench`; never part of
+`make test`): td3, sac, cql and calql at batch 100 and 256, one thread, obs 19, act 7, MLPs
+256x256, each learner's own defaults otherwise (cql/calql: 10 actions per source, max backup).
+Rounds alternate between the learners so a busy machine slows them alike (test_speed.paired)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from test_speed import paired, report
+
+pytestmark = pytest.mark.benchmark
+OBS, ACT, UPDATES, ROUNDS = 19, 7, 10, 7
+
+
+def _buffer():
+    from harness.replay import ReplayBuffer
+
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(OBS, ACT, 20_000)
+    f32 = lambda x: x.astype(np.float32)  # noqa: E731
+    obs, act = f32(rng.normal(size=(10_000, OBS))), f32(rng.uniform(-1, 1, (10_000, ACT)))
+    rew, next_obs = f32(rng.random(10_000) < 0.1), f32(rng.normal(size=(10_000, OBS)))
+    buf.load_demonstrations(obs, act, rew, next_obs, f32(rng.random(10_000) < 0.1))
+    return buf
+
+
+def _learner(name: str, batch: int, box):
+    from algorithms.registry import LEARNERS
+
+    spec = LEARNERS[name]
+    cfg = spec.config(**{**spec.preset, "batch_size": batch, "hidden": (256, 256)})
+    return spec.make(cfg, OBS, ACT, None, None, box, seed=0)
+
+
+@pytest.mark.parametrize("batch", [100, 256])
+def test_peer_update_cost(benchmark, batch):
+    torch.set_num_threads(1)
+    buf = _buffer()
+    g = torch.Generator().manual_seed(0)
+
+    def run(name: str):
+        agent = _learner(name, batch, buf.box())
+        mc = getattr(agent, "needs_mc_return", False)
+
+        def sample():
+            b = buf.sample(batch)
+            return b._replace(mc_return=torch.rand(batch, generator=g)) if mc else b
+
+        def updates():
+            for _ in range(UPDATES):
+                agent.update(sample())
+
+        updates()  # warm: allocator, first-call dispatch
+        return updates
+
+    fns = {name: run(name) for name in ("td3", "sac", "cql", "calql")}
+    med = paired(fns, rounds=ROUNDS)
+    benchmark.pedantic(fns["calql"], rounds=1)
+    ms = {k: 1000 * v / UPDATES for k, v in med.items()}
+    report(f"ms per update, batch {batch}, 1 thread, fp32 CPU, MLP 256x256, obs {OBS}, act {ACT} "
+           f"(median of {ROUNDS} rounds x {UPDATES} updates)", [
+        f"{k:6s} {v:8.2f} ms/update  ({v / ms['td3']:.1f}x td3)" for k, v in ms.items()
+    ])
