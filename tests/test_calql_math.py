@@ -137,6 +137,30 @@ def test_the_floor_is_the_only_difference_between_cql_and_calql():
     assert m_high["cql_loss"].item() > m_cql["cql_loss"].item() + 50
 
 
+def test_the_batched_critic_pass_equals_one_pass_per_action_source():
+    """The learner's one critic pass over (s, a_data) and 3N sampled actions gives the CQL term
+    of three separate passes, each sampled action scored at its own state."""
+    agent, b = _cql("calql"), _batch(mc=torch.rand(64))
+    obs, next_obs = agent.normalize(b.obs), agent.normalize(b.next_obs)
+    state = agent.gen.get_state()
+    loss, q, extra = agent._critic_loss(obs, next_obs, b, torch.zeros(64))
+    agent.gen.set_state(state)  # the same draws, in the learner's order
+    n, a_dim = 3, 2
+
+    def at_s(a):  # (2, B, N): Q(s_i, a_ij), one action index j at a time
+        return torch.stack([agent.critic(obs, a[:, j]) for j in range(n)], dim=-1)
+
+    with torch.no_grad():
+        a_rand = 2 * torch.rand((64, n, a_dim), generator=agent.gen) - 1
+        a_cur, lp_cur = agent.actor.sample(obs, agent._noise(64, n, a_dim))
+        a_next, lp_next = agent.actor.sample(next_obs, agent._noise(64, n, a_dim))
+        mc, q_data = b.mc_return, agent.critic(obs, b.act)
+        q_cur, q_next = calibrate(at_s(a_cur), mc), calibrate(at_s(a_next), mc)
+        want = cql_penalty(q_data, at_s(a_rand), q_cur, lp_cur, q_next, lp_next, a_dim)
+    torch.testing.assert_close(extra["cql_loss"], want.sum())  # cql_alpha 1
+    torch.testing.assert_close(q.detach(), q_data)
+
+
 def test_cql_pushes_values_of_unseen_actions_below_sacs():
     """Data actions near 0.8 only, success at once (Q = 1 on the data): CQL's Q on random box
     pairs (actions anywhere in [-1, 1]) ends well below plain SAC's."""
