@@ -25,11 +25,18 @@ class Batch(NamedTuple):
     discounted_returns); only a learner whose `needs_mc_return` is True reads it (Cal-QL)."""
 
 
-Box = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # obs_min, obs_max, act_min, act_max (raw)
+class Box(NamedTuple):
+    """Per-dimension bounding box of the data's raw observations and actions (UBTD3's random
+    pairs, the random-pair diagnostics); a tuple, so `set_box(*box)` takes it as it is."""
+
+    obs_min: np.ndarray
+    obs_max: np.ndarray
+    act_min: np.ndarray
+    act_max: np.ndarray
 
 
 class Agent(Protocol):
-    """What the training loop relies on, and all it relies on (harness/training.py types
+    """What the training loop relies on, and all it relies on (harness/train/training.py types
     against this; algorithms/registry.py builds learners by name)."""
 
     batch_size: int

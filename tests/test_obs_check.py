@@ -7,15 +7,17 @@ import numpy as np
 import pytest
 
 from harness.cli import main
-from harness.demos import DATASET_NAMES, make_dataset
-from harness.obs_check import check_observations
+from harness.data.demos import DATASET_NAMES, make_dataset
+from harness.data.obs_check import check_observations
 
 
 @pytest.mark.parametrize("name", DATASET_NAMES)
 def test_generated_files_match_their_states(name):
     worst, missing, samples = check_observations(make_dataset(name, 2, 0))
     assert samples > 100 and not missing
-    assert {k: float(v.max()) for k, v in worst.items()} == pytest.approx(dict.fromkeys(worst, 0.0), abs=1e-6)
+    assert {k: float(v.max()) for k, v in worst.items()} == pytest.approx(
+        dict.fromkeys(worst, 0.0), abs=1e-6
+    )
 
 
 def test_check_finds_a_stale_feature_and_names_its_dims(tmp_path, capsys):
@@ -37,7 +39,7 @@ def test_check_finds_a_stale_feature_and_names_its_dims(tmp_path, capsys):
 
 @pytest.mark.parametrize("name", ["lift", "can"])
 def test_step_and_reset_observations_are_recomputable_from_the_state(name):
-    from harness.tasks import TaskConfig, make_task
+    from harness.env.tasks import TaskConfig, make_task
 
     task = make_task(TaskConfig(name=name))
     rng = np.random.default_rng(0)

@@ -27,19 +27,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.agent import Agent
+from algorithms.agent import Agent, Box
 from algorithms.registry import LEARNERS
 from harness import store
-from harness.budgets import Budget
-from harness.checkpoint import load_checkpoint, save_checkpoint
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
-from harness.datasets import Demonstrations, dataset_facts, load_demonstrations
-from harness.errors import HarnessError
-from harness.evaluation import estimation_bias
-from harness.metrics import MetricsWriter
-from harness.observations import preset_keys
-from harness.replay import ReplayBuffer
-from harness.tasks import (
+from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
+from harness.data.replay import ReplayBuffer
+from harness.env.observations import preset_keys
+from harness.env.tasks import (
     ROBOSUITE_TASKS,
     TaskConfig,
     make_task,
@@ -47,6 +42,12 @@ from harness.tasks import (
     reward_range,
     task_name_for_env,
 )
+from harness.errors import HarnessError
+from harness.train.budgets import Budget
+from harness.train.checkpoint import load_checkpoint, save_checkpoint
+from harness.train.evaluation import eval_episode, evaluation_row
+from harness.train.metrics import MetricsWriter
+from harness.train.progress import Reporter
 from harness.value_range import default_q_bound, q_interval
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
@@ -87,7 +88,8 @@ class TrainConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     """The online task (name, obs keys, horizon, hold_steps)."""
     learner: dict[str, Any] = field(default_factory=dict)
-    """Overrides on the learner's config (e.g. {k_state: 2.0} on TD3Config); resolved in full in the run folder."""
+    """Overrides on the learner's config (e.g. {k_state: 2.0} on TD3Config); resolved in full in
+    the run folder."""
     budget: Budget = field(default_factory=Budget)
     """Pretraining length and the bounds that stop the cell."""
     eval_every: int | None = 5
@@ -136,8 +138,18 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if self.algorithm not in LEARNERS:
-            raise ValueError(f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}{nearest(self.algorithm, LEARNERS)}")
-        for name in ("eval_episodes", "log_every", "checkpoint_every", "pretrain_checkpoint_every", "replay_capacity", "threads"):
+            raise ValueError(
+                f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}"
+                f"{nearest(self.algorithm, LEARNERS)}"
+            )
+        for name in (
+            "eval_episodes",
+            "log_every",
+            "checkpoint_every",
+            "pretrain_checkpoint_every",
+            "replay_capacity",
+            "threads",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.updates_per_step < 0:
@@ -155,8 +167,12 @@ class TrainConfig:
                 raise ValueError(f"{name} must be in [0, 2^32), got {getattr(self, name)}")
         if self.q_bound is not None and self.q_bound <= 0:
             raise ValueError(f"q_bound must be > 0, got {self.q_bound}")
-        if self.q_range is not None and (len(self.q_range) != 2 or self.q_range[0] >= self.q_range[1]):
-            raise ValueError(f"q_range must be [low, high] with low < high, got {list(self.q_range)}")
+        if self.q_range is not None and (
+            len(self.q_range) != 2 or self.q_range[0] >= self.q_range[1]
+        ):
+            raise ValueError(
+                f"q_range must be [low, high] with low < high, got {list(self.q_range)}"
+            )
         check_device(self.device)
 
     def learner_config(self, where: str = "config") -> Any:
@@ -165,7 +181,6 @@ class TrainConfig:
         return from_mapping(spec.config, {**base, **self.learner}, where=f"{where}.learner")
 
 
-PROGRESS_SECONDS = float(os.environ.get("HARNESS_PROGRESS_SECONDS", "30"))  # a progress line at most this often
 STARTED_ENV = "HARNESS_CELL_STARTED"  # the runner's time.time() when it started this process
 
 
@@ -193,7 +208,7 @@ def load_config(path: str | Path) -> TrainConfig:
 def resolve_dataset_path(cfg: TrainConfig) -> Path | None:
     if cfg.dataset is None:
         return None
-    from harness.demos import resolve_dataset
+    from harness.data.demos import resolve_dataset
 
     return resolve_dataset(cfg.dataset, cfg.dataset_demos, cfg.dataset_seed)
 
@@ -206,11 +221,13 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
     task = cfg.task
     env_args = None
     if cfg.dataset is not None:
-        from harness.demos import dataset_env_args
+        from harness.data.demos import dataset_env_args
 
         env_args = dataset_env_args(cfg.dataset)
         task = replace(task, name=task_name_for_env(env_args["env_name"]))
-    if isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS:  # a preset: its keys for this task
+    if (
+        isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS
+    ):  # a preset: its keys for this task
         task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
     lc = cfg.learner_config()
     q_range = cfg.q_range
@@ -218,11 +235,24 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         q_range = q_interval(*rewards[:2], lc.gamma, terminal_on_reward=rewards[2])
     q_bound = cfg.q_bound if cfg.q_bound is not None else default_q_bound(q_range)
     online_only = cfg.dataset is None
-    start_steps = cfg.start_steps if cfg.start_steps is not None else (SPINUP_START_STEPS if online_only else 0)
-    update_after = cfg.update_after if cfg.update_after is not None else (SPINUP_UPDATE_AFTER if online_only else 0)
+    start_steps = (
+        cfg.start_steps
+        if cfg.start_steps is not None
+        else (SPINUP_START_STEPS if online_only else 0)
+    )
+    update_after = (
+        cfg.update_after
+        if cfg.update_after is not None
+        else (SPINUP_UPDATE_AFTER if online_only else 0)
+    )
     return replace(
-        cfg, task=resolve_engine(task, env_args), learner=to_mapping(lc), start_steps=start_steps,
-        update_after=update_after, q_range=q_range, q_bound=q_bound,
+        cfg,
+        task=resolve_engine(task, env_args),
+        learner=to_mapping(lc),
+        start_steps=start_steps,
+        update_after=update_after,
+        q_range=q_range,
+        q_bound=q_bound,
     )
 
 
@@ -239,22 +269,26 @@ class Trainer:
         lc = cfg.learner_config()
         mean: np.ndarray | None = None
         std: np.ndarray | None = None
-        box: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        box: Box | None = None
         if demos is not None:
             t = demos.transitions
             if t.obs.shape[1] != obs_dim or t.actions.shape[1] != act_dim:
                 raise HarnessError(
-                    f"{demos.path}: demos have obs/action dims {t.obs.shape[1]}/{t.actions.shape[1]}, "
+                    f"{demos.path}: demos have obs/action dims "
+                    f"{t.obs.shape[1]}/{t.actions.shape[1]}, "
                     f"the task gives {obs_dim}/{act_dim}: check task.obs_keys"
                 )
-            b = demos.box
-            mean, std, box = demos.obs_mean, demos.obs_std, (b.obs_min, b.obs_max, b.act_min, b.act_max)
+            mean, std, box = demos.obs_mean, demos.obs_std, demos.box
         try:
-            self.agent: Agent = LEARNERS[cfg.algorithm].make(lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device)
+            self.agent: Agent = LEARNERS[cfg.algorithm].make(
+                lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device
+            )
         except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
             raise HarnessError(str(err)) from None
         n_demo = len(demos.transitions) if demos is not None else 0
-        self.buffer = ReplayBuffer(obs_dim, act_dim, n_demo + cfg.replay_capacity, seed=cfg.seed, device=cfg.device)
+        self.buffer = ReplayBuffer(
+            obs_dim, act_dim, n_demo + cfg.replay_capacity, seed=cfg.seed, device=cfg.device
+        )
         if demos is not None:
             t = demos.transitions
             self.buffer.load_demonstrations(t.obs, t.actions, t.rewards, t.next_obs, t.dones)
@@ -262,7 +296,7 @@ class Trainer:
         self.metrics = MetricsWriter(run_dir / store.METRICS)
         self.recorder = None
         if cfg.record:
-            from harness.recording import CellRecorder
+            from harness.train.recording import CellRecorder
 
             self.recorder = CellRecorder(run_dir, cfg.algorithm)
         self.c = Counters()
@@ -272,8 +306,7 @@ class Trainer:
         self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
         self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
-        self._last_progress: tuple[float, int, bool | None] = (time.monotonic(), 0, None)
-        self._last_eval: tuple[float, float] | None = None
+        self.reporter = Reporter(run_dir, cfg.budget.pretrain_steps, cfg.budget.env_steps)
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _elapsed(self) -> float:
@@ -301,7 +334,8 @@ class Trainer:
 
     def _restore(self) -> bool:
         if not self._ckpt_path.exists():
-            self.metrics.truncate(self.metrics.header_length)  # rows of a run killed before its first checkpoint
+            # rows of a run killed before its first checkpoint
+            self.metrics.truncate(self.metrics.header_length)
             return False
         state = load_checkpoint(self._ckpt_path)
         self.agent.load_state_dict(state["agent"])
@@ -309,7 +343,8 @@ class Trainer:
         self.c = Counters(**state["counters"])  # a checkpoint from before `evaluations` gets 0
         self._pending_task_rng = state["task_rng"]
         if self.cfg.eval_fresh_starts and self.c.evaluations > 0:
-            self.eval_task.reset(seed=self.cfg.seed + EVAL_SEED_OFFSET)  # the model is rebuilt as in the first run
+            # the model is rebuilt as in the first run
+            self.eval_task.reset(seed=self.cfg.seed + EVAL_SEED_OFFSET)
             self.eval_task.set_rng_state(state["eval_task_rng"])
         torch.set_rng_state(state["torch_rng"])
         self.metrics.truncate(int(state["metrics_offset"]))
@@ -318,39 +353,8 @@ class Trainer:
         self._elapsed0 = float(self.c.elapsed)
         return True
 
-    def _progress(self, phase: str | None) -> None:
-        """One plain line on stdout (train.log under the runner) every PROGRESS_SECONDS."""
-        now, c, b = time.monotonic(), self.c, self.cfg.budget
-        steps = c.env_step if c.pretrain_done else c.grad_step
-        last_t, last_steps, last_phase = self._last_progress
-        if last_phase != c.pretrain_done:  # a start, a resume or the switch to online: a new baseline
-            self._last_progress = (now, steps, c.pretrain_done)
-            return
-        if now - last_t < PROGRESS_SECONDS:
-            return
-        unit = "env steps/s" if c.pretrain_done else "grad steps/s"
-        ev = self._last_eval
-        line = (f"[{phase or 'start'}] grad {c.grad_step}/{b.pretrain_steps} pretraining | env {c.env_step}/{b.env_steps or '-'} | "
-                f"episode {c.episode} | {(steps - last_steps) / max(now - last_t, 1e-9):.0f} {unit} | "
-                f"last eval: {'-' if ev is None else f'return {ev[0]:.2f}, success {ev[1]:.0%}'} | {self._elapsed():.0f} s")
-        print(line, flush=True)
-        self._last_progress = (now, steps, c.pretrain_done)
-
     def _status(self, status: str, **extra) -> None:
-        if "last_eval" in extra:
-            self._last_eval = (extra["last_eval"]["eval_return"], extra["last_eval"]["eval_success"])
-        self._progress(extra.get("phase"))
-        store.write_status(
-            self.dir,
-            status=status,
-            grad_step=self.c.grad_step,
-            env_step=self.c.env_step,
-            episode=self.c.episode,
-            wall_seconds=round(self._elapsed(), 3),
-            time_env_s=round(self.t_env, 3),
-            time_learner_s=round(self.t_learn, 3),
-            **extra,
-        )
+        self.reporter.status(status, self.c, self._elapsed(), self.t_env, self.t_learn, **extra)
 
     def _log(self, phase: str, metrics: dict[str, torch.Tensor]) -> str | None:
         """Write batch + random-pair metrics; return a divergence reason, if any."""
@@ -362,7 +366,9 @@ class Trainer:
         bad = [n for n, v in row.items() if not np.isfinite(v)]
         if bad:
             return f"{bad[0]} is {row[bad[0]]}"
-        bound = self.cfg.q_bound if self.cfg.q_bound is not None else default_q_bound(self.cfg.q_range)
+        bound = (
+            self.cfg.q_bound if self.cfg.q_bound is not None else default_q_bound(self.cfg.q_range)
+        )
         q = {n: v for n, v in row.items() if n.startswith("q") and abs(v) > bound}
         if q:
             n = next(iter(q))
@@ -379,46 +385,25 @@ class Trainer:
 
     # -- evaluation -----------------------------------------------------------------------------
     def evaluate(self) -> dict[str, float] | None:
-        cfg, gamma = self.cfg, self.agent.gamma
-        returns, held, lengths, biases, paths = [], [], [], [], []
+        cfg, episodes = self.cfg, []
         for i in range(cfg.eval_episodes):
             if self._wall_exceeded():
                 return None  # no partial evaluation is logged; the phase loop stops the cell next
-            # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest continue it.
+            # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest
+            # continue it.
             seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.evaluations == 0)
-            obs, info = self.eval_task.reset(seed=cfg.seed + EVAL_SEED_OFFSET if seeded else None)
-            rows_o, rows_a, rews, terms = [], [], [], []
-            path = {"eef_pos": [info.get("eef_pos")], "object_pos": [info.get("object_pos")]}
-            while True:
-                a = self.agent.act(obs, explore=False)
-                nobs, r, term, _trunc, info = self.eval_task.step(a)
-                rows_o.append(obs)
-                rows_a.append(a)
-                rews.append(r)
-                terms.append(term)
-                path["eef_pos"].append(info.get("eef_pos"))
-                path["object_pos"].append(info.get("object_pos"))
-                obs = nobs
-                if info["episode_over"]:
-                    break
-            if self.agent.has_critic:
-                biases.append(estimation_bias(self.agent.q_value(np.stack(rows_o), np.stack(rows_a)), rews, terms, gamma))
-            returns.append(float(np.sum(rews)))
-            held.append(float(info["success_steps"] >= cfg.task.hold_steps))
-            lengths.append(len(rews))
-            paths.append(path)
-        row = {
-            "eval_return": float(np.mean(returns)),
-            "eval_success": float(np.mean(held)),
-            "eval_length": float(np.mean(lengths)),
-        }
-        if biases:
-            bias = np.concatenate(biases)
-            row.update(bias_mean=float(bias.mean()), bias_std=float(bias.std()))
+            seed = cfg.seed + EVAL_SEED_OFFSET if seeded else None
+            episodes.append(eval_episode(self.agent, self.eval_task, cfg.task.hold_steps, seed))
+        row = evaluation_row(episodes)
         self.c.evaluations += 1
         self._write("eval", row)
         if self.recorder:
-            self.recorder.trajectories(self.c.grad_step, self.c.env_step, paths, [h > 0 for h in held])
+            self.recorder.trajectories(
+                self.c.grad_step,
+                self.c.env_step,
+                [e.path for e in episodes],
+                [e.held for e in episodes],
+            )
         self._status("running", phase="eval", last_eval=row)
         return row
 
@@ -456,24 +441,20 @@ class Trainer:
         return None
 
     def _online(self) -> tuple[str, str]:
-        cfg, budget = self.cfg, self.cfg.budget
-        start_steps, update_after = cfg.start_steps or 0, cfg.update_after or 0  # resolved: ints
-        obs, _ = self.task.reset(seed=cfg.seed)
-        if self._pending_task_rng is not None and self.c.episode > 0:
-            self.task.set_rng_state(self._pending_task_rng)  # the model is rebuilt as in the first run
-            obs, _ = self.task.reset()
+        """Spinning Up's loop: act, step, store, learn; at each episode's end log it, evaluate
+        and checkpoint. Returns (status, reason) at the first budget bound, signal or divergence."""
+        cfg = self.cfg
+        obs = self._first_observation()
         ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
         while True:
-            planned = budget.planned_stop(self.c.env_step, self.c.grad_step)
+            planned = cfg.budget.planned_stop(self.c.env_step, self.c.grad_step)
             if planned:
                 return "done", planned
             if self._wall_exceeded():
                 return "budget_exceeded", "wall_seconds"
+            # Act and step; `term` is success, the done of the TD target (a horizon cut is not).
             t0 = time.perf_counter()
-            if self.c.env_step < start_steps:  # a function of the step index: resumes exactly
-                a = np.random.default_rng([cfg.seed, RANDOM_ACTION_SEED, self.c.env_step]).uniform(-1.0, 1.0, self.task.act_dim)
-            else:
-                a = self.agent.act(obs, explore=True)
+            a = self._act(obs)
             next_obs, r, term, _trunc, info = self.task.step(a)
             self.buffer.add(obs, a, r, next_obs, float(term))
             t1 = time.perf_counter()
@@ -481,30 +462,18 @@ class Trainer:
             self.c.env_step += 1
             ep_return += r
             ep_len += 1
-            for _ in range(cfg.updates_per_step if self.agent.learns_online and self.c.env_step > update_after else 0):
-                reason = self._update("online")
-                if reason:
-                    return "diverged", reason
+            # Learn: updates_per_step gradient steps per env step, once update_after steps are in.
+            reason = self._learn()
             self.t_learn += time.perf_counter() - t1
+            if reason:
+                return "diverged", reason
             obs = next_obs
             if cfg.eval_every_steps and self.c.env_step % cfg.eval_every_steps == 0:
                 self.evaluate()  # its own env: the training episode goes on where it was
             if not info["episode_over"]:
                 continue
-            self.c.episode += 1
-            self._write(
-                "online",
-                {
-                    "train_return": ep_return,
-                    "train_success": float(info["success_steps"] >= cfg.task.hold_steps),
-                    "train_length": float(ep_len),
-                    "env_steps_per_s": ep_len / max(time.perf_counter() - ep_t0, 1e-9),
-                },
-            )
-            if self.box_from_replay:
-                self.agent.set_box(*self.buffer.box())
-            if cfg.eval_every and self.c.episode % cfg.eval_every == 0:
-                self.evaluate()
+            # The episode is over (success held for hold_steps, or the horizon).
+            self._end_episode(ep_return, ep_len, info, time.perf_counter() - ep_t0)
             if self.stop_signal:
                 self._checkpoint()
                 return "interrupted", self.stop_signal
@@ -513,11 +482,56 @@ class Trainer:
             obs, _ = self.task.reset()
             ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
 
+    def _first_observation(self) -> np.ndarray:
+        obs, _ = self.task.reset(seed=self.cfg.seed)
+        if self._pending_task_rng is not None and self.c.episode > 0:
+            # the model is rebuilt as in the first run
+            self.task.set_rng_state(self._pending_task_rng)
+            obs, _ = self.task.reset()
+        return obs
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        """Uniform random actions for the first start_steps env steps, then the noisy policy."""
+        if self.c.env_step < (
+            self.cfg.start_steps or 0
+        ):  # a function of the step index: resumes exactly
+            rng = np.random.default_rng([self.cfg.seed, RANDOM_ACTION_SEED, self.c.env_step])
+            return rng.uniform(-1.0, 1.0, self.task.act_dim)
+        return self.agent.act(obs, explore=True)
+
+    def _learn(self) -> str | None:
+        """The online gradient steps of one env step; a divergence reason, if any."""
+        learning = self.agent.learns_online and self.c.env_step > (self.cfg.update_after or 0)
+        for _ in range(self.cfg.updates_per_step if learning else 0):
+            reason = self._update("online")
+            if reason:
+                return reason
+        return None
+
+    def _end_episode(self, ep_return: float, ep_len: int, info: dict, seconds: float) -> None:
+        """Log the training episode, refresh a replay box, evaluate every eval_every episodes."""
+        self.c.episode += 1
+        self._write(
+            "online",
+            {
+                "train_return": ep_return,
+                "train_success": float(info["success_steps"] >= self.cfg.task.hold_steps),
+                "train_length": float(ep_len),
+                "env_steps_per_s": ep_len / max(seconds, 1e-9),
+            },
+        )
+        if self.box_from_replay:
+            self.agent.set_box(*self.buffer.box())
+        if self.cfg.eval_every and self.c.episode % self.cfg.eval_every == 0:
+            self.evaluate()
+
     def run(self) -> str:
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
             resumed = self._restore()
-            self._status("running", phase="pretrain", resumed=resumed, stop_reason=None, pid=os.getpid())
+            self._status(
+                "running", phase="pretrain", resumed=resumed, stop_reason=None, pid=os.getpid()
+            )
             result = None if self.c.pretrain_done else self._pretrain()
             if result is None:
                 if self.box_from_replay and self.buffer.size > 0:
@@ -544,7 +558,9 @@ def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
     step, no warm-up. Its resume keeps that, rather than taking today's defaults."""
     if "engine" not in (raw.get("task") or {}):
         cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
-    return replace(cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0))
+    return replace(
+        cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0)
+    )
 
 
 def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
@@ -553,11 +569,18 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
     stored = run_dir / store.CONFIG
     if stored.exists():
         cfg = _settings_of_older_runs(load_config(stored), read_yaml(stored))
-        if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(cfg):
-            raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
+        if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(
+            cfg
+        ):
+            raise HarnessError(
+                f"{run_dir} holds a run of a different config; "
+                "give a new --out, or omit CONFIG to resume it"
+            )
         return cfg
     if config_path is None:
-        raise HarnessError(f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one")
+        raise HarnessError(
+            f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one"
+        )
     return resolve(load_config(config_path))
 
 
@@ -572,14 +595,17 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
             raise HarnessError(f"--device: {err}") from None
         cfg = dataclasses.replace(cfg, device=device)
     if cfg.device.startswith("cuda") and not torch.cuda.is_available():
-        raise HarnessError(f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu")
+        raise HarnessError(
+            f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu"
+        )
     source = resolve_dataset_path(cfg)
     demos = None
     if source is not None:
-        from harness.obs_from_states import with_obs_keys
+        from harness.data.obs_from_states import with_obs_keys
 
-        obs_keys = preset_keys(cfg.task.obs_keys, cfg.task.name)  # already the list, once resolved
-        demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)  # keys the file lacks: from its states
+        obs_keys = tuple(cfg.task.obs_keys)  # resolved: the preset's keys for this task
+        # keys the file lacks: from its states
+        demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)
         demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
@@ -587,11 +613,19 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
             write_yaml(run_dir / store.CONFIG, cfg)
         if demos is not None and source is not None and not (run_dir / store.DATASET).exists():
             store.write_json(run_dir / store.DATASET, dataset_facts(demos, source))
-        elif replace(read_run_config(None, run_dir), device=cfg.device) != cfg:  # another run began here meanwhile
-            raise HarnessError(f"{run_dir} holds a run of a different config; give a new --out, or omit CONFIG to resume it")
+        elif (
+            replace(read_run_config(None, run_dir), device=cfg.device) != cfg
+        ):  # another run began here meanwhile
+            raise HarnessError(
+                f"{run_dir} holds a run of a different config; "
+                "give a new --out, or omit CONFIG to resume it"
+            )
         previous = store.read_status(run_dir)
         if previous.get("status") in store.FINISHED:
-            print(f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); nothing to do")
+            print(
+                f"{run_dir}: already {previous['status']} ({previous.get('stop_reason')}); "
+                "nothing to do"
+            )
             return previous["status"]
         return Trainer(cfg, run_dir, demos).run()
 
@@ -609,7 +643,12 @@ def train_cli(args) -> int:
     except Exception as err:
         # MemoryError, or torch's allocator failing under the memory_mb rlimit.
         if isinstance(err, MemoryError) or "can't allocate memory" in str(err):
-            store.write_status(run_dir, status="budget_exceeded", stop_reason="memory_mb", error=f"{err.__class__.__name__}: {str(err)[:300]}")
+            store.write_status(
+                run_dir,
+                status="budget_exceeded",
+                stop_reason="memory_mb",
+                error=f"{err.__class__.__name__}: {str(err)[:300]}",
+            )
             print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
             return 4
         store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
@@ -617,5 +656,3 @@ def train_cli(args) -> int:
         return 1
     print(f"{run_dir}: {status}")
     return 3 if status == "interrupted" else 0
-
-

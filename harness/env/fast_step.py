@@ -16,11 +16,11 @@ with lite_physics False robosuite runs `mj_forward` twice and then `mj_step`, wh
 and velocity stages give the same numbers (the equivalence tests in tests/test_fast_step.py
 check qpos, qvel, ctrl and observations against robosuite's own step).
 
-What is covered exactly, and checked by `harness.tasks.fast_step_unsupported`: one Panda arm on a fixed base,
-the BASIC composite controller with an OSC_POSE arm (fixed impedance, delta input, world
-frame, no interpolation, uncoupled position/orientation, no position/orientation limits) and
-a GRIP gripper, observables sampled at one rate without delay. Anything else returns a reason
-and the task uses robosuite's own step.
+What is covered exactly, and checked by `harness.env.tasks.fast_step_unsupported`: one Panda
+arm on a fixed base, the BASIC composite controller with an OSC_POSE arm (fixed impedance,
+delta input, world frame, no interpolation, uncoupled position/orientation, no
+position/orientation limits) and a GRIP gripper, observables sampled at one rate without
+delay. Anything else returns a reason and the task uses robosuite's own step.
 
 Not maintained by the fast step (nothing in our tasks reads them): the robot's `recent_*`
 history buffers (qpos, actions, torques, ee force/pose/velocity/acceleration) and the
@@ -33,7 +33,7 @@ import mujoco
 import numba
 import numpy as np
 
-from harness.robosuite_import import import_robosuite
+from harness.env.robosuite_import import import_robosuite
 
 import_robosuite()  # before robosuite's own modules, so its start-up warnings stay quiet
 # robosuite's own compiled OSC helpers: called from our kernel, they run the same code.
@@ -41,8 +41,25 @@ from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, o
 
 
 @numba.njit(cache=True)
-def osc_torques(site_pos, site_mat, jacp, jacr, qpos, qvel, mass_full, qfrc_bias, qpos_idx,
-                qvel_idx, goal_pos, goal_ori, kp, kd, initial_joint, ctrl_low, ctrl_high):
+def osc_torques(
+    site_pos,
+    site_mat,
+    jacp,
+    jacr,
+    qpos,
+    qvel,
+    mass_full,
+    qfrc_bias,
+    qpos_idx,
+    qvel_idx,
+    goal_pos,
+    goal_ori,
+    kp,
+    kd,
+    initial_joint,
+    ctrl_low,
+    ctrl_high,
+):
     """OSC_POSE torques (world frame, fixed base, uncoupled), clipped to the actuator range:
     robosuite's `OperationalSpaceController.run_controller` + `Robot.control`, line for line."""
     ref_pos = site_pos.copy()
@@ -85,11 +102,16 @@ class _ObservableClock:
         self.observables = [o for o in env._observables.values() if o._enabled]
 
     def shared_state(self):
-        """(time since last sample, sampled, period) if every enabled observable agrees, else None."""
+        """(time since last sample, sampled, period) if every enabled observable agrees,
+        else None."""
         first = self.observables[0]
         state = (first._time_since_last_sample, first._sampled, first._sampling_timestep)
         for o in self.observables:
-            if (o._time_since_last_sample, o._sampled, o._sampling_timestep) != state or o._current_delay != 0:
+            if (
+                o._time_since_last_sample,
+                o._sampled,
+                o._sampling_timestep,
+            ) != state or o._current_delay != 0:
                 return None
         return state
 
@@ -137,7 +159,9 @@ class FastStep:
         self.qpos_idx = np.asarray(arm.qpos_index, dtype=np.int64)
         self.qvel_idx = np.asarray(arm.qvel_index, dtype=np.int64)
         self.arm_act = np.asarray(robot._ref_actuators_indexes_dict["right"], dtype=np.int64)
-        self.grip_act = np.asarray(robot._ref_actuators_indexes_dict["right_gripper"], dtype=np.int64)
+        self.grip_act = np.asarray(
+            robot._ref_actuators_indexes_dict["right_gripper"], dtype=np.int64
+        )
         self.arm_low = np.ascontiguousarray(m.actuator_ctrlrange[self.arm_act, 0])
         self.arm_high = np.ascontiguousarray(m.actuator_ctrlrange[self.arm_act, 1])
         self.grip_low = m.actuator_ctrlrange[self.grip_act, 0]
@@ -157,7 +181,8 @@ class FastStep:
         arm, grip = self.arm, self.grip
         clock_state = self.clock.shared_state()
         if clock_state is None:
-            return env.step(action)[0]  # observables out of step with each other: robosuite's own path
+            # observables out of step with each other: robosuite's own path
+            return env.step(action)[0]
         t, sampled, period = clock_state
         dt = env.model_timestep
         m, d = self.m, self.d
@@ -183,13 +208,31 @@ class FastStep:
                 arm.goal_ori = arm.compute_goal_ori(scaled[3:6])
                 grip.goal_qvel = grip.scale_action(self.gripper_model.format_action(action[6:7]))
                 low, high = grip.actuator_min, grip.actuator_max
-                grip_ctrl = np.clip(0.5 * (high + low) + 0.5 * (high - low) * grip.goal_qvel, self.grip_low, self.grip_high)
+                grip_ctrl = np.clip(
+                    0.5 * (high + low) + 0.5 * (high - low) * grip.goal_qvel,
+                    self.grip_low,
+                    self.grip_high,
+                )
             mujoco.mj_jacSite(m, d, self.jacp, self.jacr, self.eef_site)
             mujoco.mj_fullM(m, self.mass_full, d.qM)
             self.ctrl[self.arm_act] = osc_torques(
-                self.site_xpos, self.site_xmat, self.jacp, self.jacr, self.qpos, self.qvel,
-                self.mass_full, self.qfrc_bias, self.qpos_idx, self.qvel_idx, arm.goal_pos,
-                arm.goal_ori, kp, kd, initial_joint, self.arm_low, self.arm_high,
+                self.site_xpos,
+                self.site_xmat,
+                self.jacp,
+                self.jacr,
+                self.qpos,
+                self.qvel,
+                self.mass_full,
+                self.qfrc_bias,
+                self.qpos_idx,
+                self.qvel_idx,
+                arm.goal_pos,
+                arm.goal_ori,
+                kp,
+                kd,
+                initial_joint,
+                self.arm_low,
+                self.arm_high,
             )
             self.ctrl[self.grip_act] = grip_ctrl
             mujoco.mj_step2(m, d)

@@ -24,6 +24,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from algorithms.agent import Box
 from harness.errors import HarnessError
 
 COMPLETE_ATTR = "harness_complete"  # written last by our writer: a file without it is half-written
@@ -43,16 +44,6 @@ class Transitions:
 
     def __len__(self) -> int:
         return int(self.obs.shape[0])
-
-
-@dataclass(frozen=True)
-class Box:
-    """Per-dimension bounding box of the demonstrations' observations and actions (UBTD3)."""
-
-    obs_min: np.ndarray
-    obs_max: np.ndarray
-    act_min: np.ndarray
-    act_max: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -94,7 +85,9 @@ def demo_sort_key(name: str) -> tuple[int, str]:
 
 def _open(path: Path) -> h5py.File:
     if not path.exists():
-        raise HarnessError(f"{path}: no such file (give a robomimic HDF5 file or a dataset name such as lift-mh)")
+        raise HarnessError(
+            f"{path}: no such file (give a robomimic HDF5 file or a dataset name such as lift-mh)"
+        )
     if path.is_dir():
         raise HarnessError(f"{path}: is a folder, not a robomimic HDF5 file")
     try:
@@ -102,7 +95,9 @@ def _open(path: Path) -> h5py.File:
             raise HarnessError(f"{path}: not an HDF5 file (robomimic datasets are HDF5)")
         return h5py.File(path, "r")
     except OSError as err:
-        raise HarnessError(f"{path}: cannot be opened as HDF5, truncated or corrupted ({err})") from None
+        raise HarnessError(
+            f"{path}: cannot be opened as HDF5, truncated or corrupted ({err})"
+        ) from None
 
 
 def _read(path: Path, ds: h5py.Dataset) -> np.ndarray:
@@ -126,7 +121,11 @@ def content_digest(path: Path, f: h5py.File) -> str:
         if isinstance(node, h5py.Dataset):
             arr = _read(path, node)
             h.update(f"{name}:{arr.dtype.str}:{arr.shape}\n".encode())
-            h.update(repr(arr.tolist()).encode() if arr.dtype.kind == "O" else np.ascontiguousarray(arr).tobytes())
+            h.update(
+                repr(arr.tolist()).encode()
+                if arr.dtype.kind == "O"
+                else np.ascontiguousarray(arr).tobytes()
+            )
             return
         for k in sorted(node):
             walk(node[k], f"{name}/{k}")
@@ -138,12 +137,22 @@ def content_digest(path: Path, f: h5py.File) -> str:
 def _check_finite(path: Path, name: str, arr: np.ndarray) -> None:
     if arr.dtype.kind == "f" and not np.isfinite(arr).all():
         bad = int((~np.isfinite(arr)).sum())
-        raise HarnessError(f"{path}: {name} holds {bad} NaN/inf values; the dataset is unusable as is")
+        raise HarnessError(
+            f"{path}: {name} holds {bad} NaN/inf values; the dataset is unusable as is"
+        )
 
 
 # What h5py raises on a file whose structure a flipped byte broke (a bad B-tree, a heap offset
 # out of range, a name that no longer decodes): each becomes one line naming the file.
-_MALFORMED = (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError, UnicodeDecodeError)
+_MALFORMED = (
+    OSError,
+    RuntimeError,
+    KeyError,
+    ValueError,
+    TypeError,
+    IndexError,
+    UnicodeDecodeError,
+)
 
 
 def load_demonstrations(
@@ -158,98 +167,35 @@ def load_demonstrations(
     except HarnessError:
         raise
     except _MALFORMED as err:
-        raise HarnessError(f"{path}: corrupted or not a robomimic file ({err.__class__.__name__}: {str(err)[:200]}); if we generated it, delete it and generate it again") from None
+        raise HarnessError(
+            f"{path}: corrupted or not a robomimic file "
+            f"({err.__class__.__name__}: {str(err)[:200]}); "
+            "if we generated it, delete it and generate it again"
+        ) from None
 
 
 def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demonstrations:
+    """The file's checks, then each demo's, then the transitions; every check is one line."""
     with _open(path) as f:
-        if "data" not in f:
-            raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
+        env_args = _check_file(path, f)
         data = f["data"]
-        if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
-            raise HarnessError(f"{path}: incomplete (its writer was stopped); delete it and generate it again")
-        if DIGEST_ATTR in data.attrs and content_digest(path, f) != data.attrs[DIGEST_ATTR]:
-            raise HarnessError(f"{path}: corrupted (its content no longer matches the digest it was written with); delete it and generate it again")
-        if "env_args" not in data.attrs:
-            raise HarnessError(f"{path}: missing attribute data.env_args (robomimic env metadata)")
-        try:
-            env_args = json.loads(data.attrs["env_args"])
-        except (TypeError, ValueError):
-            raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
-        if not isinstance(env_args, dict) or not isinstance(env_args.get("env_name"), str) or not isinstance(env_args.get("env_kwargs", {}), dict):
-            raise HarnessError(f"{path}: data.env_args must be a JSON object with env_name (text) and env_kwargs (an object), as robomimic writes")
-        names = sorted((k for k in data if k.startswith("demo_")), key=demo_sort_key)
-        if filter_key is not None:
-            mask = f.get(f"mask/{filter_key}")
-            if mask is None:
-                have = list(f["mask"]) if "mask" in f else []
-                raise HarnessError(
-                    f"{path}: no filter key '{filter_key}' (mask/{filter_key}); available: {', '.join(have) or 'none'}"
-                )
-            wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
-            names = [n for n in names if n in wanted]
-        if not names:
-            raise HarnessError(f"{path}: holds no demonstrations (no data/demo_N groups{' in the filter' if filter_key else ''})")
-
-        cols: dict[str, list[np.ndarray]] = {"obs": [], "next_obs": [], "actions": [], "rewards": []}
+        cols: dict[str, list[np.ndarray]] = {
+            "obs": [],
+            "next_obs": [],
+            "actions": [],
+            "rewards": [],
+        }
         lengths, operators, kept = [], [], []
-        for name in names:
+        for name in _demo_names(path, f, filter_key):
             demo = data[name]
-            for key in (*_REQUIRED, "obs", "next_obs"):
-                if key not in demo:
-                    raise HarnessError(f"{path}: data/{name} is missing '{key}'")
-                if isinstance(demo[key], h5py.Group) != (key in ("obs", "next_obs")):
-                    kind = "a group of per-key arrays" if key in ("obs", "next_obs") else "an array"
-                    raise HarnessError(f"{path}: data/{name}/{key} must be {kind}")
-            for group in ("obs", "next_obs"):
-                missing = [k for k in obs_keys if k not in demo[group]]
-                if missing:
-                    raise HarnessError(
-                        f"{path}: obs key '{missing[0]}' not in data/{name}/{group}; "
-                        f"available: {', '.join(demo[group])} (set task.obs_keys to match)"
-                    )
-            # Every dataset is read, so a flipped byte anywhere is caught (checksums where present).
-            for key in demo:
-                item = demo[key]
-                if isinstance(item, h5py.Group):
-                    for sub in item:
-                        arr = _read(path, item[sub])
-                        if sub in obs_keys:
-                            _check_finite(path, item[sub].name, arr)
-                else:
-                    arr = _read(path, item)
-                    if key in _REQUIRED:
-                        _check_finite(path, item.name, arr)
-            actions = demo["actions"][()]
-            if actions.ndim != 2 or actions.dtype.kind not in "fiu":
-                raise HarnessError(f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, got {actions.dtype} of shape {actions.shape}")
-            if demo["rewards"].dtype.kind not in "fiub":
-                raise HarnessError(f"{path}: data/{name}/rewards must be numbers, got {demo['rewards'].dtype}")
-            rewards = demo["rewards"][()].astype(np.float32).reshape(-1)
-            n = actions.shape[0]
-            if n == 0:
+            _check_layout(path, name, demo, obs_keys)
+            _read_everything(path, demo, obs_keys)
+            arrays = _demo_arrays(path, name, demo, obs_keys)
+            if arrays is None:  # an empty demo
                 continue
-            if rewards.shape[0] != n:
-                raise HarnessError(f"{path}: data/{name} has {n} actions but {rewards.shape[0]} rewards")
-            if rewards.min() < 0 or rewards.max() > 1:
-                raise HarnessError(f"{path}: data/{name}/rewards lie outside [0, 1] (the sparse task reward is 0 or 1)")
-            for group in ("obs", "next_obs"):
-                for k in obs_keys:
-                    item = demo[group][k]
-                    if item.dtype.kind not in "fiub" or item.ndim < 1 or item.shape[0] != n:
-                        raise HarnessError(f"{path}: data/{name}/{group}/{k} must be {n} rows of numbers (one per action), got {item.dtype} of shape {item.shape}")
-            if np.abs(actions).max() > 1.0 + 1e-6:
-                raise HarnessError(
-                    f"{path}: data/{name}/actions has values outside [-1, 1] (max |a| = {np.abs(actions).max():.3g}); "
-                    "the harness expects normalised OSC actions"
-                )
-            obs = np.concatenate([demo["obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
-            nobs = np.concatenate([demo["next_obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
-            cols["obs"].append(obs.astype(np.float32))
-            cols["next_obs"].append(nobs.astype(np.float32))
-            cols["actions"].append(actions.astype(np.float32))
-            cols["rewards"].append(rewards)
-            lengths.append(n)
+            for col, arr in zip(("obs", "next_obs", "actions", "rewards"), arrays):
+                cols[col].append(arr)
+            lengths.append(arrays[2].shape[0])
             kept.append(name)
             operators.append(str(demo.attrs.get("operator", "")))
         if not lengths:
@@ -265,7 +211,11 @@ def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demo
         lengths_arr = np.asarray(lengths)
         ends = np.cumsum(lengths_arr)
         success = np.array([rewards[e - ln : e].max() > 0 for e, ln in zip(ends, lengths_arr)])
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in data.attrs.items() if k != "env_args"}
+        attrs = {
+            k: (v.decode() if isinstance(v, bytes) else v)
+            for k, v in data.attrs.items()
+            if k != "env_args"
+        }
         return Demonstrations(
             path=str(path),
             env_args=env_args,
@@ -277,6 +227,136 @@ def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demo
             operators=tuple(operators) if any(operators) else None,
             attrs=attrs,
         )
+
+
+def _check_file(path: Path, f: h5py.File) -> dict:
+    """The file as a whole: a robomimic `data` group, complete, matching its digest, with
+    env_args as robomimic writes them; returns env_args."""
+    if "data" not in f:
+        raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
+    data = f["data"]
+    if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
+        raise HarnessError(
+            f"{path}: incomplete (its writer was stopped); delete it and generate it again"
+        )
+    if DIGEST_ATTR in data.attrs and content_digest(path, f) != data.attrs[DIGEST_ATTR]:
+        raise HarnessError(
+            f"{path}: corrupted (its content no longer matches the digest it was written with); "
+            "delete it and generate it again"
+        )
+    if "env_args" not in data.attrs:
+        raise HarnessError(f"{path}: missing attribute data.env_args (robomimic env metadata)")
+    try:
+        env_args = json.loads(data.attrs["env_args"])
+    except (TypeError, ValueError):
+        raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
+    if (
+        not isinstance(env_args, dict)
+        or not isinstance(env_args.get("env_name"), str)
+        or not isinstance(env_args.get("env_kwargs", {}), dict)
+    ):
+        raise HarnessError(
+            f"{path}: data.env_args must be a JSON object with env_name (text) and env_kwargs "
+            "(an object), as robomimic writes"
+        )
+    return env_args
+
+
+def _demo_names(path: Path, f: h5py.File, filter_key: str | None) -> list[str]:
+    """data/demo_N in numeric order, only those in mask/<filter_key> when one is given."""
+    names = sorted((k for k in f["data"] if k.startswith("demo_")), key=demo_sort_key)
+    if filter_key is not None:
+        mask = f.get(f"mask/{filter_key}")
+        if mask is None:
+            have = list(f["mask"]) if "mask" in f else []
+            raise HarnessError(
+                f"{path}: no filter key '{filter_key}' (mask/{filter_key}); "
+                f"available: {', '.join(have) or 'none'}"
+            )
+        wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
+        names = [n for n in names if n in wanted]
+    if not names:
+        raise HarnessError(
+            f"{path}: holds no demonstrations "
+            f"(no data/demo_N groups{' in the filter' if filter_key else ''})"
+        )
+    return names
+
+
+def _check_layout(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, ...]) -> None:
+    """The arrays and groups a demo must have, and the obs keys asked for in both obs groups."""
+    for key in (*_REQUIRED, "obs", "next_obs"):
+        if key not in demo:
+            raise HarnessError(f"{path}: data/{name} is missing '{key}'")
+        if isinstance(demo[key], h5py.Group) != (key in ("obs", "next_obs")):
+            kind = "a group of per-key arrays" if key in ("obs", "next_obs") else "an array"
+            raise HarnessError(f"{path}: data/{name}/{key} must be {kind}")
+    for group in ("obs", "next_obs"):
+        missing = [k for k in obs_keys if k not in demo[group]]
+        if missing:
+            raise HarnessError(
+                f"{path}: obs key '{missing[0]}' not in data/{name}/{group}; "
+                f"available: {', '.join(demo[group])} (set task.obs_keys to match)"
+            )
+
+
+def _read_everything(path: Path, demo: h5py.Group, obs_keys: tuple[str, ...]) -> None:
+    """Every dataset is read, so a flipped byte anywhere is caught (checksums where present);
+    what the learner reads must be finite."""
+    for key in demo:
+        item = demo[key]
+        if isinstance(item, h5py.Group):
+            for sub in item:
+                arr = _read(path, item[sub])
+                if sub in obs_keys:
+                    _check_finite(path, item[sub].name, arr)
+        else:
+            arr = _read(path, item)
+            if key in _REQUIRED:
+                _check_finite(path, item.name, arr)
+
+
+def _demo_arrays(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, ...]):
+    """(obs, next_obs, actions, rewards) as float32 after the value checks; None for an
+    empty demo."""
+    actions = demo["actions"][()]
+    if actions.ndim != 2 or actions.dtype.kind not in "fiu":
+        raise HarnessError(
+            f"{path}: data/{name}/actions must be a (T, action_dim) array of numbers, "
+            f"got {actions.dtype} of shape {actions.shape}"
+        )
+    if demo["rewards"].dtype.kind not in "fiub":
+        raise HarnessError(
+            f"{path}: data/{name}/rewards must be numbers, got {demo['rewards'].dtype}"
+        )
+    rewards = demo["rewards"][()].astype(np.float32).reshape(-1)
+    n = actions.shape[0]
+    if n == 0:
+        return None
+    if rewards.shape[0] != n:
+        raise HarnessError(f"{path}: data/{name} has {n} actions but {rewards.shape[0]} rewards")
+    if rewards.min() < 0 or rewards.max() > 1:
+        raise HarnessError(
+            f"{path}: data/{name}/rewards lie outside [0, 1] (the sparse task reward is 0 or 1)"
+        )
+    for group in ("obs", "next_obs"):
+        for k in obs_keys:
+            item = demo[group][k]
+            if item.dtype.kind not in "fiub" or item.ndim < 1 or item.shape[0] != n:
+                raise HarnessError(
+                    f"{path}: data/{name}/{group}/{k} must be {n} rows of numbers "
+                    "(one per action), "
+                    f"got {item.dtype} of shape {item.shape}"
+                )
+    if np.abs(actions).max() > 1.0 + 1e-6:
+        raise HarnessError(
+            f"{path}: data/{name}/actions has values outside [-1, 1] "
+            f"(max |a| = {np.abs(actions).max():.3g}); "
+            "the harness expects normalised OSC actions"
+        )
+    obs = np.concatenate([demo["obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
+    nobs = np.concatenate([demo["next_obs"][k][()].reshape(n, -1) for k in obs_keys], axis=1)
+    return obs.astype(np.float32), nobs.astype(np.float32), actions.astype(np.float32), rewards
 
 
 def read_obs_keys(path: str | Path) -> list[str]:
@@ -304,7 +384,13 @@ class Episode:
     name: str | None = None  # its group name in the file (default demo_<index>)
 
 
-def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, attrs: dict | None = None, masks: dict[str, list[str]] | None = None) -> Path:
+def write_dataset(
+    path: str | Path,
+    episodes: list[Episode],
+    env_args: dict,
+    attrs: dict | None = None,
+    masks: dict[str, list[str]] | None = None,
+) -> Path:
     """Write a robomimic-format file atomically: `<name>.tmp`, checksums, completion flag last,
     fsync, rename. A killed writer leaves only a `.tmp` that no reader picks up."""
     path = Path(path)
@@ -334,7 +420,9 @@ def write_dataset(path: str | Path, episodes: list[Episode], env_args: dict, att
             g.create_dataset("states", data=np.asarray(ep.states, dtype=np.float64), **opts)
             total += n
         data.attrs["total"] = total
-        for key, names in (masks or {}).items():  # robomimic filter keys: mask/<key> lists demo names
+        for key, names in (
+            masks or {}
+        ).items():  # robomimic filter keys: mask/<key> lists demo names
             f.create_dataset(f"mask/{key}", data=np.array([n.encode() for n in names], dtype="S"))
     with h5py.File(tmp, "r+") as f:
         f["data"].attrs[DIGEST_ATTR] = content_digest(tmp, f)
@@ -389,5 +477,8 @@ def source_digest(path: str | Path) -> str:
 def dataset_facts(demos: Demonstrations, source: str | Path) -> dict:
     """What a report says of the data a cell learnt from (the run folder's dataset.json)."""
     s = summarize(demos)
-    return {"file": str(source), **{k: s[k] for k in ("env", "demos", "samples", "success_rate", "mean_length")},
-            "sha256": source_digest(source)}
+    return {
+        "file": str(source),
+        **{k: s[k] for k in ("env", "demos", "samples", "success_rate", "mean_length")},
+        "sha256": source_digest(source),
+    }
