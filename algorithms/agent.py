@@ -21,7 +21,7 @@ class Batch(NamedTuple):
     next_obs: torch.Tensor
     done: torch.Tensor
     mc_return: torch.Tensor | None = None
-    """Discounted Monte-Carlo return from s on, per row (algorithms/calql.py's
+    """Discounted Monte-Carlo return from s on, per row (algorithms/returns.py's
     discounted_returns); only a learner whose `needs_mc_return` is True reads it (Cal-QL)."""
 
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import numpy as np
 import torch
 
 from algorithms.agent import Batch, Box
@@ -103,25 +102,6 @@ def calibrate(q_pi, mc_return):
     return torch.maximum(q_pi, mc_return.unsqueeze(-1))  # CalQL: the floor at the MC return
 
 
-def discounted_returns(rewards, dones, episode_ends, gamma: float) -> np.ndarray:
-    """G_t = r_t + gamma (1 - d_t) G_{t+1} over flat arrays of transitions in episode order,
-    restarting after each row where episode_ends is true (and past the last row): terminal on
-    success as the harness' data is, and a truncated episode counts nothing beyond its end (a
-    lower bound where rewards are >= 0). The Cal-QL code's calc_return_to_go, without its
-    reward_neg / (1 - gamma) case for an all-negative episode (rewards here are 0/1)."""
-    r, d = np.asarray(rewards, np.float64), np.asarray(dones, np.float64)
-    ends = np.asarray(episode_ends, bool)
-    if not r.shape == d.shape == ends.shape or r.ndim != 1:
-        shapes = f"{r.shape}, {d.shape}, {ends.shape}"
-        raise ValueError(f"need 1-d rewards, dones, episode_ends of one length, got {shapes}")
-    out = np.empty_like(r)
-    g = 0.0
-    for t in range(len(r) - 1, -1, -1):
-        g = r[t] + gamma * (1.0 - d[t]) * (0.0 if ends[t] else g)
-        out[t] = g
-    return out.astype(np.float32)
-
-
 # ---------------------------------------------------------------------------------------------
 # The learner.
 # ---------------------------------------------------------------------------------------------
@@ -160,7 +140,7 @@ class CQL(SAC):
         extra = {}
         if cfg.calibrated:
             if batch.mc_return is None:
-                raise ValueError("calql needs Batch.mc_return (discounted_returns of the data)")
+                raise ValueError("calql needs Batch.mc_return (the data's discounted returns)")
             mc = batch.mc_return
             below = torch.cat([q_cur, q_next], -1).detach() < mc.unsqueeze(-1)
             extra["calql_floor_frac"] = below.float().mean()  # the authors' bound_rate

@@ -16,7 +16,6 @@ from algorithms.calql import (
     CQLConfig,
     calibrate,
     cql_penalty,
-    discounted_returns,
     max_backup_value,
     preset,
 )
@@ -61,30 +60,6 @@ def test_calibration_floors_policy_q_at_the_mc_return():
     mc = T(0.3, 0.8)
     want = torch.tensor([[[0.3, 0.9], [0.8, 1.2]], [[0.3, 0.3], [0.9, 0.8]]])
     torch.testing.assert_close(calibrate(q_pi, mc), want)
-
-
-def test_discounted_returns_restart_at_each_episode_end():
-    # episode 1 succeeds at its 3rd step, episode 2 is truncated with nothing, episode 3 succeeds
-    rew = [0, 0, 1, 0, 0, 0, 1]
-    done = [0, 0, 1, 0, 0, 0, 1]
-    ends = [0, 0, 1, 0, 1, 0, 1]
-    want = [0.81, 0.9, 1.0, 0.0, 0.0, 0.9, 1.0]
-    np.testing.assert_allclose(discounted_returns(rew, done, ends, 0.9), want, rtol=1e-6)
-
-
-def test_discounted_returns_terminal_inside_an_episode_and_an_open_end():
-    # a success that holds: terminal rows inside one episode each restart the sum
-    g = discounted_returns([0, 1, 1], [0, 1, 1], [0, 0, 1], 0.9)
-    np.testing.assert_allclose(g, [0.9, 1.0, 1.0])
-    # non-terminal rewards add up: G = 1 + 0.9 * (0 + 0.9 * 1) = 1.81
-    g = discounted_returns([1, 0, 1], [0, 0, 1], [0, 0, 1], 0.9)
-    np.testing.assert_allclose(g, [1.81, 0.9, 1.0])
-    # the last row not flagged as an end: nothing is counted beyond it (a lower bound)
-    np.testing.assert_allclose(discounted_returns([0, 0], [0, 0], [0, 0], 0.9), [0.0, 0.0])
-    out = discounted_returns(np.zeros(3), np.zeros(3), np.ones(3, bool), 0.99)
-    assert out.dtype == np.float32
-    with pytest.raises(ValueError, match="one length"):
-        discounted_returns([0, 1], [0, 1], [1], 0.9)
 
 
 def test_presets_and_their_sources():

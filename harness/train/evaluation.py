@@ -1,5 +1,5 @@
 """Test episodes: the rollout (`eval_episode`, `evaluation_row`) and the estimation-bias maths
-as pure functions (tested on hand numbers).
+as pure functions (tested on hand numbers; G_t is algorithms/returns.py's).
 
 The thesis measures how far the critic is from the truth on the states the policy visits:
 bias_t = Q1(s_t, pi(s_t)) - G_t, with G_t the discounted return actually collected from t on,
@@ -14,17 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from algorithms.agent import Agent
-
-
-def discounted_returns(rewards, terminals, gamma: float) -> np.ndarray:
-    """G_t = r_t + gamma (1 - d_t) G_{t+1}, G = 0 past the last step."""
-    r = np.asarray(rewards, dtype=np.float64)
-    d = np.asarray(terminals, dtype=np.float64)
-    g, ret = np.zeros(r.size), 0.0
-    for t in range(r.size - 1, -1, -1):
-        ret = r[t] + gamma * (1.0 - d[t]) * ret
-        g[t] = ret
-    return g
+from algorithms.returns import discounted_returns
 
 
 def estimation_bias(q_values, rewards, terminals, gamma: float) -> np.ndarray:
