@@ -78,9 +78,14 @@ def test_presets_and_their_sources():
 
 def _batch(n=64, seed=0, mc=None):
     g = torch.Generator().manual_seed(seed)
-    return Batch(torch.randn(n, 3, generator=g), torch.rand(n, 2, generator=g) * 2 - 1,
-                 (torch.rand(n, generator=g) > 0.8).float(), torch.randn(n, 3, generator=g),
-                 (torch.rand(n, generator=g) > 0.8).float(), mc)
+    return Batch(
+        torch.randn(n, 3, generator=g),
+        torch.rand(n, 2, generator=g) * 2 - 1,
+        (torch.rand(n, generator=g) > 0.8).float(),
+        torch.randn(n, 3, generator=g),
+        (torch.rand(n, generator=g) > 0.8).float(),
+        mc,
+    )
 
 
 def _cql(name="cql", seed=0, **kw):
@@ -147,8 +152,13 @@ def test_cql_pushes_values_of_unseen_actions_below_sacs():
     rand_q = {}
     for name, agent in {
         "sac": SAC(SACConfig(hidden=(32, 32), batch_size=n), 3, 2, box=box, seed=0),
-        "cql": CQL(preset("cql", hidden=(32, 32), batch_size=n, n_actions=4, pi_lr=3e-4), 3, 2,
-                   box=box, seed=0),
+        "cql": CQL(
+            preset("cql", hidden=(32, 32), batch_size=n, n_actions=4, pi_lr=3e-4),
+            3,
+            2,
+            box=box,
+            seed=0,
+        ),
     }.items():
         for _ in range(150):
             agent.update(data)

@@ -115,9 +115,14 @@ def make(name: str, seed: int = 3, **overrides):
 def batch(n=64, seed=0, rew=None):
     g = torch.Generator().manual_seed(seed)
     r = (torch.rand(n, generator=g) > 0.8).float() if rew is None else rew
-    return Batch(torch.randn(n, 3, generator=g), torch.rand(n, 2, generator=g) * 2 - 1, r,
-                 torch.randn(n, 3, generator=g), (torch.rand(n, generator=g) > 0.8).float(),
-                 torch.rand(n, generator=g))
+    return Batch(
+        torch.randn(n, 3, generator=g),
+        torch.rand(n, 2, generator=g) * 2 - 1,
+        r,
+        torch.randn(n, 3, generator=g),
+        (torch.rand(n, generator=g) > 0.8).float(),
+        torch.rand(n, generator=g),
+    )
 
 
 def params(agent) -> list[torch.Tensor]:

@@ -59,7 +59,8 @@ def test_peer_update_cost(benchmark, batch):
     med = paired(fns, rounds=ROUNDS)
     benchmark.pedantic(fns["calql"], rounds=1)
     ms = {k: 1000 * v / UPDATES for k, v in med.items()}
-    report(f"ms per update, batch {batch}, 1 thread, fp32 CPU, MLP 256x256, obs {OBS}, act {ACT} "
-           f"(median of {ROUNDS} rounds x {UPDATES} updates)", [
-        f"{k:6s} {v:8.2f} ms/update  ({v / ms['td3']:.1f}x td3)" for k, v in ms.items()
-    ])
+    report(
+        f"ms per update, batch {batch}, 1 thread, fp32 CPU, MLP 256x256, obs {OBS}, act {ACT} "
+        f"(median of {ROUNDS} rounds x {UPDATES} updates)",
+        [f"{k:6s} {v:8.2f} ms/update  ({v / ms['td3']:.1f}x td3)" for k, v in ms.items()],
+    )
