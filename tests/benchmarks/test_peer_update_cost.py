@@ -15,7 +15,7 @@ OBS, ACT, UPDATES, ROUNDS = 19, 7, 10, 7
 
 
 def _buffer():
-    from harness.replay import ReplayBuffer
+    from harness.data.replay import ReplayBuffer
 
     rng = np.random.default_rng(0)
     buf = ReplayBuffer(OBS, ACT, 20_000)
