@@ -49,6 +49,15 @@ class Agent(Protocol):
     """False: the learner only trains on the demonstrations; online it only collects."""
     box_from_replay: bool
     """True: the harness hands it the replay buffer's box (set_box) after every episode."""
+    demo_fraction: float | None
+    """Where its batches come from: None = uniform over the whole buffer (demonstrations and
+    online rows alike); f = round(f * batch_size) rows from the demonstrations and the rest from
+    online rows (all from the demonstrations while there is no online row yet, all online
+    without demonstrations). Cal-QL's mixing_ratio."""
+    needs_mc_return: bool
+    """True: every batch must carry Batch.mc_return, the discounted Monte-Carlo return of each
+    row under this learner's gamma (the harness computes it per demonstration and per online
+    episode at its end)."""
 
     def set_box(self, obs_min: np.ndarray, obs_max: np.ndarray, act_min: np.ndarray, act_max: np.ndarray) -> None:
         """The data's bounding box in raw observation and action space."""

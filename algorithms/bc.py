@@ -40,6 +40,8 @@ class BC:
     has_critic = False
     learns_online = False
     box_from_replay = False
+    demo_fraction: float | None = None  # batches uniform over the buffer
+    needs_mc_return = False
 
     def __init__(self, config: BCConfig, obs_dim: int, act_dim: int, obs_mean=None, obs_std=None, box: Box | None = None, seed: int = 0, device: str = "cpu"):
         self.cfg, self.device, self.act_dim = config, torch.device(device), act_dim

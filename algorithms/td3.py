@@ -259,6 +259,8 @@ class TD3:
 
     has_critic = True
     learns_online = True
+    demo_fraction: float | None = None  # batches uniform over the buffer
+    needs_mc_return = False
 
     def __init__(
         self,
