@@ -1,5 +1,11 @@
 """A preallocated replay buffer. Demonstrations sit in a fixed prefix that is never overwritten
-(the thesis loads them into the buffer for good); online transitions fill a ring after them."""
+(the thesis loads them into the buffer for good); online transitions fill a ring after them.
+
+Batches are uniform over every row by default; a learner's demo_fraction draws a fixed share
+from the prefix and the rest from the ring (algorithms/agent.py). Each row also holds an
+`mc_return` (its discounted Monte-Carlo return, for a learner that needs_mc_return): given with
+the demonstrations, 0 on add, overwritten for an episode's rows at its end (set_last_mc_return).
+"""
 
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ class ReplayBuffer:
         self.act = np.zeros((self.capacity, act_dim), np.float32)
         self.rew = np.zeros(self.capacity, np.float32)
         self.done = np.zeros(self.capacity, np.float32)
+        self.mc_return = np.zeros(self.capacity, np.float32)
         self.fixed = 0  # rows [0, fixed) are demonstrations, never overwritten
         self.size = 0
         self.ptr = 0
@@ -30,7 +37,8 @@ class ReplayBuffer:
         self.act_min = np.full(act_dim, np.inf, np.float32)
         self.act_max = np.full(act_dim, -np.inf, np.float32)
 
-    def load_demonstrations(self, obs, act, rew, next_obs, done) -> None:
+    def load_demonstrations(self, obs, act, rew, next_obs, done, mc_return=None) -> None:
+        """The fixed prefix; `mc_return` per row, or None for zeros."""
         n = len(obs)
         if n >= self.capacity:
             raise ValueError(
@@ -42,6 +50,7 @@ class ReplayBuffer:
             (self.rew, rew),
             (self.next_obs, next_obs),
             (self.done, done),
+            (self.mc_return, np.zeros(n) if mc_return is None else mc_return),
         ):
             arr[:n] = src
         self.fixed = self.size = self.ptr = n
@@ -62,6 +71,7 @@ class ReplayBuffer:
             next_obs,
             done,
         )
+        self.mc_return[i] = 0.0  # until its episode ends (set_last_mc_return)
         np.minimum(self.obs_min, next_obs, out=self.obs_min)
         np.maximum(self.obs_max, next_obs, out=self.obs_max)
         np.minimum(self.act_min, act, out=self.act_min)
@@ -75,10 +85,47 @@ class ReplayBuffer:
             self.obs_min.copy(), self.obs_max.copy(), self.act_min.copy(), self.act_max.copy()
         )
 
-    def sample(self, n: int) -> Batch:
-        idx = self.rng.integers(0, self.size, n)
+    def last_rows(self, k: int) -> np.ndarray:
+        """Indices of the last k online rows added, oldest first (through the ring's wrap)."""
+        online = self.size - self.fixed
+        if not 0 <= k <= online:
+            raise ValueError(f"asked for the last {k} rows, the buffer has {online} online rows")
+        ring = self.capacity - self.fixed
+        return self.fixed + (self.ptr - self.fixed - k + np.arange(k)) % ring
+
+    def set_last_mc_return(self, values) -> None:
+        """Overwrite the mc_return of the last len(values) online rows (an episode's, at its
+        end), oldest first; an episode longer than the ring keeps only what it still holds."""
+        values = np.asarray(values, np.float32)
+        k = min(len(values), self.size - self.fixed)
+        self.mc_return[self.last_rows(k)] = values[len(values) - k :]
+
+    def _indices(self, n: int, demo_fraction: float | None) -> np.ndarray:
+        if demo_fraction is None:  # the draws of every run before demo_fraction existed
+            return self.rng.integers(0, self.size, n)
+        if not 0.0 <= demo_fraction <= 1.0:
+            raise ValueError(f"demo_fraction must be in [0, 1], got {demo_fraction}")
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty buffer")
+        online = self.size - self.fixed
+        k = n if online == 0 else (0 if self.fixed == 0 else round(demo_fraction * n))
+        parts = [self.rng.integers(0, self.fixed, k)] if k else []
+        if n - k:
+            parts.append(self.rng.integers(self.fixed, self.size, n - k))
+        return np.concatenate(parts) if parts else np.zeros(0, np.int64)
+
+    def sample(
+        self, n: int, demo_fraction: float | None = None, with_mc_return: bool = False
+    ) -> Batch:
+        """n rows: uniform over the buffer (demo_fraction None), or exactly round(f * n) from the
+        demonstrations (demo_fraction f) and the rest from online rows, demonstrations first (all
+        from the demonstrations while there is no online row, all online without
+        demonstrations). `with_mc_return` fills Batch.mc_return; neither touches the RNG's
+        draws of a uniform batch."""
+        idx = self._indices(n, demo_fraction)
         t = lambda x: torch.from_numpy(x[idx]).to(self.device, non_blocking=True)  # noqa: E731
-        return Batch(t(self.obs), t(self.act), t(self.rew), t(self.next_obs), t(self.done))
+        mc = t(self.mc_return) if with_mc_return else None
+        return Batch(t(self.obs), t(self.act), t(self.rew), t(self.next_obs), t(self.done), mc)
 
     def state_dict(self) -> dict:
         """Online rows only: the demonstration prefix is reloaded from its dataset on resume."""
@@ -89,7 +136,7 @@ class ReplayBuffer:
             "ptr": self.ptr,
             **{
                 k: torch.from_numpy(getattr(self, k)[s].copy())
-                for k in ("obs", "act", "rew", "next_obs", "done")
+                for k in ("obs", "act", "rew", "next_obs", "done", "mc_return")
             },
             **{
                 k: torch.from_numpy(getattr(self, k).copy())
@@ -108,6 +155,8 @@ class ReplayBuffer:
         s = slice(self.fixed, self.size)
         for k in ("obs", "act", "rew", "next_obs", "done"):
             getattr(self, k)[s] = state[k].numpy()
+        # a checkpoint from before the column: zeros (no learner then read it)
+        self.mc_return[s] = state["mc_return"].numpy() if "mc_return" in state else 0.0
         for k in ("obs_min", "obs_max", "act_min", "act_max"):
             getattr(self, k)[:] = state[k].numpy()
         self.rng.bit_generator.state = state["rng"]
