@@ -17,7 +17,8 @@ PHASES = ("pretrain", "online", "eval")
 METRICS: dict[str, str] = {
     # On replay batches: the q* values reduce over every update since the previous log (as the
     # thesis' figures, Spinning Up's epoch statistics, do; algorithms/q_window.py); the rest are
-    # the logged update's own batch. Pretraining batches are all demonstrations.
+    # the logged update's own batch. Pretraining batches are all demonstrations; online ones are
+    # uniform over the buffer, or a learner's demo_fraction of demonstrations (cql, calql: half).
     "q1_min": (
         "min of critic 1's Q(s, a) over the batches of every update since the last log "
         "(thesis Fig. 7-1)"
@@ -39,6 +40,22 @@ METRICS: dict[str, str] = {
     "target_max": "max of the TD target before clipping",
     "target_clip_frac": "fraction of the batch's TD targets changed by BTD3's clipping (0 for td3)",
     "random_loss": "UBTD3 only: sum over critics of MSE(y^, Q_i(s^, a^)) on the random pairs",
+    # SAC and its presets (sac, cql, calql: algorithms/sac.py, calql.py). Their critic_loss,
+    # actor_loss (mean of alpha log pi(a|s) - min_i Q_i(s, a)) and target_* are as above, the
+    # target being r + gamma (1 - d) V(s') with V SAC's soft value (cql, calql: the max over
+    # n_actions a' ~ pi(s') of min_i Q'_i, no entropy term); their critic_loss includes the CQL
+    # term.
+    "alpha": "SAC's temperature used in the logged update (before its own step on log alpha)",
+    "entropy": "-mean log pi(a|s) over the batch for a ~ pi(s): the policy's entropy estimate",
+    "cql_loss": (
+        "cql, calql: the conservative term added to the critic loss, cql_alpha x the sum over "
+        "critics of mean_s [logsumexp_j (Q(s, a_j) - log mu(a_j)) - Q(s, a_data)]"
+    ),
+    "calql_floor_frac": (
+        "calql: fraction of the CQL term's policy-action values Q(s, a), a ~ pi(.|s) and "
+        "pi(.|s'), below the row's mc_return, i.e. raised to it by Cal-QL's floor "
+        "(the authors' bound_rate)"
+    ),
     # On random pairs drawn uniformly from the demonstrations' box itself (K = 1, whatever the
     # cell's k_state/k_action, so every cell is measured on the same box; every algorithm,
     # Fig. 7-3).
