@@ -29,6 +29,7 @@ import torch
 
 from algorithms.agent import Agent, Box
 from algorithms.registry import LEARNERS
+from algorithms.returns import discounted_returns, episode_ends
 from harness import store
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
 from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
@@ -291,7 +292,10 @@ class Trainer:
         )
         if demos is not None:
             t = demos.transitions
-            self.buffer.load_demonstrations(t.obs, t.actions, t.rewards, t.next_obs, t.dones)
+            mc = None
+            if self.agent.needs_mc_return:  # once: the prefix is reloaded the same on resume
+                mc = demo_mc_returns(t.rewards, t.dones, demos.demo_lengths, self.agent.gamma)
+            self.buffer.load_demonstrations(t.obs, t.actions, t.rewards, t.next_obs, t.dones, mc)
         self.box_from_replay = self.agent.box_from_replay or demos is None
         self.metrics = MetricsWriter(run_dir / store.METRICS)
         self.recorder = None
@@ -411,7 +415,13 @@ class Trainer:
     def _update(self, phase: str) -> str | None:
         cfg = self.cfg
         log = (self.c.grad_step + 1) % cfg.log_every == 0
-        m = self.agent.update(self.buffer.sample(self.agent.batch_size), want_metrics=log)
+        agent = self.agent
+        batch = self.buffer.sample(
+            agent.batch_size,
+            demo_fraction=agent.demo_fraction,
+            with_mc_return=agent.needs_mc_return,
+        )
+        m = agent.update(batch, want_metrics=log)
         self.c.grad_step += 1
         return self._log(phase, m) if m is not None else None
 
@@ -509,8 +519,13 @@ class Trainer:
         return None
 
     def _end_episode(self, ep_return: float, ep_len: int, info: dict, seconds: float) -> None:
-        """Log the training episode, refresh a replay box, evaluate every eval_every episodes."""
+        """Log the training episode, fill its rows' MC returns, refresh a replay box, evaluate
+        every eval_every episodes."""
         self.c.episode += 1
+        if self.agent.needs_mc_return:
+            # A truncated episode's tail counts 0, as in the Cal-QL authors' code; written before
+            # the next checkpoint (always at an episode's end), so a resume has them.
+            write_episode_mc_returns(self.buffer, ep_len, self.agent.gamma)
         self._write(
             "online",
             {
@@ -551,6 +566,26 @@ class Trainer:
                 self.recorder.close()
             self.task.close()
             self.eval_task.close()
+
+
+def demo_mc_returns(rewards, dones, demo_lengths, gamma: float) -> np.ndarray:
+    """Each demonstration row's discounted Monte-Carlo return, per demo (terminal on success:
+    the dones the buffer holds), nothing counted past a demo's last row."""
+    ends = episode_ends(demo_lengths)
+    return discounted_returns(rewards, dones, gamma, episode_ends=ends).astype(np.float32)
+
+
+def write_episode_mc_returns(buffer: ReplayBuffer, ep_len: int, gamma: float) -> None:
+    """Overwrite the mc_return of the episode just ended (its ep_len rows, written 0 on add)
+    with their discounted returns, from the rewards and dones the buffer holds.
+
+    A truncated episode's tail counts 0 (nothing is bootstrapped past its last row), as the
+    Cal-QL authors' code does: JaxCQL/sampler.py runs calc_return_to_go (replay_buffer.py,
+    prev_return 0 but on kitchen) over each collected trajectory. Unlike there, where a
+    trajectory enters the buffer only once it is over, the rows of the episode still running
+    are sampled with mc_return 0 until it ends (a lower bound with the 0/1 reward)."""
+    idx = buffer.last_rows(min(ep_len, buffer.size - buffer.fixed))
+    buffer.set_last_mc_return(discounted_returns(buffer.rew[idx], buffer.done[idx], gamma))
 
 
 def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
