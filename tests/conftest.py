@@ -44,7 +44,7 @@ dataset: {dataset}
 dataset_demos: 3
 seed: {seed}
 task: {{horizon: 40, hold_steps: 5}}
-learner: {{hidden: [32, 32]}}
+learner: {learner}
 budget: {{pretrain_steps: 200, env_steps: 200}}
 eval_every: 2
 eval_episodes: 2
@@ -58,9 +58,10 @@ pretrain_checkpoint_every: 100
 def tiny_config(tmp_path):
     """Write a tiny training config (a few seconds of lift) and return its path."""
 
-    def make(algorithm="ubtd3", dataset="lift-ph", seed=0, extra=""):
+    def make(algorithm="ubtd3", dataset="lift-ph", seed=0, extra="", learner="{hidden: [32, 32]}"):
         path = tmp_path / f"{algorithm}-{seed}.yaml"
-        path.write_text(TINY.format(algorithm=algorithm, dataset=dataset, seed=seed) + extra)
+        text = TINY.format(algorithm=algorithm, dataset=dataset, seed=seed, learner=learner)
+        path.write_text(text + extra)
         return path
 
     return make

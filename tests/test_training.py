@@ -301,3 +301,146 @@ def test_a_learner_that_is_not_a_td3_preset_runs_through_the_same_loop(tmp_path,
     assert not any(n.startswith(("q1", "rand_q", "bias")) for n in names), names
     online = [int(r["grad_step"]) for r in rows if r["phase"] == "online"]
     assert online and set(online) == {200}  # 200 pretraining steps, not one more online
+
+
+# -- the peer learners (algorithms/sac.py, calql.py) through the same loop ----------------------
+PEER_LEARNER = {
+    "sac": "{hidden: [32, 32], batch_size: 64}",
+    "calql": "{hidden: [32, 32], batch_size: 64, n_actions: 4}",
+}
+
+
+def _peer_config(tiny_config, algorithm):
+    """The tiny cell, smaller still: 100 pretraining steps, 4 online episodes, 1 test episode,
+    no recording."""
+    cfg = tiny_config(algorithm, learner=PEER_LEARNER[algorithm])
+    text = cfg.read_text().replace(
+        "pretrain_steps: 200, env_steps: 200", "pretrain_steps: 100, env_steps: 160"
+    )
+    cfg.write_text(text.replace("eval_episodes: 2", "eval_episodes: 1") + "record: false\n")
+    return str(cfg)
+
+
+@pytest.mark.parametrize(
+    "algorithm",
+    [
+        # sac reads no loop option; its exact state round trip is in tests/test_sac_math.py
+        pytest.param("sac", marks=pytest.mark.slow),
+        "calql",
+    ],
+)
+def test_a_peer_learner_gets_its_batches_and_resumes_exactly(
+    tmp_path, tiny_config, monkeypatch, algorithm
+):
+    """The loop samples as the learner declares (calql: half demos, mc_return, the demos' own
+    returns loaded), every metric it logs is documented, and a cell killed mid-online and
+    resumed equals a straight run."""
+    import numpy as np
+
+    from algorithms.returns import discounted_returns, episode_ends
+    from harness.data.replay import ReplayBuffer
+    from harness.train.metrics import METRICS
+    from harness.train.training import Trainer
+
+    cfg = _peer_config(tiny_config, algorithm)
+    calls, sample = [], ReplayBuffer.sample
+
+    def spy(self, n, demo_fraction=None, with_mc_return=False):
+        calls.append((n, demo_fraction, with_mc_return, self.size > self.fixed))
+        return sample(self, n, demo_fraction, with_mc_return)
+
+    trainers, init = [], Trainer.__init__
+
+    def keep(self, cfg, run_dir, demos):
+        init(self, cfg, run_dir, demos)
+        trainers.append((self, demos))
+
+    monkeypatch.setattr(ReplayBuffer, "sample", spy)
+    monkeypatch.setattr(Trainer, "__init__", keep)
+    straight = tmp_path / "straight"
+    assert train(straight, cfg) == "done"
+    ((trainer, demos),) = trainers
+    prefix = trainer.buffer.mc_return[: trainer.buffer.fixed]
+    if algorithm == "calql":  # per demo, under calql's gamma; every lift-ph demo succeeds
+        t, ends = demos.transitions, episode_ends(demos.demo_lengths)
+        want = discounted_returns(t.rewards, t.dones, 0.99, episode_ends=ends)
+        np.testing.assert_array_equal(prefix, want.astype(np.float32))
+        assert prefix[ends].min() == 1.0
+    else:
+        assert not prefix.any()
+    want = (64, None, False) if algorithm == "sac" else (64, 0.5, True)
+    assert {c[:3] for c in calls} == {want} and sum(c[3] for c in calls) == 160  # online
+    names = {r[4] for r in rows(straight)[1:]}
+    assert names <= set(METRICS), names - set(METRICS)
+    assert {"alpha", "entropy"} <= names
+    if algorithm == "calql":
+        assert {"cql_loss", "calql_floor_frac"} <= names
+
+    cut = tmp_path / "cut"
+    proc = _harness("train", cfg, "--out", str(cut))
+    _wait_for(
+        lambda: (
+            (cut / "metrics.csv").exists()
+            and (cut / "metrics.csv").read_text().count("train_return") >= 2
+        )
+    )
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    resumed = _harness("train", "--out", str(cut))
+    out = resumed.communicate(timeout=300)[0].decode()
+    assert resumed.returncode == 0, out
+    assert rows(cut) == rows(straight)
+    assert store.read_status(cut)["status"] == "done" and store.read_status(cut)["resumed"] is True
+    if algorithm == "calql":
+        _assert_episode_mc_returns(
+            cut
+        )  # those written before the kill came back from its checkpoint
+
+
+def test_a_calql_cell_runs_end_to_end_through_harness_train(tmp_path, tiny_config):
+    """Before the loop filled mc_return, calql refused its first batch."""
+    run = tmp_path / "calql"
+    proc = _harness("train", _peer_config(tiny_config, "calql"), "--out", str(run))
+    out = proc.communicate(timeout=300)[0].decode()
+    assert proc.returncode == 0, out
+    assert store.read_status(run)["status"] == "done"
+    assert metric(run, "calql_floor_frac") and metric(run, "eval_success")
+    _assert_episode_mc_returns(run)
+
+
+def test_calql_online_only_fills_each_episodes_mc_return(tmp_path):
+    """No demos: every batch is online (demo_fraction has no prefix to draw from); Pendulum's
+    dense negative rewards make every mc_return non-zero, and the budget cuts the last episode
+    (its 40 rows stay 0)."""
+
+    cfg = tmp_path / "pendulum-calql.yaml"
+    cfg.write_text(
+        "algorithm: calql\ndataset: null\ntask: {name: Pendulum-v1, horizon: 50}\n"
+        "learner: {hidden: [16, 16], batch_size: 32, n_actions: 2}\n"
+        "budget: {env_steps: 140}\nstart_steps: 0\nupdate_after: 32\n"
+        "eval_every: 2\neval_episodes: 1\nrecord: false\n"
+    )
+    run = tmp_path / "run"
+    assert train(run, str(cfg)) == "done"
+    mc = _assert_episode_mc_returns(run, rows=140)
+    assert (mc[:100] < 0).all() and (mc[100:] == 0).all()
+
+
+def _assert_episode_mc_returns(run, rows=160):
+    """The final checkpoint's online rows carry each episode's discounted returns (0 on the rows
+    of an episode the budget cut)."""
+    import numpy as np
+
+    from algorithms.returns import discounted_returns, episode_ends
+    from harness.train.checkpoint import load_checkpoint
+
+    buf = load_checkpoint(run / "checkpoint.pt")["buffer"]
+    rew, done, mc = (buf[k].numpy() for k in ("rew", "done", "mc_return"))
+    lengths = [int(v) for _, v in metric(run, "train_length")]
+    ended = sum(lengths)
+    gamma = yaml.safe_load((run / "config.yaml").read_text())["learner"]["gamma"]
+    g = discounted_returns(rew[:ended], done[:ended], gamma, episode_ends=episode_ends(lengths))
+    assert len(rew) == rows and ended > 0
+    np.testing.assert_array_equal(mc[:ended], g.astype(np.float32))
+    assert (mc[ended:] == 0).all()
+    return mc
