@@ -42,7 +42,7 @@ def test_peer_update_cost(benchmark, batch):
 
     def run(name: str):
         agent = _learner(name, batch, buf.box())
-        mc = getattr(agent, "needs_mc_return", False)
+        mc = agent.needs_mc_return  # random returns: the floor is exercised
 
         def sample():
             b = buf.sample(batch)
