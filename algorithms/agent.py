@@ -59,7 +59,9 @@ class Agent(Protocol):
     row under this learner's gamma (the harness computes it per demonstration and per online
     episode at its end)."""
 
-    def set_box(self, obs_min: np.ndarray, obs_max: np.ndarray, act_min: np.ndarray, act_max: np.ndarray) -> None:
+    def set_box(
+        self, obs_min: np.ndarray, obs_max: np.ndarray, act_min: np.ndarray, act_max: np.ndarray
+    ) -> None:
         """The data's bounding box in raw observation and action space."""
 
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:

@@ -30,7 +30,13 @@ class BCConfig:
     """Only so the harness can discount test returns alike for every learner."""
 
     def __post_init__(self) -> None:
-        if not self.hidden or min(self.hidden) < 1 or self.lr <= 0 or self.batch_size < 1 or self.act_noise < 0:
+        if (
+            not self.hidden
+            or min(self.hidden) < 1
+            or self.lr <= 0
+            or self.batch_size < 1
+            or self.act_noise < 0
+        ):
             raise ValueError("need hidden widths >= 1, lr > 0, batch_size >= 1 and act_noise >= 0")
 
 
@@ -43,7 +49,17 @@ class BC:
     demo_fraction: float | None = None  # batches uniform over the buffer
     needs_mc_return = False
 
-    def __init__(self, config: BCConfig, obs_dim: int, act_dim: int, obs_mean=None, obs_std=None, box: Box | None = None, seed: int = 0, device: str = "cpu"):
+    def __init__(
+        self,
+        config: BCConfig,
+        obs_dim: int,
+        act_dim: int,
+        obs_mean=None,
+        obs_std=None,
+        box: Box | None = None,
+        seed: int = 0,
+        device: str = "cpu",
+    ):
         self.cfg, self.device, self.act_dim = config, torch.device(device), act_dim
         self.batch_size, self.gamma = config.batch_size, config.gamma
         torch.manual_seed(seed)
@@ -59,7 +75,10 @@ class BC:
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        o = (torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0) - self.obs_mean) / self.obs_std
+        o = (
+            torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+            - self.obs_mean
+        ) / self.obs_std
         a = self.actor(o)[0].cpu().numpy().astype(np.float64)
         if explore:
             a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
@@ -80,11 +99,19 @@ class BC:
         return {}
 
     def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "opt": self.opt.state_dict(), "obs_mean": self.obs_mean.cpu(),
-                "obs_std": self.obs_std.cpu(), "np_rng": self.np_rng.bit_generator.state}
+        return {
+            "actor": self.actor.state_dict(),
+            "opt": self.opt.state_dict(),
+            "obs_mean": self.obs_mean.cpu(),
+            "obs_std": self.obs_std.cpu(),
+            "np_rng": self.np_rng.bit_generator.state,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])
         self.opt.load_state_dict(copy.deepcopy(state["opt"]))
-        self.obs_mean, self.obs_std = state["obs_mean"].to(self.device), state["obs_std"].to(self.device)
+        self.obs_mean, self.obs_std = (
+            state["obs_mean"].to(self.device),
+            state["obs_std"].to(self.device),
+        )
         self.np_rng.bit_generator.state = state["np_rng"]

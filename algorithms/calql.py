@@ -108,8 +108,17 @@ def calibrate(q_pi, mc_return):
 class CQL(SAC):
     """SAC with CQL's critic term and max backup; Cal-QL where config.calibrated."""
 
-    def __init__(self, config: CQLConfig, obs_dim: int, act_dim: int, obs_mean=None, obs_std=None,
-                 box: Box | None = None, seed: int = 0, device: str = "cpu"):
+    def __init__(
+        self,
+        config: CQLConfig,
+        obs_dim: int,
+        act_dim: int,
+        obs_mean=None,
+        obs_std=None,
+        box: Box | None = None,
+        seed: int = 0,
+        device: str = "cpu",
+    ):
         super().__init__(config, obs_dim, act_dim, obs_mean, obs_std, box, seed=seed, device=device)
         self.cfg: CQLConfig = config
         self.demo_fraction = config.demo_fraction

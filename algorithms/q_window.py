@@ -31,7 +31,11 @@ class QWindow:
         if self.low is None or self.high is None or self.total is None:
             self.low, self.high, self.total = low, high, mean
         else:
-            self.low, self.high, self.total = torch.minimum(self.low, low), torch.maximum(self.high, high), self.total + mean
+            self.low, self.high, self.total = (
+                torch.minimum(self.low, low),
+                torch.maximum(self.high, high),
+                self.total + mean,
+            )
         self.count += 1
 
     def read(self) -> dict[str, torch.Tensor]:
@@ -52,5 +56,9 @@ class QWindow:
         """A checkpoint from before the window existed starts with an empty one."""
         state = state or {}
         to = lambda x: None if x is None else x.to(device)  # noqa: E731
-        self.low, self.high, self.total = to(state.get("low")), to(state.get("high")), to(state.get("total"))
+        self.low, self.high, self.total = (
+            to(state.get("low")),
+            to(state.get("high")),
+            to(state.get("total")),
+        )
         self.count = int(state.get("count", 0))

@@ -80,8 +80,15 @@ class TD3Config:
         check_critic_settings(self)
         if self.k_state <= 0 or self.k_action <= 0:
             raise ValueError("k_state and k_action must be > 0")
-        if min(self.act_noise, self.target_noise, self.noise_clip, self.random_weight) < 0 or self.n_random < 0 or self.diag_pairs < 1:
-            raise ValueError("act_noise, target_noise, noise_clip, random_weight and n_random must be >= 0, diag_pairs >= 1")
+        if (
+            min(self.act_noise, self.target_noise, self.noise_clip, self.random_weight) < 0
+            or self.n_random < 0
+            or self.diag_pairs < 1
+        ):
+            raise ValueError(
+                "act_noise, target_noise, noise_clip, random_weight and n_random must be >= 0, "
+                "diag_pairs >= 1"
+            )
         if self.bc_alpha is not None and self.bc_alpha <= 0:
             raise ValueError(f"bc_alpha must be > 0 (or null for no BC term), got {self.bc_alpha}")
 
@@ -90,8 +97,12 @@ def check_critic_settings(cfg) -> None:
     """The checks every critic learner's config shares (TD3Config, sac.SACConfig)."""
     if not 0.0 <= cfg.polyak <= 1.0 or not 0.0 <= cfg.gamma < 1.0:
         raise ValueError("need 0 <= polyak <= 1 and 0 <= gamma < 1")
-    if cfg.target_bounds is not None and (len(cfg.target_bounds) != 2 or cfg.target_bounds[0] > cfg.target_bounds[1]):
-        raise ValueError(f"target_bounds must be [low, high] with low <= high, got {cfg.target_bounds}")
+    if cfg.target_bounds is not None and (
+        len(cfg.target_bounds) != 2 or cfg.target_bounds[0] > cfg.target_bounds[1]
+    ):
+        raise ValueError(
+            f"target_bounds must be [low, high] with low <= high, got {cfg.target_bounds}"
+        )
     if not cfg.hidden or min(cfg.hidden) < 1:
         raise ValueError(f"hidden must list layer widths >= 1, got {list(cfg.hidden)}")
     if cfg.pi_lr <= 0 or cfg.q_lr <= 0:
@@ -102,7 +113,7 @@ def check_critic_settings(cfg) -> None:
 PRESETS: dict[str, dict] = {
     "td3": {},
     "btd3": {"target_bounds": (0.0, 1.0)},  # BTD3: TD3 with its targets clipped to [0, 1]
-    "ubtd3": {"target_bounds": (0.0, 1.0), "random_pairs": True},  # UBTD3: BTD3 plus the random pairs
+    "ubtd3": {"target_bounds": (0.0, 1.0), "random_pairs": True},  # UBTD3: BTD3 + random pairs
     "td3bc": {"bc_alpha": 2.5},
 }
 
@@ -125,19 +136,20 @@ def td_target(rew, done, q1_targ, q2_targ, gamma: float, bounds=None):
 def random_pair_target(q1_targ, q2_targ, bounds=None):
     """UBTD3's target on random pairs: no reward, no bootstrap, so it pulls values down."""
     y_hat = torch.min(q1_targ, q2_targ)  # UBTD3: y^ = min_i Q'_i(s^, a^) ...
-    return y_hat if bounds is None else y_hat.clamp(bounds[0], bounds[1])  # UBTD3: ... clipped to [0, 1]
+    return y_hat if bounds is None else y_hat.clamp(*bounds)  # UBTD3: ... clipped to [0, 1]
 
 
 def critic_loss(q, y, q_hat=None, y_hat=None, weight: float = 1.0):
     """Sum over critics i of MSE(y, Q_i(s, a)) [+ weight * MSE(y^, Q_i(s^, a^))]; q is (2, N)."""
     loss = ((q - y) ** 2).mean(dim=-1).sum()
     if q_hat is not None:
-        loss = loss + weight * ((q_hat - y_hat) ** 2).mean(dim=-1).sum()  # UBTD3: + weight * MSE(y^, Q_i(s^, a^))
+        loss = loss + weight * ((q_hat - y_hat) ** 2).mean(-1).sum()  # UBTD3: + random-pair MSE
     return loss
 
 
 def actor_loss(q_pi, pi=None, act=None, bc_alpha: float | None = None):
-    """-mean Q_1(s, pi(s)); TD3+BC: -lambda * mean Q + mean (pi(s) - a)^2, lambda = alpha / mean|Q|."""
+    """-mean Q_1(s, pi(s)); TD3+BC: -lambda * mean Q + mean (pi(s) - a)^2, with
+    lambda = alpha / mean|Q|."""
     if bc_alpha is None:
         return -q_pi.mean()
     lmbda = bc_alpha / q_pi.abs().mean().detach()  # TD3+BC
@@ -151,8 +163,11 @@ def sample_box(low, high, k: float, n: int, generator=None):
 
 
 def random_pair_q(
-    critic: nn.Module, box_obs: tuple[torch.Tensor, torch.Tensor], box_act: tuple[torch.Tensor, torch.Tensor],
-    n: int, generator: torch.Generator | None = None,
+    critic: nn.Module,
+    box_obs: tuple[torch.Tensor, torch.Tensor],
+    box_act: tuple[torch.Tensor, torch.Tensor],
+    n: int,
+    generator: torch.Generator | None = None,
 ) -> dict[str, torch.Tensor]:
     """rand_q{i}_min/max/mean: each critic's Q on n fresh pairs drawn from the box itself (K = 1,
     thesis Fig. 7-3); shared by every critic learner so the numbers mean the same everywhere."""
@@ -160,7 +175,11 @@ def random_pair_q(
     q = critic(s_hat, a_hat)
     out = {}
     for i in range(q.shape[0]):
-        out[f"rand_q{i + 1}_min"], out[f"rand_q{i + 1}_max"], out[f"rand_q{i + 1}_mean"] = q[i].min(), q[i].max(), q[i].mean()
+        out[f"rand_q{i + 1}_min"], out[f"rand_q{i + 1}_max"], out[f"rand_q{i + 1}_mean"] = (
+            q[i].min(),
+            q[i].max(),
+            q[i].mean(),
+        )
     return out
 
 
@@ -180,7 +199,9 @@ def learner_state(agent, nets: tuple[str, ...], optimisers: tuple[str, ...]) -> 
     }
 
 
-def load_learner_state(agent, state: dict, nets: tuple[str, ...], optimisers: tuple[str, ...]) -> None:
+def load_learner_state(
+    agent, state: dict, nets: tuple[str, ...], optimisers: tuple[str, ...]
+) -> None:
     """Restore what learner_state saved, onto the agent's device."""
     for name in nets:
         getattr(agent, name).load_state_dict(state[name])
@@ -227,7 +248,9 @@ class TwinCritic(nn.Module):
         self.biases = nn.ParameterList()
         for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
             bound = fan_in**-0.5  # nn.Linear's default init, per critic
-            self.weights.append(nn.Parameter(torch.empty(n, fan_in, fan_out).uniform_(-bound, bound)))
+            self.weights.append(
+                nn.Parameter(torch.empty(n, fan_in, fan_out).uniform_(-bound, bound))
+            )
             self.biases.append(nn.Parameter(torch.empty(n, 1, fan_out).uniform_(-bound, bound)))
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
@@ -274,7 +297,10 @@ class TD3:
         device: str = "cpu",
     ):
         if box is None and config.random_pairs and config.box_from == "demos":
-            raise ValueError("ubtd3 without a dataset needs learner.box_from: replay (there is no demonstration box)")
+            raise ValueError(
+                "ubtd3 without a dataset needs learner.box_from: replay "
+                "(there is no demonstration box)"
+            )
         self.cfg = config
         self.batch_size, self.gamma = config.batch_size, config.gamma
         self.box_from_replay = config.box_from == "replay"
@@ -288,15 +314,28 @@ class TD3:
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
         self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, fused=True)
         self._online: list[torch.Tensor] = [*self.actor.parameters(), *self.critic.parameters()]
-        self._targets: list[torch.Tensor] = [*self.actor_targ.parameters(), *self.critic_targ.parameters()]
+        self._targets: list[torch.Tensor] = [
+            *self.actor_targ.parameters(),
+            *self.critic_targ.parameters(),
+        ]
         t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
         self.obs_mean = t(np.zeros(obs_dim) if obs_mean is None else obs_mean)
         self.obs_std = t(np.ones(obs_dim) if obs_std is None else obs_std)
-        self.set_box(*(box if box is not None else (-np.ones(obs_dim), np.ones(obs_dim), -np.ones(act_dim), np.ones(act_dim))))
+        self.set_box(
+            *(
+                box
+                if box is not None
+                else (-np.ones(obs_dim), np.ones(obs_dim), -np.ones(act_dim), np.ones(act_dim))
+            )
+        )
         self.updates = 0
         self.np_rng = np.random.default_rng([seed, 1])  # exploration noise
-        self.gen = torch.Generator(device=self.device).manual_seed(seed + 2)  # target noise and random pairs
-        self.diag_gen = torch.Generator(device=self.device).manual_seed(seed + 3)  # diagnostics only
+        self.gen = torch.Generator(device=self.device).manual_seed(
+            seed + 2
+        )  # target noise and random pairs
+        self.diag_gen = torch.Generator(device=self.device).manual_seed(
+            seed + 3
+        )  # diagnostics only
         self._last_pi_loss = torch.zeros((), device=self.device)
         self._n_random = config.n_random or config.batch_size
         self.q_window = QWindow()  # batch Q extremes over every update since the last log
@@ -312,7 +351,9 @@ class TD3:
         self.box_obs = (self.normalize(t(obs_min)), self.normalize(t(obs_max)))
         self.box_act = (t(act_min), t(act_max))
 
-    def _random_pairs(self, n: int, generator, k_state: float, k_action: float) -> tuple[torch.Tensor, torch.Tensor]:
+    def _random_pairs(
+        self, n: int, generator, k_state: float, k_action: float
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         s_hat = sample_box(*self.box_obs, k_state, n, generator)
         a_hat = sample_box(*self.box_act, k_action, n, generator)
         return s_hat, a_hat
@@ -320,7 +361,9 @@ class TD3:
     # -- interface ----------------------------------------------------------------------------
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        o = self.normalize(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0))
+        o = self.normalize(
+            torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+        )
         a = self.actor(o)[0].cpu().numpy().astype(np.float64)
         if explore:
             a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
@@ -337,23 +380,26 @@ class TD3:
         obs, next_obs = self.normalize(batch.obs), self.normalize(batch.next_obs)
         n = obs.shape[0]
         with torch.no_grad():
-            eps = (torch.randn(batch.act.shape, generator=self.gen, device=self.device) * cfg.target_noise).clamp(
-                -cfg.noise_clip, cfg.noise_clip
-            )
+            eps = (
+                torch.randn(batch.act.shape, generator=self.gen, device=self.device)
+                * cfg.target_noise
+            ).clamp(-cfg.noise_clip, cfg.noise_clip)
             a_tilde = (self.actor_targ(next_obs) + eps).clamp(-1.0, 1.0)
             if cfg.random_pairs:  # random pairs share the target critics' forward pass
-                s_hat, a_hat = self._random_pairs(self._n_random, self.gen, cfg.k_state, cfg.k_action)  # UBTD3: (s^, a^) from the box
+                k = cfg.k_state, cfg.k_action
+                s_hat, a_hat = self._random_pairs(self._n_random, self.gen, *k)  # UBTD3: (s^, a^)
                 q_targ = self.critic_targ(torch.cat([next_obs, s_hat]), torch.cat([a_tilde, a_hat]))
                 q_targ, q_hat_targ = q_targ[:, :n], q_targ[:, n:]
-                y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)  # UBTD3: their target
+                y_hat = random_pair_target(*q_hat_targ, cfg.target_bounds)  # UBTD3: their target
             else:
                 q_targ = self.critic_targ(next_obs, a_tilde)
-            y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, cfg.target_bounds)  # BTD3: bounds
+            r, d = batch.rew, batch.done
+            y, y_raw = td_target(r, d, *q_targ, cfg.gamma, cfg.target_bounds)  # BTD3: bounds
 
         if cfg.random_pairs:
             q_all = self.critic(torch.cat([obs, s_hat]), torch.cat([batch.act, a_hat]))
             q, q_hat = q_all[:, :n], q_all[:, n:]
-            loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)  # UBTD3: the second loss term
+            loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)  # UBTD3: + its loss term
         else:
             q = self.critic(obs, batch.act)
             loss_q = critic_loss(q, y)
@@ -391,13 +437,18 @@ class TD3:
         """Q on fresh random pairs from the demonstration box itself (K = 1 whatever the cell's
         k_state/k_action, so a K sweep is measured on one box), for every algorithm (thesis Fig.
         7-3); its own RNG, so measuring never changes training."""
-        return random_pair_q(self.critic, self.box_obs, self.box_act, self.cfg.diag_pairs, self.diag_gen)
+        return random_pair_q(
+            self.critic, self.box_obs, self.box_act, self.cfg.diag_pairs, self.diag_gen
+        )
 
     _NETS = ("actor", "critic", "actor_targ", "critic_targ")
     _OPTIMISERS = ("pi_opt", "q_opt")
 
     def state_dict(self) -> dict:
-        return {**learner_state(self, self._NETS, self._OPTIMISERS), "last_pi_loss": self._last_pi_loss.cpu()}
+        return {
+            **learner_state(self, self._NETS, self._OPTIMISERS),
+            "last_pi_loss": self._last_pi_loss.cpu(),
+        }
 
     def load_state_dict(self, state: dict) -> None:
         load_learner_state(self, state, self._NETS, self._OPTIMISERS)

@@ -216,12 +216,11 @@ def test_the_thesis_contribution_is_exactly_the_tagged_lines():
         '"ubtd3": {"target_bounds": (0.0, 1.0), "random_pairs": True},',
         "return backup.clamp(bounds[0], bounds[1]), backup",
         "y_hat = torch.min(q1_targ, q2_targ)",
-        "return y_hat if bounds is None else y_hat.clamp(bounds[0], bounds[1])",
-        "loss = loss + weight * ((q_hat - y_hat) ** 2).mean(dim=-1).sum()",
+        "return y_hat if bounds is None else y_hat.clamp(*bounds)",
+        "loss = loss + weight * ((q_hat - y_hat) ** 2).mean(-1).sum()",
         "return u * (k * (high - low)) + (high + low) / 2",
-        "s_hat, a_hat = self._random_pairs(self._n_random, self.gen, cfg.k_state, cfg.k_action)",
-        "y_hat = random_pair_target(q_hat_targ[0], q_hat_targ[1], cfg.target_bounds)",
-        "y, y_raw = td_target(batch.rew, batch.done, q_targ[0], q_targ[1], cfg.gamma, "
-        "cfg.target_bounds)",
+        "s_hat, a_hat = self._random_pairs(self._n_random, self.gen, *k)",
+        "y_hat = random_pair_target(*q_hat_targ, cfg.target_bounds)",
+        "y, y_raw = td_target(r, d, *q_targ, cfg.gamma, cfg.target_bounds)",
         "loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)",
     ]
