@@ -324,3 +324,68 @@ def test_disk_full_mid_suite_is_one_line_and_a_rerun_after_freeing_space_is_exac
     assert code == 0, out
     assert store.read_status(cell)["status"] == "done"
     assert metrics(cell) == metrics(straight)
+
+
+def _all_arrays(path: Path) -> dict[str, bytes]:
+    """Every dataset's bytes and every attribute's repr, by name."""
+    out: dict[str, bytes] = {}
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset):
+            out[name] = obj[()].tobytes()
+        for k, v in obj.attrs.items():
+            out[f"{name}@{k}"] = repr(v).encode()
+
+    with h5py.File(path, "r") as f:
+        f.visititems(visit)
+        for k, v in f["data"].attrs.items():
+            out[f"data@{k}"] = repr(v).encode()
+    return out
+
+
+def test_byte_flip_sweep_over_a_dataset_without_a_digest_is_never_a_traceback(tmp_path, capsys):
+    """A flip every ~1 kB of a file without our digest (as every public robomimic file is):
+    each load is a one-line refusal, the same data (bytes the reader never uses), a change in an
+    attribute the learner never reads (a demo's MJCF text, an operator's name), or data that
+    changed yet stays valid (finite, actions in [-1, 1], rewards in [0, 1]: nothing can tell
+    such a flip from a real value without a digest); never a traceback, never inf or NaN."""
+    from harness.data.demos import resolve_dataset
+
+    path = tmp_path / "plain.hdf5"
+    shutil.copy(resolve_dataset("lift-ph", 2, 0), path)
+    with h5py.File(path, "r+") as f:
+        del f["data"].attrs[DIGEST_ATTR]
+    keys = ("object", "robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
+    good = load_demonstrations(path, keys).transitions
+    data = path.read_bytes()
+    counts = {"refused": 0, "same": 0, "changed, valid": 0, "changed elsewhere": 0}
+    for at in range(0, len(data), 997):
+        bad = bytearray(data)
+        bad[at] ^= 0x55
+        flipped = tmp_path / "flipped.hdf5"
+        flipped.write_bytes(bytes(bad))
+        try:
+            t = load_demonstrations(flipped, keys).transitions
+        except HarnessError as err:
+            assert "\n" not in str(err)
+            counts["refused"] += 1
+            continue
+        arrays = (t.obs, t.next_obs, t.actions, t.rewards)
+        assert all(np.isfinite(a).all() for a in arrays), f"non-finite data after a flip at {at}"
+        assert np.abs(t.actions).max() <= 1 + 1e-6 and 0 <= t.rewards.min() <= t.rewards.max() <= 1
+        same = len(t) == len(good) and all(
+            np.array_equal(a, b)
+            for a, b in zip(arrays, (good.obs, good.next_obs, good.actions, good.rewards))
+        )
+        if not same:
+            counts["changed, valid"] += 1
+            continue
+        before, after = _all_arrays(path), _all_arrays(flipped)
+        changed = {
+            k.rsplit("@", 1)[-1] for k in set(before) | set(after) if before.get(k) != after.get(k)
+        }
+        # what the learner never reads: the MJCF text of a demo, an operator's name
+        assert changed <= {"model_file", "operator"}, (at, changed)
+        counts["changed elsewhere" if changed else "same"] += 1
+    print(f"{len(data)} bytes, {sum(counts.values())} flips: {counts}")
+    assert counts["refused"] > 0
