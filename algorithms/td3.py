@@ -390,11 +390,12 @@ class TD3:
                 s_hat, a_hat = self._random_pairs(self._n_random, self.gen, *k)  # UBTD3: (s^, a^)
                 q_targ = self.critic_targ(torch.cat([next_obs, s_hat]), torch.cat([a_tilde, a_hat]))
                 q_targ, q_hat_targ = q_targ[:, :n], q_targ[:, n:]
-                y_hat = random_pair_target(*q_hat_targ, cfg.target_bounds)  # UBTD3: their target
+                h1, h2 = q_hat_targ
+                y_hat = random_pair_target(h1, h2, cfg.target_bounds)  # UBTD3: their target
             else:
                 q_targ = self.critic_targ(next_obs, a_tilde)
-            r, d = batch.rew, batch.done
-            y, y_raw = td_target(r, d, *q_targ, cfg.gamma, cfg.target_bounds)  # BTD3: bounds
+            (r, d), (t1, t2) = (batch.rew, batch.done), q_targ
+            y, y_raw = td_target(r, d, t1, t2, cfg.gamma, cfg.target_bounds)  # BTD3: bounds
 
         if cfg.random_pairs:
             q_all = self.critic(torch.cat([obs, s_hat]), torch.cat([batch.act, a_hat]))

@@ -220,7 +220,7 @@ def test_the_thesis_contribution_is_exactly_the_tagged_lines():
         "loss = loss + weight * ((q_hat - y_hat) ** 2).mean(-1).sum()",
         "return u * (k * (high - low)) + (high + low) / 2",
         "s_hat, a_hat = self._random_pairs(self._n_random, self.gen, *k)",
-        "y_hat = random_pair_target(*q_hat_targ, cfg.target_bounds)",
-        "y, y_raw = td_target(r, d, *q_targ, cfg.gamma, cfg.target_bounds)",
+        "y_hat = random_pair_target(h1, h2, cfg.target_bounds)",
+        "y, y_raw = td_target(r, d, t1, t2, cfg.gamma, cfg.target_bounds)",
         "loss_q = critic_loss(q, y, q_hat, y_hat, cfg.random_weight)",
     ]
