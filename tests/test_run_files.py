@@ -106,6 +106,7 @@ def test_a_flipped_checkpoint_goes_back_to_the_one_before(cells, tmp_path):
     assert metrics(cell) == metrics(straight)
 
 
+@pytest.mark.slow  # the flipped-checkpoint case covers the fallback in the default run
 def test_an_empty_checkpoint_is_one_line_and_the_one_before_serves(cells, tmp_path):
     straight, cut = cells
     cell, out = resume(cut, tmp_path, "empty", lambda c: (c / store.CHECKPOINT).write_bytes(b""))
@@ -113,6 +114,7 @@ def test_an_empty_checkpoint_is_one_line_and_the_one_before_serves(cells, tmp_pa
     assert metrics(cell) == metrics(straight)
 
 
+@pytest.mark.slow  # the flipped-checkpoint case covers the fallback in the default run
 def test_no_usable_checkpoint_starts_over_and_says_so(cells, tmp_path):
     straight, cut = cells
 
@@ -125,6 +127,7 @@ def test_no_usable_checkpoint_starts_over_and_says_so(cells, tmp_path):
     assert metrics(cell) == metrics(straight)
 
 
+@pytest.mark.slow  # the flipped-checkpoint case covers the fallback in the default run
 def test_metrics_cut_below_the_checkpoint_never_pads(cells, tmp_path):
     """metrics.csv cut mid-row below the newest checkpoint's offset: that checkpoint is refused
     (the file no longer covers it) and an earlier one, or a fresh start, takes over."""
