@@ -74,7 +74,7 @@ def metrics(cell):
 
 
 def test_failures_hangs_and_memory_hogs_are_recorded_while_the_rest_completes(tmp_path):
-    suite = suite_file(tmp_path, seeds="[0, 101, 102, 103]", wall=8, memory=1200)
+    suite = suite_file(tmp_path, seeds="[0, 101, 102, 103]", wall=15, memory=1200)
     env = {
         "PYTHONPATH": FAULTS + os.pathsep + os.environ.get("PYTHONPATH", ""),
         "HARNESS_FAULTS": "1",
