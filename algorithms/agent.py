@@ -70,6 +70,12 @@ class Agent(Protocol):
     def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
         """One gradient step. Metrics come back as 0-d tensors (no host sync in the hot path)."""
 
+    def pretrain_update(
+        self, batch: Batch, want_metrics: bool = False
+    ) -> dict[str, torch.Tensor] | None:
+        """One gradient step of pretraining on the demonstrations: update() for most learners;
+        IBRL trains its behaviour-cloning reference actor here and its RL networks online."""
+
     def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
         """The critic's estimate Q(s, a) for rows of raw observations and actions."""
 

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from algorithms.agent import Batch, Box
-from algorithms.td3 import mlp
+from algorithms.td3 import eval_mode, mlp
 
 
 @dataclass(frozen=True)
@@ -28,8 +28,12 @@ class BCConfig:
     """Std of Gaussian noise on actions in online (collecting) episodes."""
     gamma: float = 0.99
     """Only so the harness can discount test returns alike for every learner."""
+    dropout: float = 0.0
+    """Dropout after each hidden layer while training, never when acting (IBRL's BC: 0.5)."""
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
         if (
             not self.hidden
             or min(self.hidden) < 1
@@ -63,7 +67,8 @@ class BC:
         self.cfg, self.device, self.act_dim = config, torch.device(device), act_dim
         self.batch_size, self.gamma = config.batch_size, config.gamma
         torch.manual_seed(seed)
-        self.actor = mlp([obs_dim, *config.hidden, act_dim], torch.nn.Tanh()).to(self.device)
+        self.actor = mlp([obs_dim, *config.hidden, act_dim], torch.nn.Tanh(), config.dropout)
+        self.actor = self.actor.to(self.device)
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
         t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
         self.obs_mean = t(np.zeros(obs_dim) if obs_mean is None else obs_mean)
@@ -73,13 +78,19 @@ class BC:
     def set_box(self, obs_min, obs_max, act_min, act_max) -> None:
         """BC draws no random pairs: nothing to keep."""
 
+    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
+        return (obs - self.obs_mean) / self.obs_std
+
+    @torch.no_grad()
+    def policy(self, obs: torch.Tensor) -> torch.Tensor:
+        """pi(s) for rows of normalised observations, without dropout (IBRL's proposal)."""
+        with eval_mode(self.actor) as actor:
+            return actor(obs)
+
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        o = (
-            torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-            - self.obs_mean
-        ) / self.obs_std
-        a = self.actor(o)[0].cpu().numpy().astype(np.float64)
+        o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+        a = self.policy(self.normalize(o))[0].cpu().numpy().astype(np.float64)
         if explore:
             a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
         return np.clip(a, -1.0, 1.0)
@@ -88,12 +99,17 @@ class BC:
         raise NotImplementedError("behaviour cloning has no critic (has_critic is False)")
 
     def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
-        pi = self.actor((batch.obs - self.obs_mean) / self.obs_std)
+        pi = self.actor(self.normalize(batch.obs))
         loss = ((pi - batch.act) ** 2).mean()
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         self.opt.step()
         return {"actor_loss": loss.detach()} if want_metrics else None
+
+    def pretrain_update(
+        self, batch: Batch, want_metrics: bool = False
+    ) -> dict[str, torch.Tensor] | None:
+        return self.update(batch, want_metrics)
 
     def diagnostics(self) -> dict[str, torch.Tensor]:
         return {}

@@ -28,7 +28,7 @@ import torch
 
 from algorithms.agent import Batch, Box
 from algorithms.sac import SAC, CriticLoss, SACConfig
-from algorithms.td3 import critic_loss
+from algorithms.td3 import critic_loss, target_pair
 
 
 @dataclass(frozen=True)
@@ -57,15 +57,13 @@ class CQLConfig(SACConfig):
     demo_fraction: float | None = 0.5
     """Share of each batch from the demonstrations once online, the rest from online data:
     run_adroit.sh's mixing_ratio 0.5 (CORL: 0.5), for cql too (the authors' one script switches
-    only the floor). The harness loop honours it (see CQL.demo_fraction); None = uniform."""
+    only the floor). The harness loop honours it; None = uniform."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.cql_alpha < 0 or self.n_actions < 1:
             got = f"{self.cql_alpha}, {self.n_actions}"
             raise ValueError(f"need cql_alpha >= 0 and n_actions >= 1, got {got}")
-        if self.demo_fraction is not None and not 0.0 <= self.demo_fraction <= 1.0:
-            raise ValueError(f"demo_fraction must be in [0, 1] or null, got {self.demo_fraction}")
         if self.max_target_backup and self.backup_entropy:
             raise ValueError("max_target_backup takes no entropy term: set backup_entropy false")
 
@@ -121,9 +119,6 @@ class CQL(SAC):
     ):
         super().__init__(config, obs_dim, act_dim, obs_mean, obs_std, box, seed=seed, device=device)
         self.cfg: CQLConfig = config
-        self.demo_fraction = config.demo_fraction
-        """Share of each online batch the harness must draw from the demonstrations (the rest
-        from online transitions); None = uniform over one buffer. Pretraining is all demos."""
         self.needs_mc_return = config.calibrated  # CalQL: batches must carry mc_return
 
     def _next_value(self, next_obs: torch.Tensor, alpha: torch.Tensor) -> torch.Tensor:
@@ -131,7 +126,8 @@ class CQL(SAC):
             return super()._next_value(next_obs, alpha)
         b, n = next_obs.shape[0], self.cfg.n_actions
         a2, _ = self.actor.sample(next_obs, self._noise(b, n, self.act_dim))  # CQL: N a' ~ pi(s')
-        q = self.critic_targ(next_obs.repeat_interleave(n, dim=0), a2.reshape(b * n, -1))
+        pair = target_pair(self.cfg.n_critics, self.gen)
+        q = self.critic_targ(next_obs.repeat_interleave(n, dim=0), a2.reshape(b * n, -1), pair)
         return max_backup_value(q.view(2, b, n))  # CQL: the best of them
 
     def _critic_loss(self, obs, next_obs, batch: Batch, y) -> CriticLoss:
@@ -145,7 +141,8 @@ class CQL(SAC):
         sampled = torch.stack([a_rand, a_cur, a_next], dim=1).reshape(b * 3 * n, a_dim)
         obs_all = torch.cat([obs, obs.repeat_interleave(3 * n, dim=0)])
         q_all = self.critic(obs_all, torch.cat([batch.act, sampled]))
-        q, (q_rand, q_cur, q_next) = q_all[:, :b], q_all[:, b:].view(2, b, 3, n).unbind(dim=2)
+        k = q_all.shape[0]  # critics
+        q, (q_rand, q_cur, q_next) = q_all[:, :b], q_all[:, b:].view(k, b, 3, n).unbind(dim=2)
         extra = {}
         if cfg.calibrated:
             if batch.mc_return is None:

@@ -12,6 +12,8 @@ from algorithms.agent import Agent
 from algorithms.bc import BC, BCConfig
 from algorithms.calql import CQL, CQLConfig
 from algorithms.calql import PRESETS as CQL_PRESETS
+from algorithms.ibrl import IBRL, IBRLConfig
+from algorithms.sac import PRESETS as SAC_PRESETS
 from algorithms.sac import SAC, SACConfig
 from algorithms.td3 import PRESETS, TD3, TD3Config
 
@@ -29,7 +31,8 @@ class Learner:
 LEARNERS: dict[str, Learner] = {
     **{name: Learner(TD3Config, TD3, delta) for name, delta in PRESETS.items()},
     "bc": Learner(BCConfig, BC),
-    "sac": Learner(SACConfig, SAC),
+    **{name: Learner(SACConfig, SAC, delta) for name, delta in SAC_PRESETS.items()},
+    "ibrl": Learner(IBRLConfig, IBRL),
     **{name: Learner(CQLConfig, CQL, delta) for name, delta in CQL_PRESETS.items()},
 }
 

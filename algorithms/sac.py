@@ -2,7 +2,7 @@
 temperature) behind the harness' Agent interface, a peer for the TD3 presets (read td3.py first).
 
 A tanh-squashed Gaussian actor with the change-of-variables correction on its log-prob, the
-twin critics of td3.py (TwinCritic, one batched module) with Polyak targets, and the temperature
+twin critics of td3.py (CriticEnsemble, one batched module) with Polyak targets, and the temperature
 alpha learned towards a target entropy of -|A|. Defaults are stable-baselines3's SAC, so the
 issue's side-by-side check against SB3 runs both with one set of numbers: SB3 learns alpha, while
 Spinning Up's SAC keeps it fixed at 0.2, so Spinning Up's numbers (lr 1e-3, batch 100) are not
@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Literal
 
 import numpy as np
 import torch
@@ -32,7 +33,7 @@ from torch import nn
 from algorithms.agent import Batch, Box
 from algorithms.q_window import QWindow
 from algorithms.td3 import (
-    TwinCritic,
+    CriticEnsemble,
     check_critic_settings,
     critic_loss,
     learner_state,
@@ -40,6 +41,7 @@ from algorithms.td3 import (
     mlp,
     polyak_update,
     random_pair_q,
+    target_pair,
     td_target,
 )
 
@@ -75,11 +77,58 @@ class SACConfig:
     """Orthogonal weights (gain sqrt 2, last layer 1e-2), zero biases; False: PyTorch's (SB3)."""
     diag_pairs: int = 1000
     """Random box pairs used for the random-pair Q diagnostics (as TD3Config.diag_pairs)."""
+    n_critics: int = 2
+    """Critics in the ensemble (SAC: 2). Above 2 the target takes the min over a random pair of
+    them, drawn per update (REDQ's M = 2, RLPD's num_min_qs 2)."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden layer of every critic (RLPD's critic_layer_norm)."""
+    actor_q: Literal["min", "mean"] = "min"
+    """The actor maximises the min over critics (SAC) or their mean (RLPD: qs.mean(axis=0))."""
+    target_entropy_per_dim: float = -1.0
+    """Target entropy = this x |A|: SB3's -|A|; RLPD's -|A| / 2."""
+    policy_delay: int = 1
+    """Temperature and actor step once every this many critic steps (RLPD: once per env step,
+    after its utd_ratio critic steps)."""
+    demo_fraction: float | None = None
+    """Share of each online batch drawn from the demonstrations, the rest from online rows (RLPD's
+    offline_ratio, Cal-QL's mixing_ratio); None = uniform over one buffer. The loop honours it."""
+    updates_per_step: float | None = None
+    """Gradient steps per online env step this learner asks of the loop (the cell's
+    updates_per_step, where the cell leaves it unset); None = the loop's 1."""
 
     def __post_init__(self) -> None:
-        if self.batch_size < 1 or self.diag_pairs < 1:
-            raise ValueError("batch_size and diag_pairs must be >= 1")
+        if self.batch_size < 1 or self.diag_pairs < 1 or self.policy_delay < 1:
+            raise ValueError("batch_size, diag_pairs and policy_delay must be >= 1")
         check_critic_settings(self)
+        if self.demo_fraction is not None and not 0.0 <= self.demo_fraction <= 1.0:
+            raise ValueError(f"demo_fraction must be in [0, 1] or null, got {self.demo_fraction}")
+
+
+PRESETS: dict[str, dict] = {
+    "sac": {},
+    # RLPD (Ball et al., ICML 2023), the authors' code (ikostrikov/rlpd): configs/rlpd_config.py
+    # (num_qs 10, num_min_qs 2, critic_layer_norm), the README's Adroit binary command (the sparse
+    # manipulation case: utd_ratio 20, backup_entropy False, hidden_dims (256, 256, 256)),
+    # train_finetuning.py (offline_ratio 0.5), SACLearner.create (target_entropy -|A| / 2) and
+    # update_actor (the ensemble's mean Q). lr 3e-4, batch 256, tau 0.005, init temperature 1 are
+    # SAC's defaults here as there. Its start_training 5000 (random actions, no updates) is the
+    # cell's start_steps / update_after; it pretrains nothing (budget.pretrain_steps 0).
+    "rlpd": {
+        "n_critics": 10,
+        "layer_norm": True,
+        "actor_q": "mean",
+        "target_entropy_per_dim": -0.5,
+        "backup_entropy": False,
+        "hidden": (256, 256, 256),
+        "demo_fraction": 0.5,
+        "updates_per_step": 20,
+        "policy_delay": 20,
+    },
+}
+
+
+def preset(name: str, **overrides) -> SACConfig:
+    return replace(SACConfig(**PRESETS[name]), **overrides)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -106,8 +155,8 @@ def temperature_loss(log_alpha, log_pi, target_entropy: float):
 
 
 def soft_value(q_targ, log_pi, alpha):
-    """V(s') = min_i Q'_i(s', a') - alpha log pi(a'|s'), a' ~ pi(s'); q_targ is (2, ...)."""
-    return torch.min(q_targ[0], q_targ[1]) - alpha * log_pi
+    """V(s') = min_i Q'_i(s', a') - alpha log pi(a'|s'), a' ~ pi(s'); q_targ is (critics, ...)."""
+    return q_targ.min(dim=0).values - alpha * log_pi
 
 
 def soft_td_target(rew, done, v_next, gamma: float, bounds=None):
@@ -116,9 +165,11 @@ def soft_td_target(rew, done, v_next, gamma: float, bounds=None):
     return td_target(rew, done, v_next, v_next, gamma, bounds)  # bound: BTD3's clamp on y
 
 
-def sac_actor_loss(q_pi, log_pi, alpha):
-    """mean(alpha log pi(a|s) - min_i Q_i(s, a)), a ~ pi(s) reparameterised; q_pi is (2, N)."""
-    return (alpha * log_pi - torch.min(q_pi[0], q_pi[1])).mean()
+def sac_actor_loss(q_pi, log_pi, alpha, reduce: str = "min"):
+    """mean(alpha log pi(a|s) - min_i Q_i(s, a)), a ~ pi(s) reparameterised; q_pi is (critics, N).
+    reduce "mean": the critics' mean Q instead of their min (RLPD)."""
+    q = q_pi.min(dim=0).values if reduce == "min" else q_pi.mean(dim=0)
+    return (alpha * log_pi - q).mean()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -149,9 +200,9 @@ def _orthogonal(rows: int, cols: int, gain: float) -> torch.Tensor:
 
 
 @torch.no_grad()
-def orthogonal_init_(actor: TanhGaussianActor, critic: TwinCritic) -> None:
+def orthogonal_init_(actor: TanhGaussianActor, critic: CriticEnsemble) -> None:
     """The Cal-QL code's init (JaxCQL/model.py): orthogonal weights of gain sqrt 2 on hidden
-    layers and 1e-2 on the output, zero biases; per critic on TwinCritic's stacked weights."""
+    layers and 1e-2 on the output, zero biases; per critic on CriticEnsemble's stacked weights."""
     linears = [m for m in actor.net if isinstance(m, nn.Linear)]
     for i, lin in enumerate(linears):
         gain = 1e-2 if i == len(linears) - 1 else math.sqrt(2.0)
@@ -195,14 +246,17 @@ class SAC:
         self.obs_dim, self.act_dim = obs_dim, act_dim
         torch.manual_seed(seed)
         self.actor = TanhGaussianActor(obs_dim, act_dim, config.hidden, config.log_std_offset)
-        self.critic = TwinCritic(obs_dim + act_dim, config.hidden)
+        self.critic = CriticEnsemble(
+            obs_dim + act_dim, config.hidden, config.n_critics, config.layer_norm
+        )
         if config.orthogonal_init:
             orthogonal_init_(self.actor, self.critic)
         self.actor, self.critic = self.actor.to(self.device), self.critic.to(self.device)
         self.critic_targ = copy.deepcopy(self.critic).requires_grad_(False)
         # alpha = 1 at the start (log 0): SB3's ent_coef "auto" and the Cal-QL code's Scalar(0.0).
         self.log_alpha = torch.zeros((), device=self.device, requires_grad=True)
-        self.target_entropy = -float(act_dim)
+        self.target_entropy = config.target_entropy_per_dim * act_dim
+        self.demo_fraction = config.demo_fraction
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
         self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, fused=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.pi_lr, fused=True)
@@ -217,6 +271,7 @@ class SAC:
         self.gen = torch.Generator(device=self.device).manual_seed(seed + 2)  # update sampling
         self.diag_gen = torch.Generator(device=self.device).manual_seed(seed + 3)  # diagnostics
         self.q_window = QWindow()
+        self._last_pi = (torch.zeros((), device=self.device), torch.zeros((), device=self.device))
 
     # -- helpers ------------------------------------------------------------------------------
     def _tensor(self, x) -> torch.Tensor:
@@ -238,7 +293,8 @@ class SAC:
         """V(s') for the target, one a' ~ pi(s') per row (no grad)."""
         a2, log_pi2 = self.actor.sample(next_obs, self._noise(next_obs.shape[0], self.act_dim))
         entropy_alpha = alpha if self.cfg.backup_entropy else torch.zeros_like(alpha)
-        return soft_value(self.critic_targ(next_obs, a2), log_pi2, entropy_alpha)
+        q_targ = self.critic_targ(next_obs, a2, target_pair(self.cfg.n_critics, self.gen))
+        return soft_value(q_targ, log_pi2, entropy_alpha)
 
     def _critic_loss(self, obs, next_obs, batch: Batch, y) -> CriticLoss:
         """(loss, Q(s, a) of shape (2, B), extra metrics): the sum over critics of MSE(y, Q_i)."""
@@ -260,15 +316,18 @@ class SAC:
         return self.critic.q1(self.normalize(self._tensor(obs)), self._tensor(act)).cpu().numpy()
 
     def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
-        """SB3's order: temperature, critics, actor (on the stepped critics), then targets."""
+        """SB3's order: temperature, critics, actor (on the stepped critics), then targets; the
+        temperature and actor steps only every policy_delay-th update."""
         cfg = self.cfg
         obs, next_obs = self.normalize(batch.obs), self.normalize(batch.next_obs)
-        pi, log_pi = self.actor.sample(obs, self._noise(obs.shape[0], self.act_dim))
+        actor_step = (self.updates + 1) % cfg.policy_delay == 0
         alpha = self.log_alpha.detach().exp()  # this update's alpha, before its own step
-        loss_alpha = temperature_loss(self.log_alpha, log_pi, self.target_entropy)
-        self.alpha_opt.zero_grad(set_to_none=True)
-        loss_alpha.backward()
-        self.alpha_opt.step()
+        if actor_step:
+            pi, log_pi = self.actor.sample(obs, self._noise(obs.shape[0], self.act_dim))
+            loss_alpha = temperature_loss(self.log_alpha, log_pi, self.target_entropy)
+            self.alpha_opt.zero_grad(set_to_none=True)
+            loss_alpha.backward()
+            self.alpha_opt.step()
 
         with torch.no_grad():
             v = self._next_value(next_obs, alpha)
@@ -278,14 +337,16 @@ class SAC:
         self.q_opt.zero_grad(set_to_none=True)
         loss_q.backward()
         self.q_opt.step()
-        self.q_window.add(q)
+        self.q_window.add(q[:2])  # q1_*, q2_*: the first two critics of an ensemble
 
-        self.critic.requires_grad_(False)  # the actor's gradient reaches only its actions
-        loss_pi = sac_actor_loss(self.critic(obs, pi), log_pi, alpha)
-        self.critic.requires_grad_(True)
-        self.pi_opt.zero_grad(set_to_none=True)
-        loss_pi.backward()
-        self.pi_opt.step()
+        if actor_step:
+            self.critic.requires_grad_(False)  # the actor's gradient reaches only its actions
+            loss_pi = sac_actor_loss(self.critic(obs, pi), log_pi, alpha, cfg.actor_q)
+            self.critic.requires_grad_(True)
+            self.pi_opt.zero_grad(set_to_none=True)
+            loss_pi.backward()
+            self.pi_opt.step()
+            self._last_pi = (loss_pi.detach(), -log_pi.detach().mean())
         polyak_update(self._targets, self._online, cfg.polyak)
         self.updates += 1
 
@@ -293,15 +354,21 @@ class SAC:
             return None
         return {
             "critic_loss": loss_q.detach(),
-            "actor_loss": loss_pi.detach(),
+            "actor_loss": self._last_pi[0],
             "target_min": y_raw.min(),
             "target_max": y_raw.max(),
             "target_clip_frac": (y != y_raw).float().mean(),
             "alpha": alpha,
-            "entropy": -log_pi.detach().mean(),
+            "entropy": self._last_pi[1],
             **extra,
             **self.q_window.read(),
         }
+
+    def pretrain_update(
+        self, batch: Batch, want_metrics: bool = False
+    ) -> dict[str, torch.Tensor] | None:
+        """Pretraining is the online update on demonstration batches (Cal-QL's offline phase)."""
+        return self.update(batch, want_metrics)
 
     @torch.no_grad()
     def diagnostics(self) -> dict[str, torch.Tensor]:
@@ -315,9 +382,13 @@ class SAC:
     def state_dict(self) -> dict:
         """Networks, optimisers, alpha, statistics, box, RNGs, Q window (td3.learner_state)."""
         state = learner_state(self, self._NETS, self._OPTIMISERS)
-        return {**state, "log_alpha": self.log_alpha.detach().cpu()}
+        last_pi = [x.cpu() for x in self._last_pi]
+        return {**state, "log_alpha": self.log_alpha.detach().cpu(), "last_pi": last_pi}
 
     def load_state_dict(self, state: dict) -> None:
         load_learner_state(self, state, self._NETS, self._OPTIMISERS)
         with torch.no_grad():  # in place: alpha_opt holds this very tensor
             self.log_alpha.copy_(state["log_alpha"])
+        if "last_pi" in state:  # a checkpoint from before policy_delay logged a fresh step
+            loss, entropy = (x.to(self.device) for x in state["last_pi"])
+            self._last_pi = (loss, entropy)

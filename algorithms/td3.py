@@ -19,12 +19,15 @@ The maths live in pure functions (`td_target`, `random_pair_target`, `critic_los
 
 from __future__ import annotations
 
+import contextlib
 import copy
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from algorithms.agent import Batch
@@ -73,6 +76,19 @@ class TD3Config:
     """TD3+BC: actor loss -lambda * Q + (pi(s) - a)^2 with lambda = alpha / mean|Q|; None = off."""
     diag_pairs: int = 1000
     """Random box pairs used for the random-pair Q diagnostics (all algorithms)."""
+    n_critics: int = 2
+    """Critics in the ensemble (TD3: 2). Above 2 the target takes the min over a random pair of
+    them, drawn per update (REDQ's M = 2; IBRL's num_k 2)."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden layer of every critic (IBRL's and RLPD's critics)."""
+    actor_dropout: float = 0.0
+    """Dropout rate after each hidden layer of the actor while it trains and in the target
+    policy; never when acting (IBRL's state actor: 0.5)."""
+    actor_q: Literal["q1", "min"] = "q1"
+    """The actor maximises Q_1 (TD3) or the min over all critics (IBRL)."""
+    updates_per_step: float | None = None
+    """Gradient steps per online env step this learner asks of the loop (the cell's
+    updates_per_step, where the cell leaves it unset); None = the loop's 1."""
 
     def __post_init__(self) -> None:
         if self.batch_size < 1 or self.policy_delay < 1:
@@ -89,12 +105,20 @@ class TD3Config:
                 "act_noise, target_noise, noise_clip, random_weight and n_random must be >= 0, "
                 "diag_pairs >= 1"
             )
+        if not 0.0 <= self.actor_dropout < 1.0:
+            raise ValueError(f"actor_dropout must be in [0, 1), got {self.actor_dropout}")
         if self.bc_alpha is not None and self.bc_alpha <= 0:
             raise ValueError(f"bc_alpha must be > 0 (or null for no BC term), got {self.bc_alpha}")
 
 
 def check_critic_settings(cfg) -> None:
     """The checks every critic learner's config shares (TD3Config, sac.SACConfig)."""
+    if cfg.n_critics < 2:
+        raise ValueError(
+            f"n_critics must be >= 2 (the target's min is over a pair), got {cfg.n_critics}"
+        )
+    if cfg.updates_per_step is not None and cfg.updates_per_step < 0:
+        raise ValueError(f"updates_per_step must be >= 0 (or null), got {cfg.updates_per_step}")
     if not 0.0 <= cfg.polyak <= 1.0 or not 0.0 <= cfg.gamma < 1.0:
         raise ValueError("need 0 <= polyak <= 1 and 0 <= gamma < 1")
     if cfg.target_bounds is not None and (
@@ -172,7 +196,7 @@ def random_pair_q(
     """rand_q{i}_min/max/mean: each critic's Q on n fresh pairs drawn from the box itself (K = 1,
     thesis Fig. 7-3); shared by every critic learner so the numbers mean the same everywhere."""
     s_hat, a_hat = sample_box(*box_obs, 1.0, n, generator), sample_box(*box_act, 1.0, n, generator)
-    q = critic(s_hat, a_hat)
+    q = critic(s_hat, a_hat)[:2]  # rand_q1_*, rand_q2_*: an ensemble's first two critics
     out = {}
     for i in range(q.shape[0]):
         out[f"rand_q{i + 1}_min"], out[f"rand_q{i + 1}_max"], out[f"rand_q{i + 1}_mean"] = (
@@ -218,6 +242,14 @@ def load_learner_state(
     agent.q_window.load_state_dict(state.get("q_window"), d)
 
 
+def target_pair(n: int, generator: torch.Generator) -> torch.Tensor | None:
+    """The critics the target's min is over: None (all) for a twin, else a random pair of the n,
+    one pair per update for the whole batch (REDQ; RLPD's subsample_ensemble, IBRL's forward_k)."""
+    if n == 2:
+        return None  # no draw: a twin's RNG streams stay what they were
+    return torch.randperm(n, generator=generator, device=generator.device)[:2]
+
+
 def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], polyak: float) -> None:
     """theta' <- polyak * theta' + (1 - polyak) * theta, in place, all tensors at once."""
     torch._foreach_lerp_(targets, sources, 1.0 - polyak)
@@ -226,22 +258,39 @@ def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], poly
 # ---------------------------------------------------------------------------------------------
 # Networks.
 # ---------------------------------------------------------------------------------------------
-def mlp(sizes: list[int], out_act: nn.Module | None = None) -> nn.Sequential:
+def mlp(sizes: list[int], out_act: nn.Module | None = None, dropout: float = 0.0) -> nn.Sequential:
+    """Linear layers with ReLU between them; `dropout` > 0 adds nn.Dropout after each hidden ReLU
+    (active only in the module's training mode)."""
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
         if i < len(sizes) - 2:
             layers.append(nn.ReLU())
+            if dropout > 0:
+                layers.append(nn.Dropout(dropout))
     if out_act is not None:
         layers.append(out_act)
     return nn.Sequential(*layers)
 
 
-class TwinCritic(nn.Module):
-    """Both critics in one module: weights stacked as (2, in, out) so one batched matmul serves
-    both (about 1.2-1.4x faster than two modules on CPU, same numbers to fp32 round-off)."""
+@contextlib.contextmanager
+def eval_mode(module: nn.Module) -> Iterator[nn.Module]:
+    """The module in eval mode for the block (no dropout while acting), then as it was."""
+    was_training = module.training
+    module.eval()
+    try:
+        yield module
+    finally:
+        module.train(was_training)
 
-    def __init__(self, in_dim: int, hidden: tuple[int, ...], n: int = 2):
+
+class CriticEnsemble(nn.Module):
+    """n critics in one module: weights stacked as (n, in, out) so one batched matmul serves all
+    (TD3's twin: n = 2, about 1.2-1.4x faster than two modules on CPU, same numbers to fp32
+    round-off). `layer_norm`: LayerNorm after each hidden layer, before the ReLU, with each
+    critic's own gain and bias (RLPD's and IBRL's critics)."""
+
+    def __init__(self, in_dim: int, hidden: tuple[int, ...], n: int = 2, layer_norm: bool = False):
         super().__init__()
         sizes = [in_dim, *hidden, 1]
         self.weights = nn.ParameterList()
@@ -252,15 +301,35 @@ class TwinCritic(nn.Module):
                 nn.Parameter(torch.empty(n, fan_in, fan_out).uniform_(-bound, bound))
             )
             self.biases.append(nn.Parameter(torch.empty(n, 1, fan_out).uniform_(-bound, bound)))
+        self.ln_gains = nn.ParameterList()
+        self.ln_biases = nn.ParameterList()
+        if layer_norm:
+            for width in hidden:
+                self.ln_gains.append(nn.Parameter(torch.ones(n, 1, width)))
+                self.ln_biases.append(nn.Parameter(torch.zeros(n, 1, width)))
 
-    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        """Q_i(s, a) for both critics: shape (2, N)."""
-        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.weights[0].shape[0], -1, -1)
+    def _hidden(self, x: torch.Tensor, i: int, members) -> torch.Tensor:
+        """LayerNorm (if on) and ReLU after hidden layer i, for the critics in `members`."""
+        if len(self.ln_gains):
+            g, b = self.ln_gains[i], self.ln_biases[i]
+            if members is not None:
+                g, b = g[members], b[members]
+            x = F.layer_norm(x, x.shape[-1:]) * g + b
+        return torch.relu(x)
+
+    def forward(
+        self, obs: torch.Tensor, act: torch.Tensor, members: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Q_i(s, a) of every critic, shape (n, N); `members` (indices): only those critics."""
+        n = self.weights[0].shape[0] if members is None else len(members)
+        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(n, -1, -1)
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            if members is not None:
+                w, b = w[members], b[members]
             x = torch.baddbmm(b, x, w)
             if i < last:
-                x = torch.relu(x)
+                x = self._hidden(x, i, members)
         return x.squeeze(-1)
 
     def q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
@@ -270,6 +339,9 @@ class TwinCritic(nn.Module):
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             x = torch.addmm(b[0].detach(), x, w[0].detach())
             if i < last:
+                if len(self.ln_gains):
+                    g, c = self.ln_gains[i][0].detach(), self.ln_biases[i][0].detach()
+                    x = F.layer_norm(x, x.shape[-1:]) * g + c
                 x = torch.relu(x)
         return x.squeeze(-1)
 
@@ -307,8 +379,10 @@ class TD3:
         self.device = torch.device(device)
         self.obs_dim, self.act_dim = obs_dim, act_dim
         torch.manual_seed(seed)
-        self.actor = mlp([obs_dim, *config.hidden, act_dim], nn.Tanh()).to(self.device)
-        self.critic = TwinCritic(obs_dim + act_dim, config.hidden).to(self.device)
+        self.actor = mlp([obs_dim, *config.hidden, act_dim], nn.Tanh(), config.actor_dropout)
+        self.actor = self.actor.to(self.device)
+        n, ln = config.n_critics, config.layer_norm
+        self.critic = CriticEnsemble(obs_dim + act_dim, config.hidden, n, ln).to(self.device)
         self.actor_targ = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_targ = copy.deepcopy(self.critic).requires_grad_(False)
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
@@ -358,13 +432,27 @@ class TD3:
         a_hat = sample_box(*self.box_act, k_action, n, generator)
         return s_hat, a_hat
 
+    def _next_action(self, next_obs: torch.Tensor) -> torch.Tensor:
+        """a~ = clip(pi'(s') + clip(eps, -c, c), -1, 1): TD3's target policy smoothing (no grad)."""
+        cfg = self.cfg
+        eps = (
+            torch.randn((next_obs.shape[0], self.act_dim), generator=self.gen, device=self.device)
+            * cfg.target_noise
+        )
+        return (self.actor_targ(next_obs) + eps.clamp(-cfg.noise_clip, cfg.noise_clip)).clamp(-1, 1)
+
+    def _policy(self, obs: torch.Tensor) -> torch.Tensor:
+        """pi(s) for acting: no dropout (the actor in eval mode while it acts)."""
+        with eval_mode(self.actor) as actor:
+            return actor(obs)
+
     # -- interface ----------------------------------------------------------------------------
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         o = self.normalize(
             torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
         )
-        a = self.actor(o)[0].cpu().numpy().astype(np.float64)
+        a = self._policy(o)[0].cpu().numpy().astype(np.float64)
         if explore:
             a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
         return np.clip(a, -1.0, 1.0)
@@ -380,20 +468,18 @@ class TD3:
         obs, next_obs = self.normalize(batch.obs), self.normalize(batch.next_obs)
         n = obs.shape[0]
         with torch.no_grad():
-            eps = (
-                torch.randn(batch.act.shape, generator=self.gen, device=self.device)
-                * cfg.target_noise
-            ).clamp(-cfg.noise_clip, cfg.noise_clip)
-            a_tilde = (self.actor_targ(next_obs) + eps).clamp(-1.0, 1.0)
+            a_tilde = self._next_action(next_obs)
+            pair = target_pair(cfg.n_critics, self.gen)  # None: both critics of a twin
             if cfg.random_pairs:  # random pairs share the target critics' forward pass
                 k = cfg.k_state, cfg.k_action
                 s_hat, a_hat = self._random_pairs(self._n_random, self.gen, *k)  # UBTD3: (s^, a^)
-                q_targ = self.critic_targ(torch.cat([next_obs, s_hat]), torch.cat([a_tilde, a_hat]))
+                s_all, a_all = torch.cat([next_obs, s_hat]), torch.cat([a_tilde, a_hat])
+                q_targ = self.critic_targ(s_all, a_all, pair)
                 q_targ, q_hat_targ = q_targ[:, :n], q_targ[:, n:]
                 h1, h2 = q_hat_targ
                 y_hat = random_pair_target(h1, h2, cfg.target_bounds)  # UBTD3: their target
             else:
-                q_targ = self.critic_targ(next_obs, a_tilde)
+                q_targ = self.critic_targ(next_obs, a_tilde, pair)
             (r, d), (t1, t2) = (batch.rew, batch.done), q_targ
             y, y_raw = td_target(r, d, t1, t2, cfg.gamma, cfg.target_bounds)  # BTD3: bounds
 
@@ -408,11 +494,11 @@ class TD3:
         loss_q.backward()
         self.q_opt.step()
         self.updates += 1
-        self.q_window.add(q)
+        self.q_window.add(q[:2])  # q1_*, q2_*: the first two critics of an ensemble
 
         if self.updates % cfg.policy_delay == 0:
             pi = self.actor(obs)
-            loss_pi = actor_loss(self.critic.q1(obs, pi), pi, batch.act, cfg.bc_alpha)
+            loss_pi = actor_loss(self._actor_q(obs, pi), pi, batch.act, cfg.bc_alpha)
             self.pi_opt.zero_grad(set_to_none=True)
             loss_pi.backward()
             self.pi_opt.step()
@@ -432,6 +518,22 @@ class TD3:
         if cfg.random_pairs:
             metrics["random_loss"] = ((q_hat.detach() - y_hat) ** 2).mean(dim=-1).sum()
         return metrics
+
+    def pretrain_update(
+        self, batch: Batch, want_metrics: bool = False
+    ) -> dict[str, torch.Tensor] | None:
+        """Pretraining is the online update on demonstration batches (the thesis' TD3)."""
+        return self.update(batch, want_metrics)
+
+    def _actor_q(self, obs: torch.Tensor, pi: torch.Tensor) -> torch.Tensor:
+        """The Q the actor maximises, its gradient reaching only pi: Q_1 or the min over all."""
+        if self.cfg.actor_q == "q1":
+            return self.critic.q1(obs, pi)
+        self.critic.requires_grad_(False)
+        try:
+            return self.critic(obs, pi).min(dim=0).values
+        finally:
+            self.critic.requires_grad_(True)
 
     @torch.no_grad()
     def diagnostics(self) -> dict[str, torch.Tensor]:

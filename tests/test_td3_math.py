@@ -8,8 +8,8 @@ from torch import nn
 from algorithms.td3 import (
     PRESETS,
     TD3,
+    CriticEnsemble,
     TD3Config,
-    TwinCritic,
     actor_loss,
     critic_loss,
     polyak_update,
@@ -93,7 +93,7 @@ def test_polyak_update():
 
 def test_twin_critic_equals_two_separate_mlps():
     torch.manual_seed(0)
-    twin = TwinCritic(5, (8, 8))
+    twin = CriticEnsemble(5, (8, 8))
     obs, act = torch.randn(4, 3), torch.randn(4, 2)
     out = twin(obs, act)
     for i in range(2):
@@ -108,7 +108,7 @@ def test_twin_critic_equals_two_separate_mlps():
 
 
 def test_actor_gradient_does_not_touch_critic():
-    twin = TwinCritic(5, (8,))
+    twin = CriticEnsemble(5, (8,))
     act = torch.randn(4, 2, requires_grad=True)
     twin.q1(torch.randn(4, 3), act).sum().backward()
     assert act.grad is not None and all(w.grad is None for w in twin.weights)

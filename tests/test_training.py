@@ -336,6 +336,16 @@ def test_version_names_the_package_and_the_commit():
 PEER_LEARNER = {
     "sac": "{hidden: [32, 32], batch_size: 64}",
     "calql": "{hidden: [32, 32], batch_size: 64, n_actions: 4}",
+    # rlpd declares 2 updates per env step here (20 by default), ibrl its default 2.5
+    "rlpd": "{hidden: [32, 32], batch_size: 64, n_critics: 4, updates_per_step: 2}",
+    "ibrl": "{hidden: [32, 32], bc_hidden: [32, 32], batch_size: 64, n_critics: 3}",
+}
+ONLINE_BATCHES = {"sac": 160, "calql": 160, "rlpd": 320, "ibrl": 400}  # 160 env steps x u
+BATCHES = {  # (rows, demo_fraction, with mc_return) of every batch the loop draws
+    "sac": (64, None, False),
+    "calql": (64, 0.5, True),
+    "rlpd": (64, 0.5, False),
+    "ibrl": (64, None, False),
 }
 
 
@@ -356,14 +366,18 @@ def _peer_config(tiny_config, algorithm):
         # sac reads no loop option; its exact state round trip is in tests/test_sac_math.py
         pytest.param("sac", marks=pytest.mark.slow),
         "calql",
+        # rlpd's options (demo_fraction, a declared updates_per_step) are calql's and ibrl's too
+        pytest.param("rlpd", marks=pytest.mark.slow),
+        "ibrl",
     ],
 )
 def test_a_peer_learner_gets_its_batches_and_resumes_exactly(
     tmp_path, tiny_config, monkeypatch, algorithm
 ):
     """The loop samples as the learner declares (calql: half demos, mc_return, the demos' own
-    returns loaded), every metric it logs is documented, and a cell killed mid-online and
-    resumed equals a straight run."""
+    returns loaded; rlpd: half demos, its own updates per step; ibrl: 2.5 updates per step, its
+    BC reference pretrained), every metric it logs is documented, and a cell killed mid-online
+    and resumed equals a straight run."""
     import numpy as np
 
     from algorithms.returns import discounted_returns, episode_ends
@@ -397,11 +411,14 @@ def test_a_peer_learner_gets_its_batches_and_resumes_exactly(
         assert prefix[ends].min() == 1.0
     else:
         assert not prefix.any()
-    want = (64, None, False) if algorithm == "sac" else (64, 0.5, True)
-    assert {c[:3] for c in calls} == {want} and sum(c[3] for c in calls) == 160  # online
+    assert {c[:3] for c in calls} == {BATCHES[algorithm]}
+    assert sum(c[3] for c in calls) == ONLINE_BATCHES[algorithm]  # online
     names = {r[4] for r in rows(straight)[1:]}
     assert names <= set(METRICS), names - set(METRICS)
-    assert {"alpha", "entropy"} <= names
+    if algorithm == "ibrl":
+        assert {"bc_loss", "ibrl_target_mu", "ibrl_act_mu"} <= names
+    else:
+        assert {"alpha", "entropy"} <= names
     if algorithm == "calql":
         assert {"cql_loss", "calql_floor_frac"} <= names
 

@@ -21,7 +21,8 @@ METRICS: dict[str, str] = {
     # On replay batches: the q* values reduce over every update since the previous log (as the
     # thesis' figures, Spinning Up's epoch statistics, do; algorithms/q_window.py); the rest are
     # the logged update's own batch. Pretraining batches are all demonstrations; online ones are
-    # uniform over the buffer, or a learner's demo_fraction of demonstrations (cql, calql: half).
+    # uniform over the buffer, or a learner's demo_fraction of demonstrations (cql, calql, rlpd:
+    # half). An ensemble (rlpd: 10 critics, ibrl: 5) reports its first two critics as 1 and 2.
     "q1_min": (
         "min of critic 1's Q(s, a) over the batches of every update since the last log "
         "(thesis Fig. 7-1)"
@@ -58,6 +59,16 @@ METRICS: dict[str, str] = {
         "calql: fraction of the CQL term's policy-action values Q(s, a), a ~ pi(.|s) and "
         "pi(.|s'), below the row's mc_return, i.e. raised to it by Cal-QL's floor "
         "(the authors' bound_rate)"
+    ),
+    # IBRL (algorithms/ibrl.py): TD3's metrics online, with these.
+    "bc_loss": "ibrl, pretraining: MSE of the behaviour-cloning reference actor mu on the batch",
+    "ibrl_target_mu": (
+        "ibrl: share of the logged update's TD-target rows whose a' is mu(s') rather than "
+        "pi'(s'), the critic's pick (the authors' bootstrap_bc)"
+    ),
+    "ibrl_act_mu": (
+        "ibrl: share of the exploring env steps since the last log that took mu's action "
+        "(the authors' bc_act)"
     ),
     # On random pairs drawn uniformly from the demonstrations' box itself (K = 1, whatever the
     # cell's k_state/k_action, so every cell is measured on the same box; every algorithm,

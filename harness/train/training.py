@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import errno
+import math
 import os
 import re
 import signal
@@ -115,8 +116,10 @@ class TrainConfig:
     update_after: int | None = None
     """No gradient steps before this many online env steps (Spinning Up's update_after). None =
     0 with demonstrations, Spinning Up's 1000 online only; resolved."""
-    updates_per_step: int = 1
-    """Gradient steps per online env step."""
+    updates_per_step: float | None = None
+    """Gradient steps per online env step; a fraction u spreads floor(n u) steps over n env
+    steps (IBRL's 5 every 2nd step is 2.5). None = what the learner's config declares in its own
+    updates_per_step (RLPD 20, IBRL 2.5), else 1; resolved."""
     log_every: int = 100
     """Log batch and random-pair metrics every this many gradient steps."""
     pretrain_checkpoint_every: int = 5_000
@@ -155,8 +158,8 @@ class TrainConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.updates_per_step < 0:
-            raise ValueError("updates_per_step must be >= 0")
+        if self.updates_per_step is not None and self.updates_per_step < 0:
+            raise ValueError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
         if self.eval_every is None and self.eval_every_steps is None:
             raise ValueError("give eval_every (episodes) or eval_every_steps (env steps), or both")
         for name in ("eval_every", "eval_every_steps"):
@@ -241,6 +244,9 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
     if q_range is None and (rewards := reward_range(task)) is not None:
         q_range = q_interval(*rewards[:2], lc.gamma, terminal_on_reward=rewards[2])
     q_bound = cfg.q_bound if cfg.q_bound is not None else default_q_bound(q_range)
+    updates_per_step = resolve_updates_per_step(cfg, lc)
+    if hasattr(lc, "updates_per_step"):  # the resolved learner says what the loop runs
+        lc = replace(lc, updates_per_step=updates_per_step)
     online_only = cfg.dataset is None
     start_steps = (
         cfg.start_steps
@@ -260,7 +266,21 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         update_after=update_after,
         q_range=q_range,
         q_bound=q_bound,
+        updates_per_step=updates_per_step,
     )
+
+
+def resolve_updates_per_step(cfg: TrainConfig, lc: Any) -> float:
+    """The cell's own updates_per_step, else its learner's ask (RLPD's utd_ratio), else 1."""
+    asked = getattr(lc, "updates_per_step", None)
+    if cfg.updates_per_step is None:
+        return 1 if asked is None else asked
+    if "updates_per_step" in cfg.learner and asked is not None and asked != cfg.updates_per_step:
+        raise HarnessError(
+            f"updates_per_step is {cfg.updates_per_step:g} for the cell but "
+            f"{asked:g} in learner: set one of them"
+        )
+    return cfg.updates_per_step
 
 
 class Trainer:
@@ -466,7 +486,8 @@ class Trainer:
             demo_fraction=agent.demo_fraction,
             with_mc_return=agent.needs_mc_return,
         )
-        m = agent.update(batch, want_metrics=log)
+        step = agent.pretrain_update if phase == "pretrain" else agent.update
+        m = step(batch, want_metrics=log)
         self.c.grad_step += 1
         return self._log(phase, m) if m is not None else None
 
@@ -559,7 +580,8 @@ class Trainer:
     def _learn(self) -> str | None:
         """The online gradient steps of one env step; a divergence reason, if any."""
         learning = self.agent.learns_online and self.c.env_step > (self.cfg.update_after or 0)
-        for _ in range(self.cfg.updates_per_step if learning else 0):
+        per_step = self.cfg.updates_per_step if self.cfg.updates_per_step is not None else 1
+        for _ in range(due_updates(self.c.env_step, per_step) if learning else 0):
             reason = self._update("online")
             if reason:
                 return reason
@@ -613,6 +635,14 @@ class Trainer:
                 self.recorder.close()
             self.task.close()
             self.eval_task.close()
+
+
+def due_updates(env_step: int, per_step: float) -> int:
+    """Gradient steps due at online env step n (1-based): floor(n u) - floor((n - 1) u), so the
+    first n steps get floor(n u) in all: u for an integer u; 2, 3, 2, 3, ... for 2.5. A function
+    of the step index alone, so a resume continues the same schedule."""
+    eps = 1e-9  # n u a hair below an integer in floating point still counts it
+    return math.floor(env_step * per_step + eps) - math.floor((env_step - 1) * per_step + eps)
 
 
 def demo_mc_returns(rewards, dones, demo_lengths, gamma: float) -> np.ndarray:

@@ -64,3 +64,55 @@ def test_peer_update_cost(benchmark, batch):
         f"(median of {ROUNDS} rounds x {UPDATES} updates)",
         [f"{k:6s} {v:8.2f} ms/update  ({v / ms['td3']:.1f}x td3)" for k, v in ms.items()],
     )
+
+
+# name -> (algorithm, overrides): each at its own defaults (network, batch, ensemble), and the
+# cheaper variants a CPU suite runs.
+PER_STEP = {
+    "td3": ("td3", {}),
+    "sac": ("sac", {}),
+    "rlpd": ("rlpd", {}),
+    "rlpd[updates_per_step=1,policy_delay=1]": ("rlpd", {"updates_per_step": 1, "policy_delay": 1}),
+    "ibrl": ("ibrl", {}),
+    "ibrl[hidden=256x2,bc_hidden=256x2]": (
+        "ibrl",
+        {"hidden": (256, 256), "bc_hidden": (256, 256)},
+    ),
+}
+
+
+def test_learning_cost_per_env_step(benchmark):
+    """ms of gradient steps per online env step: ms per update at the learner's own defaults x
+    its updates_per_step (rlpd 20, ibrl 2.5), 20 updates a round so rlpd's one actor step per
+    20 and ibrl's per 5 are in it."""
+    from algorithms.registry import LEARNERS
+
+    torch.set_num_threads(1)
+    buf, n = _buffer(), 20
+
+    def run(algorithm: str, overrides: dict):
+        spec = LEARNERS[algorithm]
+        cfg = spec.config(**{**spec.preset, **overrides})
+        agent = spec.make(cfg, OBS, ACT, None, None, buf.box(), seed=0)
+
+        def updates():
+            for _ in range(n):
+                agent.update(buf.sample(agent.batch_size, demo_fraction=agent.demo_fraction))
+
+        updates()
+        return updates, getattr(cfg, "updates_per_step", None) or 1
+
+    built = {name: run(*spec) for name, spec in PER_STEP.items()}
+    med = paired({k: v[0] for k, v in built.items()}, rounds=5)
+    benchmark.pedantic(built["td3"][0], rounds=1)
+    rows = []
+    for name, seconds in med.items():
+        per_update, u = 1000 * seconds / n, built[name][1]
+        rows.append(
+            f"{name:40s} {per_update:8.2f} ms/update x {u:4g} = {per_update * u:8.2f} ms/env step"
+        )
+    report(
+        f"learning cost per online env step, 1 thread, fp32 CPU, obs {OBS}, act {ACT} "
+        f"(median of 5 rounds x {n} updates)",
+        rows,
+    )
