@@ -108,6 +108,11 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     raise TypeError(f"config.py cannot check annotation {tp!r} at {where}")  # programming error
 
 
+def printable(key: Any) -> str:
+    """A key as one line of text: control characters escaped (an error stays one line)."""
+    return str(key).encode("unicode_escape").decode("ascii")
+
+
 def from_mapping(cls: type[T], data: Any, *, where: str = "config") -> T:
     """Build dataclass `cls` from `data`, rejecting unknown keys and wrong types."""
     if data is None:
@@ -120,7 +125,8 @@ def from_mapping(cls: type[T], data: Any, *, where: str = "config") -> T:
     if unknown:
         key = unknown[0]
         raise HarnessError(
-            f"{where}: unknown key '{key}'{nearest(key, fields)}; valid keys: {', '.join(fields)}"
+            f"{where}: unknown key '{printable(key)}'{nearest(key, fields)}; "
+            f"valid keys: {', '.join(fields)}"
         )
     kwargs = {}
     for name, value in data.items():

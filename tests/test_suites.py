@@ -43,7 +43,7 @@ def test_preset_scoped_keys_include_and_exclude(tmp_path):
     }
     suite = load_suite(write(tmp_path, data))
     assert [c.id for c in suite.cells] == [
-        "td3__k_state=1.0__seed0",
+        "td3__seed0",  # td3 never took ubtd3.k_state: not in its name
         "ubtd3__k_state=2.0__seed0",
         "btd3__seed7",
     ]

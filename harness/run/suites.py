@@ -28,7 +28,14 @@ from typing import Any, Literal, get_type_hints
 import yaml
 
 from algorithms.registry import LEARNERS, learner_keys
-from harness.config import from_mapping, nearest, parse_yaml, read_text, to_mapping
+from harness.config import (
+    from_mapping,
+    nearest,
+    parse_yaml,
+    printable,
+    read_text,
+    to_mapping,
+)
 from harness.errors import HarnessError
 from harness.train.budgets import Budget
 from harness.train.training import TrainConfig, resolve
@@ -163,7 +170,9 @@ def _valid_key(key: str) -> str | None:
         names = [f.name for f in fields(cls)]
         if part not in names:
             options = names + [f"{p}.<learner key>" for p in LEARNERS] if i == 0 else names
-            return f"unknown key '{key}'{nearest(part, names)}; valid: {', '.join(options)}"
+            return (
+                f"unknown key '{printable(key)}'{nearest(part, names)}; valid: {', '.join(options)}"
+            )
         hint = get_type_hints(cls)[part]
         if part == "learner":
             # learner.<key>: a key of some learner; each cell checks its own strictly
@@ -171,7 +180,7 @@ def _valid_key(key: str) -> str | None:
                 every = sorted(set().union(*keys.values()))
                 if len(parts) != i + 2 or parts[i + 1] not in every:
                     return (
-                        f"unknown key '{key}'{nearest(parts[-1], every)}; "
+                        f"unknown key '{printable(key)}'{nearest(parts[-1], every)}; "
                         f"learner keys: {', '.join(every)}"
                     )
             return None
@@ -196,10 +205,12 @@ def _set(mapping: dict, key: str, value: Any, algorithm: str | None) -> None:
     d[parts[-1]] = value
 
 
-def _cell_id(keys: dict[str, Any], varying: list[str]) -> str:
+def _cell_id(keys: dict[str, Any], varying: list[str], algorithm: str) -> str:
+    """The cell's folder name from its varying keys; a preset-scoped key (ubtd3.k_state) names
+    only that preset's cells, the others never having taken it."""
     parts = []
     for k in varying:
-        if k not in keys:
+        if k not in keys or (k.split(".")[0] in LEARNERS and k.split(".")[0] != algorithm):
             continue
         v = keys[k]
         if k == "algorithm":
@@ -256,7 +267,7 @@ def load_suite(path: str | Path) -> Suite:
                 )
             continue  # e.g. ubtd3.k_state values on a td3 cell: one run, not several
         resolved_seen[fingerprint] = _describe(combo)
-        cid = _cell_id(combo, varying)
+        cid = _cell_id(combo, varying, resolved.algorithm)
         if cid in seen:
             cid = f"{cid}__{seen[cid]}"
         seen[cid] = seen.get(cid, 0) + 1
