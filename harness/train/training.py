@@ -76,8 +76,8 @@ class TrainConfig:
     """Everything one cell needs; the resolved copy in the run folder is its only input."""
 
     algorithm: str = "ubtd3"
-    """Learner: td3, btd3, ubtd3, td3bc (presets of algorithms/td3.py) or bc (algorithms/bc.py);
-    algorithms/registry.py lists them."""
+    """Learner: td3, btd3, ubtd3, td3bc (presets of algorithms/td3.py), bc (bc.py), sac, rlpd
+    (sac.py), cql, calql (calql.py) or ibrl (ibrl.py); algorithms/registry.py lists them."""
     dataset: str | None = "lift-mh"
     """Generated dataset name (lift-ph, lift-mh, lift-mg, can-ph, can-mh, can-mg) or a path to a
     robomimic HDF5 file; the task's robosuite env comes from it. None = online only."""
