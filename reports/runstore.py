@@ -85,6 +85,18 @@ def read_metrics(path: Path) -> pd.DataFrame:
     )
 
 
+def cell_configs(suite_dir: Path, manifest: dict, order: list[str]) -> dict[str, dict]:
+    """cell -> its resolved config: the cell's config.yaml, the manifest's copy before the cell
+    has started."""
+    configs = {}
+    for cell in order:
+        try:
+            configs[cell] = yaml.safe_load((suite_dir / cell / store.CONFIG).read_text())
+        except FileNotFoundError:
+            configs[cell] = manifest["cells"][cell]["config"]
+    return configs
+
+
 def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     suite_dir = Path(suite_dir)
     if not (suite_dir / store.MANIFEST).is_file():
@@ -94,12 +106,7 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
         )
     manifest = store.read_manifest(suite_dir)
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
-    configs = {}
-    for cell in order:
-        try:
-            configs[cell] = yaml.safe_load((suite_dir / cell / store.CONFIG).read_text())
-        except FileNotFoundError:
-            configs[cell] = manifest["cells"][cell]["config"]
+    configs = cell_configs(suite_dir, manifest, order)
     datasets = dataset_labels(configs)
     variants = variant_labels(configs, datasets)
     cell_rows, frames = [], []

@@ -1,7 +1,9 @@
 """`harness view RUNS/SUITE`: merge the cells' Rerun recordings and open (or save, or serve) them.
 
 Every cell records under /<panel>/<cell id>/... with one recording id per suite, so the merged
-recording shows every seed and algorithm side by side in the thesis' panel layout."""
+recording shows every seed and algorithm side by side in the thesis' panel layout, one tab per
+dataset (harness/panels.py). Each cell's file carries a one-tab layout of its own; the merge
+drops those and adds the suite's, since which of several a viewer shows is up to their order."""
 
 from __future__ import annotations
 
@@ -16,8 +18,15 @@ import tempfile
 import urllib.parse
 from pathlib import Path
 
+import yaml
+
 from harness import store
 from harness.errors import HarnessError
+from harness.panels import APP_ID, blueprint
+from reports.runstore import cell_configs
+from reports.variants import dataset_labels
+
+OTHER = "other"  # the tab of cells whose config cannot be read
 
 
 def _rerun_cli() -> str:
@@ -41,17 +50,63 @@ def recordings(target: Path) -> list[Path]:
     return found
 
 
-def merge(files: list[Path], out: Path) -> Path:
-    env = {**os.environ, "RERUN_ANALYTICS": "false"}
+def layout_tabs(target: Path, files: list[Path]) -> dict[str, list[str]]:
+    """Dataset label (as the report prints it) -> its cells, in the suite's order: every cell of
+    the manifest (one not started yet streams into a live viewer later), then any other cell
+    with a recording."""
+    configs: dict[str, dict] = {}
+    if (target / store.MANIFEST).is_file():
+        manifest = store.read_manifest(target)
+        order = manifest.get("cell_order") or list(manifest.get("cells", {}))
+        configs = cell_configs(target, manifest, order)
+    for f in files:
+        if f.parent.name not in configs:
+            try:
+                configs[f.parent.name] = yaml.safe_load((f.parent / store.CONFIG).read_text())
+            except (OSError, yaml.YAMLError):
+                configs[f.parent.name] = {}
+    readable = {c: cfg for c, cfg in configs.items() if isinstance(cfg, dict) and cfg}
+    labels = dataset_labels(readable)
+    tabs: dict[str, list[str]] = {}
+    for cell in configs:
+        tabs.setdefault(labels.get(cell, OTHER), []).append(cell)
+    return tabs
+
+
+def _rrd_merge(inputs: list[Path], out: Path) -> None:
+    """`rerun rrd merge`: it reads a file cut short by a kill up to its last whole message."""
     res = subprocess.run(
-        [_rerun_cli(), "rrd", "merge", "-o", str(out), *map(str, files)],
+        [_rerun_cli(), "rrd", "merge", "-o", str(out), *map(str, inputs)],
         capture_output=True,
         text=True,
-        env=env,
+        env={**os.environ, "RERUN_ANALYTICS": "false"},
     )
     if res.returncode != 0:
         last = (res.stderr.strip().splitlines() or ["unknown error"])[-1]
         raise HarnessError(f"could not merge recordings: {last}")
+
+
+def _without_layouts(merged: Path, tmp: Path) -> list[Path]:
+    """The recordings in `merged`, one file each, without the layouts the cells' files carry."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(merged)
+    out = []
+    for i, entry in enumerate(reader.recordings()):
+        out.append(tmp / f"recording{i}.rrd")
+        reader.stream(store=entry).write_rrd(
+            out[-1], application_id=entry.application_id, recording_id=entry.recording_id
+        )
+    return out
+
+
+def merge(files: list[Path], out: Path, tabs: dict[str, list[str]]) -> Path:
+    """The recordings in one file with the suite's layout (tabs: layout_tabs)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        _rrd_merge(files, Path(tmp) / "cells.rrd")
+        layout = Path(tmp) / "layout.rbl"
+        blueprint(tabs, all_cells=True).save(APP_ID, layout)
+        _rrd_merge([*_without_layouts(Path(tmp) / "cells.rrd", Path(tmp)), layout], out)
     return out
 
 
@@ -75,8 +130,9 @@ def web_url(web_port: int, grpc_port: int) -> str:
 def view_cli(args) -> int:
     target = Path(args.target)
     files = recordings(target)
+    tabs = layout_tabs(target, files)
     if args.save:
-        out = merge(files, Path(args.save))
+        out = merge(files, Path(args.save), tabs)
         print(f"merged {len(files)} recordings into {out}")
         return 0
     if (
@@ -92,7 +148,7 @@ def view_cli(args) -> int:
     if live and not (target / store.MANIFEST).is_file():
         raise HarnessError(f"{target}: --live follows a suite's running cells; give RUNS/<suite>")
     with tempfile.TemporaryDirectory() as tmp:
-        merged = merge(files, Path(tmp) / "merged.rrd")
+        merged = merge(files, Path(tmp) / "merged.rrd", tabs)
         grpc = _free_port()
         cmd = [_rerun_cli(), "--port", str(grpc), str(merged)]
         if args.web:

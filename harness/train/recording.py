@@ -6,7 +6,8 @@ Entity layout, shared by every cell so that a suite's recordings merge side by s
     /trajectories/<cell id>/eef/<k>    evaluation episode k's end-effector path (3D line strip)
     /trajectories/<cell id>/object/<k> the object's path in the same episode
 
-The panels follow the thesis' figures (see PANELS); `blueprint()` lays them out. On resume the
+The panels follow the thesis' figures (harness/panels.py, which lays them out: the cell's own file
+holds a one-tab layout of its dataset, `harness view` lays a whole suite out). On resume the
 scalars are rebuilt from metrics.csv (already cut back to the checkpoint), so the recording
 always agrees with the metrics table; trajectories logged before a resume are not carried over.
 """
@@ -21,76 +22,24 @@ import numpy as np
 
 from harness import store
 from harness.palette import FAILURE_RGB, SUCCESS_RGB, algorithm_color, rgb
-
-APP_ID = "o2o-harness"
-PANELS: dict[str, tuple[str, ...]] = {
-    "batch_q_minmax": ("q1_min", "q1_max", "q2_min", "q2_max"),  # Fig. 7-1
-    "batch_q_mean": ("q1_mean", "q2_mean"),  # Fig. 7-2
-    "random_q": (
-        "rand_q1_min",
-        "rand_q1_max",
-        "rand_q2_min",
-        "rand_q2_max",
-        "rand_q1_mean",
-        "rand_q2_mean",
-    ),  # Fig. 7-3
-    "test_return": ("eval_return",),  # Fig. 7-4
-    "test_success": ("eval_success",),
-    "test_length": ("eval_length",),
-    "estimation_bias": ("bias_mean", "bias_std"),
-    "losses": ("critic_loss", "actor_loss", "random_loss"),
-    "td_target": ("target_min", "target_max"),
-    "td_target_clipped": ("target_clip_frac",),
-    "training_return": ("train_return",),
-    "training_success": ("train_success",),
-    "training_length": ("train_length",),
-    "speed": ("env_steps_per_s",),
-}  # one scale per panel: a 0-1 rate never shares a y axis with an episode length
-PANEL_OF = {m: p for p, ms in PANELS.items() for m in ms}
-TITLES = {
-    "batch_q_minmax": "Q min / max on replay batches (Fig. 7-1)",
-    "batch_q_mean": "Q mean on replay batches (Fig. 7-2)",
-    "random_q": "Q on random box pairs (Fig. 7-3)",
-    "test_return": "Average test return (Fig. 7-4)",
-    "test_success": "Test success rate",
-    "test_length": "Test episode length",
-    "estimation_bias": "Estimation bias Q - G on test episodes",
-    "losses": "Losses",
-    "td_target": "TD target range before clipping",
-    "td_target_clipped": "Fraction of TD targets clipped (BTD3, UBTD3)",
-    "training_return": "Training episode return",
-    "training_success": "Training episode success",
-    "training_length": "Training episode length",
-    "speed": "Env steps per second",
-}
-
-
-def blueprint():
-    """Panels laid out like the thesis' figures, with the evaluation trajectories beside them."""
-    import rerun.blueprint as rrb
-
-    series = [rrb.TimeSeriesView(origin=f"/{p}", name=TITLES[p]) for p in PANELS]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Grid(*series),
-            rrb.Spatial3DView(
-                origin="/trajectories", name="Test episodes: end-effector and object"
-            ),
-            column_shares=[3, 1],
-        ),
-        collapse_panels=True,
-    )
+from harness.panels import APP_ID, PANEL_OF, TRAJECTORIES, blueprint, suite_recording_id
 
 
 def recording_id(run_dir: Path) -> str:
     """Cells of one suite share a recording id, so their files merge into one recording."""
-    return f"{APP_ID}/{run_dir.resolve().parent.name}"
+    return suite_recording_id(run_dir.resolve().parent.name)
 
 
 class CellRecorder:
     """Buffers scalar rows and sends them as columns every `flush_every` rows."""
 
-    def __init__(self, run_dir: Path, algorithm: str = "", flush_every: int = 200):
+    def __init__(
+        self,
+        run_dir: Path,
+        algorithm: str = "",
+        dataset: str | None = None,
+        flush_every: int = 200,
+    ):
         import rerun as rr
 
         self._rr = rr
@@ -98,7 +47,9 @@ class CellRecorder:
         self.color = rgb(algorithm_color(algorithm))  # fixed per algorithm, in every cell's file
         self._styled: set[str] = set()
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run_dir))
-        self.rec.save(run_dir / store.RECORDING, default_blueprint=blueprint())
+        # alone, the file opens on its dataset's tab (a generated name, a file's stem)
+        tab = Path(dataset).stem if dataset is not None else "online"
+        self.rec.save(run_dir / store.RECORDING, default_blueprint=blueprint({tab: [self.cell]}))
         self._buf: dict[str, list[tuple[int, int, float]]] = defaultdict(list)
         self._rows = 0
         self.flush_every = flush_every
@@ -129,7 +80,7 @@ class CellRecorder:
                 pts = [p for p in path[part] if p is not None]
                 if len(pts) > 1:
                     self.rec.log(
-                        f"/trajectories/{self.cell}/{part.removesuffix('_pos')}/{k}",
+                        f"/{TRAJECTORIES}/{self.cell}/{part.removesuffix('_pos')}/{k}",
                         rr.LineStrips3D(
                             [np.asarray(pts, dtype=np.float32)], colors=[color], radii=0.002
                         ),

@@ -308,7 +308,7 @@ class Trainer:
         if cfg.record:
             from harness.train.recording import CellRecorder
 
-            self.recorder = CellRecorder(run_dir, cfg.algorithm)
+            self.recorder = CellRecorder(run_dir, cfg.algorithm, cfg.dataset)
         self.c = Counters()
         self.t_env = self.t_learn = 0.0
         self.stop_signal: str | None = None
