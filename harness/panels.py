@@ -37,6 +37,10 @@ PANELS: dict[str, tuple[str, ...]] = {
     "speed": ("env_steps_per_s",),
 }  # one scale per panel: a 0-1 rate never shares a y axis with an episode length
 PANEL_OF = {m: p for p, ms in PANELS.items() for m in ms}
+# One point per evaluation: marked as well as joined, so that a cell whose evaluations share one
+# step still shows (bc makes no online updates: on the grad_step timeline all of its
+# evaluations sit at its last pretraining step, a line of no length).
+MARKED = frozenset({"test_return", "test_success", "test_length", "estimation_bias"})
 TRAJECTORIES = "trajectories"
 TITLES = {
     "batch_q_minmax": "Q min / max on replay batches (Fig. 7-1)",

@@ -128,11 +128,28 @@ def test_merged_view_has_one_tab_per_dataset_legends_hidden(fake_suite, tmp_path
         for v in tabs[name]:
             assert cells_in(v["query"], v["space_origin"].strip("/")) == set(cells), (name, v)
     assert all(v["query"] == ["$origin/**"] for v in tabs[ALL_CELLS])
-    # The data is all there, under the paths the cells wrote.
+    # The data is all there, under the paths the cells wrote; evaluations marked as points too.
     entities = {p.replace("\\", "") for p in read_recording(out)}
+    styles = static_archetypes(out)
     for cell in list(CELLS)[:-1]:
         assert f"/batch_q_minmax/{cell}/q1_max" in entities
         assert f"/test_success/{cell}/eval_success" in entities
+        assert styles[f"/test_success/{cell}/eval_success"] == {"SeriesLines", "SeriesPoints"}
+        assert styles[f"/batch_q_minmax/{cell}/q1_max"] == {"SeriesLines"}
+
+
+def static_archetypes(path) -> dict[str, set[str]]:
+    """Entity (unescaped) -> the archetypes logged on it as static (the series' styles)."""
+    from rerun.chunk import RrdReader
+
+    out: dict[str, set[str]] = {}
+    for chunk in RrdReader(path).stream():
+        if chunk.is_static:
+            names = chunk.to_record_batch().schema.names
+            out.setdefault(chunk.entity_path.replace("\\", ""), set()).update(
+                n.split(":")[0] for n in names if ":" in n
+            )
+    return out
 
 
 def test_a_cells_own_file_opens_on_its_dataset(fake_suite):

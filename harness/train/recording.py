@@ -22,7 +22,14 @@ import numpy as np
 
 from harness import store
 from harness.palette import FAILURE_RGB, SUCCESS_RGB, algorithm_color, rgb
-from harness.panels import APP_ID, PANEL_OF, TRAJECTORIES, blueprint, suite_recording_id
+from harness.panels import (
+    APP_ID,
+    MARKED,
+    PANEL_OF,
+    TRAJECTORIES,
+    blueprint,
+    suite_recording_id,
+)
 
 
 def recording_id(run_dir: Path) -> str:
@@ -150,11 +157,16 @@ class CellRecorder:
                 self._live = None
         for entity in self._buf:
             if entity not in self._styled:  # the series' colour and name, once, static
+                name = entity.split("/", 2)[2]
                 self.rec.log(
-                    entity,
-                    self._rr.SeriesLines(colors=[self.color], names=[entity.split("/", 2)[2]]),
-                    static=True,
+                    entity, self._rr.SeriesLines(colors=[self.color], names=[name]), static=True
                 )
+                if entity.split("/")[1] in MARKED:
+                    self.rec.log(
+                        entity,
+                        self._rr.SeriesPoints(colors=[self.color], names=[name], marker_sizes=[3]),
+                        static=True,
+                    )
                 self._styled.add(entity)
         self._send(self.rec, self._buf)
         self._buf.clear()
