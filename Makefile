@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-# The main job: the smoke suite end to end (datasets, 15 cells, report, merged recording).
+# The main job: the smoke suite end to end (datasets, 16 cells, report, merged recording).
 demo: $(STAMP)
 	$(VENV)/bin/harness run suites/smoke.yaml
 	$(VENV)/bin/harness report runs/smoke

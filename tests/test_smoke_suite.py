@@ -6,10 +6,12 @@ its datasets, the report over it or the merged recording does not land green."""
 import filecmp
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import yaml
 from test_reports import read_recording
 
@@ -38,8 +40,12 @@ def test_shipped_smoke_suite_end_to_end(tmp_path):
     harness("run", SUITE, "--runs-dir", runs, env=env)
     suite_dir = runs / yaml.safe_load(SUITE.read_text())["name"]
     cells = sorted(p for p in suite_dir.iterdir() if (p / "status.json").exists())
-    spec = yaml.safe_load(SUITE.read_text())["matrix"]
-    assert len(cells) == len(spec["algorithm"]) * len(spec["dataset"]) * len(spec["seed"])
+    spec = yaml.safe_load(SUITE.read_text())
+    matrix = spec["matrix"]
+    assert len(cells) == (
+        len(matrix["algorithm"]) * len(matrix["dataset"]) * len(matrix["seed"])
+        + len(spec["include"])
+    )
     statuses = {c.name: json.loads((c / "status.json").read_text())["status"] for c in cells}
     assert set(statuses.values()) == {"done"}, statuses
 
@@ -49,6 +55,14 @@ def test_shipped_smoke_suite_end_to_end(tmp_path):
         assert (tmp_path / "report1" / name).is_file(), name
     figures = sorted((tmp_path / "report1" / "figures").iterdir())
     assert figures, "the report has no figures"
+    # The cell that learns: a newcomer's first report shows a success, in its findings too.
+    scores = pd.read_csv(tmp_path / "report1" / "cells.csv").set_index("cell")["final_success"]
+    assert scores["bc__lift-ph__dataset_demos=50"] > 0, scores.to_dict()
+    findings = (tmp_path / "report1" / "report.md").read_text()
+    best = re.search(
+        r"lift-ph: highest final test success \(IQM over seeds\) is \S+ at ([\d.]+)", findings
+    )
+    assert best and float(best.group(1)) > 0, findings[:3000]
     cmp = filecmp.dircmp(tmp_path / "report1", tmp_path / "report2")
     assert not cmp.diff_files and not cmp.left_only and not cmp.right_only
     assert not filecmp.dircmp(
@@ -59,6 +73,10 @@ def test_shipped_smoke_suite_end_to_end(tmp_path):
         assert read_recording(c / "recording.rrd"), f"{c.name}: recording unreadable or empty"
     merged = tmp_path / "smoke.rrd"
     harness("view", suite_dir, "--save", merged, env=env)
-    # /panel/cell/metric
-    in_merged = {p.split("/")[2] for p in read_recording(merged) if p.count("/") >= 3}
+    # /panel/cell/metric, as Rerun escapes the cell id ('=' in the learning cell's)
+    in_merged = {
+        re.sub(r"\\(.)", r"\1", p.split("/")[2])
+        for p in read_recording(merged)
+        if p.count("/") >= 3
+    }
     assert in_merged == {c.name for c in cells}
