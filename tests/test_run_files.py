@@ -383,7 +383,14 @@ def test_byte_flip_sweep_over_a_dataset_without_a_digest_is_never_a_traceback(tm
         if not same:
             counts["changed, valid"] += 1
             continue
-        before, after = _all_arrays(path), _all_arrays(flipped)
+        before = _all_arrays(path)
+        try:
+            after = _all_arrays(flipped)
+        except (RuntimeError, OSError, KeyError):
+            # h5py cannot walk the whole file (e.g. "addr overflow" in a symbol table), yet the
+            # loader read every array it uses unchanged: a flip in structure it never reads
+            counts["changed elsewhere"] += 1
+            continue
         changed = {
             k.rsplit("@", 1)[-1] for k in set(before) | set(after) if before.get(k) != after.get(k)
         }
