@@ -27,7 +27,7 @@ deterministic here as for every learner: the greedy choice on the min over all t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -85,10 +85,6 @@ class IBRLConfig(TD3Config):
         super().__post_init__()
         if self.beta <= 0:
             raise ValueError(f"beta must be > 0, got {self.beta}")
-
-
-def preset(**overrides) -> IBRLConfig:
-    return replace(IBRLConfig(), **overrides)
 
 
 # ---------------------------------------------------------------------------------------------
