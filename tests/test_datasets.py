@@ -99,6 +99,58 @@ def test_machine_generated_is_fixed_length_checkpoints():
     assert [e.attrs["operator"] for e in episodes] == [f"checkpoint_{i}" for i in range(5)]
 
 
+class _Killed(Exception):
+    pass
+
+
+@pytest.mark.parametrize("name", ["lift-mg", "can-mg"])
+def test_a_killed_generation_resumes_to_the_same_episodes(tmp_path, name):
+    """Killed after 2 of 3 demos, then called again with the same folder: the episodes are those
+    of one uninterrupted call, bit for bit (the placement RNG and the scripted picker's RNG both
+    continue where they stopped)."""
+    whole, _, whole_attrs = generate(name, 3, seed=7)
+
+    def kill_after_two(done, total, steps, elapsed):
+        if done == 2:
+            raise _Killed
+
+    partial = tmp_path / "partial"
+    with pytest.raises(_Killed):
+        generate(name, 3, seed=7, progress=kill_after_two, partial=partial, save_every_s=0.0)
+    assert [p.name for p in sorted(partial.iterdir())] == ["chunk-000001.pt", "chunk-000002.pt"]
+    resumed, _, attrs = generate(name, 3, seed=7, partial=partial)
+    assert attrs["attempts"] == whole_attrs["attempts"]
+    for a, b in zip(whole, resumed, strict=True):
+        for key in a.obs:
+            np.testing.assert_array_equal(a.obs[key], b.obs[key])
+            np.testing.assert_array_equal(a.next_obs[key], b.next_obs[key])
+        for field_name in ("actions", "rewards", "dones", "states"):
+            np.testing.assert_array_equal(getattr(a, field_name), getattr(b, field_name))
+        assert a.attrs == b.attrs and a.model_file == b.model_file
+
+
+def test_make_dataset_clears_its_partial_folder_once_written(tmp_path, monkeypatch):
+    monkeypatch.setenv("HARNESS_CACHE", str(tmp_path))
+    path = make_dataset("lift-mg", 2, seed=3)
+    assert path.exists() and not demos_mod.partial_dir(path).exists()
+
+
+def test_a_partial_folder_with_a_missing_chunk_is_refused_in_one_line(tmp_path):
+    partial = tmp_path / "partial"
+    with pytest.raises(_Killed):
+        generate(
+            "lift-mg",
+            3,
+            seed=7,
+            progress=lambda done, *_: (_ for _ in ()).throw(_Killed) if done == 2 else None,
+            partial=partial,
+            save_every_s=0.0,
+        )
+    (partial / "chunk-000001.pt").unlink()
+    with pytest.raises(HarnessError, match="delete .* to generate afresh"):
+        generate("lift-mg", 3, seed=7, partial=partial)
+
+
 def _minimal_public_like(path: Path, n_demos=3, T=5, dones_mark_last=True):
     """A hand-built file shaped like lift/mh/low_dim_v15.hdf5: extra keys robosuite 1.5.1 does not
     produce (robot0_eef_vel_lin), none of those it adds (robot0_joint_acc), a train/valid mask."""

@@ -21,6 +21,7 @@ import collections
 import contextlib
 import fcntl
 import os
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -309,9 +310,19 @@ def default_size(name: str) -> int:
 
 
 def generate(
-    name: str, demos: int | None, seed: int, progress=None
+    name: str,
+    demos: int | None,
+    seed: int,
+    progress=None,
+    partial: Path | None = None,
+    save_every_s: float = 60.0,
 ) -> tuple[list[Episode], dict, dict]:
-    """Episodes, env_args and file attributes for a generated dataset."""
+    """Episodes, env_args and file attributes for a generated dataset.
+
+    With `partial` (a folder), the demos made so far and the generator's state are saved there
+    every `save_every_s` seconds, and a later call with the same folder continues from them: a
+    full-size can-mg (3,900 demos, over an hour) survives a kill, and gives the same episodes
+    as one uninterrupted call (tests/test_datasets.py)."""
     task_name, kind = _parse(name)
     n = default_size(name) if demos is None else demos
     if n < 1:
@@ -319,13 +330,22 @@ def generate(
     env_args = default_env_args("Lift" if task_name == "lift" else "PickPlaceCan")
     task = make_task(TaskConfig(name=task_name, horizon=10_000, hold_steps=10_000), env_args)
     rng = np.random.default_rng([GENERATOR_VERSION, seed])
-    task.reset(seed=int(rng.integers(2**31)))
+    first_reset_seed = int(rng.integers(2**31))
+    task.reset(seed=first_reset_seed)
     episodes: list[Episode] = []
-    attempts = 0
-    t0 = time.perf_counter()
-    steps = 0
+    attempts = steps = 0
+    elapsed_before = 0.0
+    if partial is not None:
+        saved = load_partial(partial)
+        if saved is not None:
+            episodes, state = saved
+            rng.bit_generator.state = state["rng"]
+            task.set_rng_state(state["task_rng"])
+            attempts, steps, elapsed_before = state["attempts"], state["steps"], state["elapsed"]
+    t0 = last_save = time.perf_counter()
+    saved_upto = len(episodes)
     try:
-        for i in range(n):
+        for i in range(len(episodes), n):
             if kind == "ph":
                 style = PROFICIENT
             elif kind == "mh":
@@ -353,8 +373,19 @@ def generate(
                 if ok or kind == "mg":
                     episodes.append(ep)
                     break
+            now = time.perf_counter()
+            if partial is not None and i + 1 < n and now - last_save >= save_every_s:
+                state = {
+                    "rng": rng.bit_generator.state,
+                    "task_rng": task.rng_state(),
+                    "attempts": attempts,
+                    "steps": steps,
+                    "elapsed": elapsed_before + now - t0,
+                }
+                save_partial(partial, episodes[saved_upto:], len(episodes), state)
+                saved_upto, last_save = len(episodes), now
             if progress is not None:
-                progress(i + 1, n, steps, time.perf_counter() - t0)
+                progress(i + 1, n, steps, elapsed_before + now - t0)
     finally:
         task.close()
     attrs = {
@@ -362,9 +393,68 @@ def generate(
         "harness_generator_version": GENERATOR_VERSION,
         "harness_seed": seed,
         "attempts": attempts,
-        "steps_per_second": steps / max(time.perf_counter() - t0, 1e-9),
+        "steps_per_second": steps / max(elapsed_before + time.perf_counter() - t0, 1e-9),
     }
     return episodes, env_args, attrs
+
+
+def _episode_to_dict(ep: Episode) -> dict:
+    return {
+        "obs": ep.obs,
+        "next_obs": ep.next_obs,
+        "actions": ep.actions,
+        "rewards": ep.rewards,
+        "dones": ep.dones,
+        "states": ep.states,
+        "model_file": ep.model_file,
+        "attrs": ep.attrs,
+    }
+
+
+def _episode_from_dict(d: dict) -> Episode:
+    arrays = {k: d[k].numpy() for k in ("actions", "rewards", "dones", "states")}
+    return Episode(
+        obs={k: v.numpy() for k, v in d["obs"].items()},
+        next_obs={k: v.numpy() for k, v in d["next_obs"].items()},
+        model_file=d["model_file"],
+        attrs=dict(d["attrs"]),
+        **arrays,
+    )
+
+
+def save_partial(folder: Path, new: list[Episode], total: int, state: dict) -> None:
+    """One more chunk of a generation in progress: the demos since the last chunk and the state
+    after them. Chunks are written whole (checkpoint format: atomic, digest-checked), so a kill
+    loses at most the demos since the last one."""
+    from harness.train.checkpoint import save_checkpoint
+
+    folder.mkdir(parents=True, exist_ok=True)
+    chunk = {"episodes": [_episode_to_dict(e) for e in new], "total": total, "state": state}
+    save_checkpoint(folder / f"chunk-{total:06d}.pt", chunk)
+
+
+def load_partial(folder: Path) -> tuple[list[Episode], dict] | None:
+    """The demos and generator state saved in `folder`, or None when it holds none."""
+    from harness.train.checkpoint import load_checkpoint
+
+    files = sorted(folder.glob("chunk-*.pt")) if folder.is_dir() else []
+    episodes: list[Episode] = []
+    state = None
+    for f in files:
+        chunk = load_checkpoint(f)
+        episodes += [_episode_from_dict(d) for d in chunk["episodes"]]
+        if chunk["total"] != len(episodes):
+            raise HarnessError(
+                f"{f}: holds demos up to {chunk['total']} but the chunks before it end at "
+                f"{len(episodes) - len(chunk['episodes'])}; delete {folder} to generate afresh"
+            )
+        state = chunk["state"]
+    return None if state is None else (episodes, state)
+
+
+def partial_dir(path: Path) -> Path:
+    """Where a generation into `path` keeps its progress until the file is written."""
+    return path.with_name(path.name + ".partial")
 
 
 def cache_dir() -> Path:
@@ -405,8 +495,11 @@ def make_dataset(
     with _file_lock(path):
         if path.exists() and out is None:
             return path
-        episodes, env_args, attrs = generate(name, demos, seed, progress)
-        return write_dataset(path, episodes, env_args, attrs)
+        partial = partial_dir(path)
+        episodes, env_args, attrs = generate(name, demos, seed, progress, partial)
+        write_dataset(path, episodes, env_args, attrs)
+        shutil.rmtree(partial, ignore_errors=True)
+        return path
 
 
 def resolve_dataset(
