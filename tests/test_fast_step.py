@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from harness.data.demos import make_dataset
+from harness.env.fast_step import FastStep
 from harness.env.tasks import (
     OSC_POSE_WORLD,
     TaskConfig,
@@ -24,9 +25,14 @@ TOL = 1e-9
 
 
 def _pair(name):
-    return make_task(TaskConfig(name=name, engine="robosuite")), make_task(
-        TaskConfig(name=name, engine="fast")
+    """robosuite's step and the fast step, the latter sampling robosuite's sensors as robosuite
+    does (a task's own fast step samples none: it recomputes its observation after the step)."""
+    ref, fast = (
+        make_task(TaskConfig(name=name, engine="robosuite")),
+        make_task(TaskConfig(name=name, engine="fast")),
     )
+    fast._step_env = FastStep(fast.env, observe=True)
+    return ref, fast
 
 
 def _arm(task):
@@ -179,6 +185,30 @@ def test_episodes_across_soft_resets_match_to_round_off():
             np.testing.assert_allclose(oa, ob, atol=1e-6, err_msg=f"episode {episode}, step {t}")
     ref.close()
     fast.close()
+
+
+@pytest.mark.parametrize("name", ["lift", "can"])
+def test_a_task_that_samples_no_sensor_in_the_step_observes_the_same(name):
+    """A task's fast step samples no robosuite sensor inside the step (observe=False), since
+    observe_state recomputes the observation from the state after it: the observations, rewards
+    and states are those of a fast step that samples as robosuite does, bit for bit."""
+    plain = make_task(TaskConfig(name=name, engine="fast"))
+    sampling = make_task(TaskConfig(name=name, engine="fast"))
+    sampling._step_env = FastStep(sampling.env, observe=True)
+    rng = np.random.default_rng(3)
+    for task in (plain, sampling):
+        task.reset(seed=5)
+    for episode in range(2):
+        if episode:
+            np.testing.assert_array_equal(plain.reset()[0], sampling.reset()[0])
+        for _ in range(40):
+            a = rng.uniform(-1, 1, 7)
+            (oa, ra, *_), (ob, rb, *_) = plain.step(a), sampling.step(a)
+            np.testing.assert_array_equal(oa, ob)
+            np.testing.assert_array_equal(plain.sim_state(), sampling.sim_state())
+            assert ra == rb
+    plain.close()
+    sampling.close()
 
 
 def test_unsupported_controllers_fall_back_to_robosuite(capsys):

@@ -20,10 +20,10 @@ from test_faults import one_line_error
 from test_runner import harness, metrics
 
 from harness import store
+from harness.checkpoint import DIGEST, content_digest, load_checkpoint, previous_path
 from harness.cli import main
 from harness.data.datasets import DIGEST_ATTR, load_demonstrations
 from harness.errors import HarnessError
-from harness.train.checkpoint import DIGEST, content_digest, load_checkpoint, previous_path
 from harness.train.training import train
 from reports.runstore import read_metrics
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from harness import store
+from harness.data.demos import GENERATOR_VERSION
 from harness.errors import HarnessError
 
 FAULTS = str(Path(__file__).parent / "faults")
@@ -239,8 +240,8 @@ def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
     )
     # then the thesis cell's obs, recomputed from the file's states, also once and before the cells
     assert (
-        "harness: recomputing before the cells start: obs of lift-ph-v2-n1-s7.hdf5 from its states"
-        in out
+        "harness: recomputing before the cells start: obs of "
+        f"lift-ph-v{GENERATOR_VERSION}-n1-s7.hdf5 from its states" in out
     ), out
     assert "recomputing every obs" not in "".join(
         p.read_text() for p in (tmp_path / "runs" / "d").glob("*/train.log")

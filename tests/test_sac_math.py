@@ -169,7 +169,7 @@ def test_state_dict_round_trip_gives_identical_next_updates(name):
 
 @pytest.mark.parametrize("name", PEERS)
 def test_state_dict_loads_with_weights_only(tmp_path, name):
-    from harness.train.checkpoint import load_checkpoint, save_checkpoint
+    from harness.checkpoint import load_checkpoint, save_checkpoint
 
     a = make(name)
     a.update(batch())

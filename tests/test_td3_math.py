@@ -154,7 +154,7 @@ def test_same_seed_same_updates_and_state_dict_round_trip(name):
 
 
 def test_state_dict_loads_with_weights_only(tmp_path):
-    from harness.train.checkpoint import load_checkpoint, save_checkpoint
+    from harness.checkpoint import load_checkpoint, save_checkpoint
 
     agent = TD3(preset("ubtd3", hidden=(8,), box_from="replay"), 3, 2, seed=0)
     agent.update(_batch(n=100))

@@ -478,7 +478,7 @@ def _assert_episode_mc_returns(run, rows=160):
     import numpy as np
 
     from algorithms.returns import discounted_returns, episode_ends
-    from harness.train.checkpoint import load_checkpoint
+    from harness.checkpoint import load_checkpoint
 
     buf = load_checkpoint(run / "checkpoint.pt")["buffer"]
     rew, done, mc = (buf[k].numpy() for k in ("rew", "done", "mc_return"))

@@ -34,7 +34,9 @@ from harness.errors import HarnessError
 
 # 2: the fast step (harness/env/fast_step.py), and Can observations that match `states` (each
 # observation is recomputed from the state after the step, with a fresh observation cache).
-GENERATOR_VERSION = 2
+# 3: the fast step's controller inverts by Cholesky instead of LAPACK's inv/SVD (the same torques
+# to ~1e-11 relative; trajectories, being chaotic, part after that), so every demo differs.
+GENERATOR_VERSION = 3
 # Public sizes: demos per dataset (mg: checkpoints x rollouts).
 DEFAULT_SIZES = {"ph": 200, "mh": 300, "mg_lift": 1500, "mg_can": 3900}
 MG_CHECKPOINTS = {"lift": 5, "can": 13}
@@ -426,7 +428,7 @@ def save_partial(folder: Path, new: list[Episode], total: int, state: dict) -> N
     """One more chunk of a generation in progress: the demos since the last chunk and the state
     after them. Chunks are written whole (checkpoint format: atomic, digest-checked), so a kill
     loses at most the demos since the last one."""
-    from harness.train.checkpoint import save_checkpoint
+    from harness.checkpoint import save_checkpoint
 
     folder.mkdir(parents=True, exist_ok=True)
     chunk = {"episodes": [_episode_to_dict(e) for e in new], "total": total, "state": state}
@@ -435,7 +437,7 @@ def save_partial(folder: Path, new: list[Episode], total: int, state: dict) -> N
 
 def load_partial(folder: Path) -> tuple[list[Episode], dict] | None:
     """The demos and generator state saved in `folder`, or None when it holds none."""
-    from harness.train.checkpoint import load_checkpoint
+    from harness.checkpoint import load_checkpoint
 
     files = sorted(folder.glob("chunk-*.pt")) if folder.is_dir() else []
     episodes: list[Episode] = []

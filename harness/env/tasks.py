@@ -241,11 +241,11 @@ class RobosuiteTask:
         self._robosuite_keys = self._resolve_keys(self.obs_keys)
         self._switch_off_unused_observables()
         self.engine = config.engine
-        self._step_env: Callable[[np.ndarray], dict]
+        self._step_env: Callable[[np.ndarray], dict | None]
         if self.engine == "fast":
             from harness.env.fast_step import FastStep
 
-            self._step_env = FastStep(self.env)
+            self._step_env = FastStep(self.env, observe=False)  # observe_state follows
         else:
             self._step_env = lambda action: self.env.step(action)[0]
         obs = self._observe(self.env._get_observations(force_update=True))

@@ -5,12 +5,48 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from harness import store
 
 # a progress line at most this often
 PROGRESS_SECONDS = float(os.environ.get("HARNESS_PROGRESS_SECONDS", "30"))
+
+
+@dataclass
+class PartTimes:
+    """Where this process' wall time went, in seconds (since its start: a resumed cell counts
+    afresh), as status.json's `time_s`; `make bench` divides them by the counts below. The parts
+    of an online env step are timed apart; pretraining as a whole."""
+
+    policy: float = 0.0
+    """agent.act on the training episode's observation (random actions before start_steps)."""
+    env: float = 0.0
+    """task.step: physics, controller and the observation."""
+    buffer: float = 0.0
+    """ReplayBuffer.add."""
+    sample: float = 0.0
+    """ReplayBuffer.sample for the online updates."""
+    update: float = 0.0
+    """The online updates themselves (forward, backward, optimisers, target nets, metrics)."""
+    log: float = 0.0
+    """Writing the online updates' metric rows (diagnostics included) and status.json."""
+    eval: float = 0.0
+    """Test episodes, all of them (their env steps, policy and Q evaluations)."""
+    checkpoint: float = 0.0
+    """Writing checkpoints."""
+    pretrain: float = 0.0
+    """The pretraining updates, whole (sampling, updates, logs, periodic checkpoints)."""
+    env_steps: int = 0
+    """Online env steps timed."""
+    eval_steps: int = 0
+    """Env steps of the test episodes timed."""
+    updates: int = 0
+    """Online updates timed."""
+
+    def status(self) -> dict:
+        return {k: round(v, 3) if isinstance(v, float) else v for k, v in asdict(self).items()}
 
 
 class Reporter:
@@ -26,9 +62,7 @@ class Reporter:
         self._last: tuple[float, int, bool | None] = (time.monotonic(), 0, None)
         self._last_eval: tuple[float, float] | None = None
 
-    def status(
-        self, status: str, counters, elapsed: float, t_env: float, t_learn: float, **extra
-    ) -> None:
+    def status(self, status: str, counters, elapsed: float, times: PartTimes, **extra) -> None:
         if "last_eval" in extra:
             self._last_eval = (
                 extra["last_eval"]["eval_return"],
@@ -42,8 +76,9 @@ class Reporter:
             env_step=counters.env_step,
             episode=counters.episode,
             wall_seconds=round(elapsed, 3),
-            time_env_s=round(t_env, 3),
-            time_learner_s=round(t_learn, 3),
+            time_env_s=round(times.policy + times.env + times.buffer, 3),
+            time_learner_s=round(times.pretrain + times.sample + times.update + times.log, 3),
+            time_s=times.status(),
             **extra,
         )
 

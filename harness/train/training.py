@@ -34,6 +34,7 @@ from algorithms.agent import Agent, Box
 from algorithms.registry import LEARNERS
 from algorithms.returns import discounted_returns, episode_ends
 from harness import store
+from harness.checkpoint import load_checkpoint, previous_path, save_checkpoint
 from harness.config import from_mapping, nearest, read_yaml, to_mapping, write_yaml
 from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
 from harness.data.replay import ReplayBuffer
@@ -48,10 +49,9 @@ from harness.env.tasks import (
 )
 from harness.errors import HarnessError
 from harness.train.budgets import Budget
-from harness.train.checkpoint import load_checkpoint, previous_path, save_checkpoint
 from harness.train.evaluation import eval_episode, evaluation_row
 from harness.train.metrics import MetricsWriter
-from harness.train.progress import Reporter
+from harness.train.progress import PartTimes, Reporter
 from harness.value_range import default_q_bound, q_interval
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
@@ -330,7 +330,7 @@ class Trainer:
 
             self.recorder = CellRecorder(run_dir, cfg.algorithm, cfg.dataset)
         self.c = Counters()
-        self.t_env = self.t_learn = 0.0
+        self.times = PartTimes()
         self.stop_signal: str | None = None
         self._eval_cut = False  # an evaluation was cut short by a stop or the wall budget
         self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
@@ -363,6 +363,7 @@ class Trainer:
         self.stop_signal = signal.Signals(signum).name
 
     def _checkpoint(self) -> None:
+        t0 = time.perf_counter()
         self.c.elapsed = self._elapsed()
         state = {
             "counters": dataclasses.asdict(self.c),
@@ -374,6 +375,7 @@ class Trainer:
             "metrics_offset": self.metrics.offset(),
         }
         save_checkpoint(self._ckpt_path, state)
+        self.times.checkpoint += time.perf_counter() - t0
 
     def _restore(self) -> bool:
         """Continue from the newest usable checkpoint: its digest holds and metrics.csv still
@@ -414,7 +416,7 @@ class Trainer:
         return True
 
     def _status(self, status: str, **extra) -> None:
-        self.reporter.status(status, self.c, self._elapsed(), self.t_env, self.t_learn, **extra)
+        self.reporter.status(status, self.c, self._elapsed(), self.times, **extra)
 
     def _log(self, phase: str, metrics: dict[str, torch.Tensor]) -> str | None:
         """Write batch + random-pair metrics; return a divergence reason, if any."""
@@ -447,7 +449,7 @@ class Trainer:
     def evaluate(self) -> dict[str, float] | None:
         """The eval_episodes test episodes and their row; None, logging nothing, where a stop
         signal or the wall budget cuts them short (checked every few env steps)."""
-        cfg, episodes = self.cfg, []
+        cfg, episodes, t0 = self.cfg, [], time.perf_counter()
         stop = lambda: self.stop_signal is not None or self._wall_exceeded()  # noqa: E731
         for i in range(cfg.eval_episodes):
             # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest
@@ -463,6 +465,8 @@ class Trainer:
                 self._eval_cut = True  # the eval env has moved on: no checkpoint may follow
                 return None
             episodes.append(episode)
+        self.times.eval += time.perf_counter() - t0
+        self.times.eval_steps += sum(len(e.rewards) for e in episodes)
         row = evaluation_row(episodes)
         self.c.evaluations += 1
         self._write("eval", row)
@@ -480,16 +484,28 @@ class Trainer:
     def _update(self, phase: str) -> str | None:
         cfg = self.cfg
         log = (self.c.grad_step + 1) % cfg.log_every == 0
-        agent = self.agent
+        agent, times = self.agent, self.times
+        t0 = time.perf_counter()
         batch = self.buffer.sample(
             agent.batch_size,
             demo_fraction=agent.demo_fraction,
             with_mc_return=agent.needs_mc_return,
         )
+        t1 = time.perf_counter()
         step = agent.pretrain_update if phase == "pretrain" else agent.update
         m = step(batch, want_metrics=log)
         self.c.grad_step += 1
-        return self._log(phase, m) if m is not None else None
+        t2 = time.perf_counter()
+        if phase == "online":  # pretraining is timed as a whole
+            times.sample += t1 - t0
+            times.update += t2 - t1
+            times.updates += 1
+        if m is None:
+            return None
+        reason = self._log(phase, m)
+        if phase == "online":
+            times.log += time.perf_counter() - t2
+        return reason
 
     def _pretrain(self) -> tuple[str, str] | None:
         cfg = self.cfg
@@ -508,7 +524,7 @@ class Trainer:
                 return "diverged", reason
             if self.c.grad_step % cfg.pretrain_checkpoint_every == 0:
                 self._checkpoint()
-        self.t_learn += time.perf_counter() - t0
+        self.times.pretrain += time.perf_counter() - t0
         self.c.pretrain_done = True
         self.evaluate()
         if self.stop_signal:
@@ -532,18 +548,22 @@ class Trainer:
             if self._wall_exceeded():
                 return "budget_exceeded", "wall_seconds"
             # Act and step; `term` is success, the done of the TD target (a horizon cut is not).
+            times = self.times
             t0 = time.perf_counter()
             a = self._act(obs)
-            next_obs, r, term, _trunc, info = self.task.step(a)
-            self.buffer.add(obs, a, r, next_obs, float(term))
             t1 = time.perf_counter()
-            self.t_env += t1 - t0
+            next_obs, r, term, _trunc, info = self.task.step(a)
+            t2 = time.perf_counter()
+            self.buffer.add(obs, a, r, next_obs, float(term))
+            times.policy += t1 - t0
+            times.env += t2 - t1
+            times.buffer += time.perf_counter() - t2
+            times.env_steps += 1
             self.c.env_step += 1
             ep_return += r
             ep_len += 1
             # Learn: updates_per_step gradient steps per env step, once update_after steps are in.
             reason = self._learn()
-            self.t_learn += time.perf_counter() - t1
             if reason:
                 return "diverged", reason
             obs = next_obs

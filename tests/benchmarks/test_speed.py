@@ -425,7 +425,7 @@ def test_fast_step_vs_robosuite_step(benchmark, name):
     _warm(slow)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, size=(100, 7))
-    fs = fast._step_env
+    fs = F.FastStep(fast.env, observe=True)  # sampling robosuite's sensors, as env.step does
     m, d = fs.m, fs.d
     n = fs.n_substeps
 

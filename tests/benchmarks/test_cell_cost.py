@@ -1,0 +1,162 @@
+"""What a thesis-protocol cell pays per training env step, part by part, beside a baseline
+commit (`make bench`; never part of `make test`).
+
+A cell here is `harness train` of BTD3 with the thesis' protocol: horizon 200, success held 20
+steps, 5 fresh test episodes after every 5th training episode, the thesis' observation set,
+1,000 pretraining updates on 10 generated demos, then STEPS online env steps with one update
+each, one thread. Its cost per training env step is (wall(STEPS) - wall(1)) / (STEPS - 1): the
+same cell run to 1 online step pays start-up, pretraining and the first evaluation, so the
+difference is the online phase alone, test episodes included. Both trees run in subprocesses,
+alternating round by round; once alone and once as two identical cells side by side (what
+each cell of a 2-worker suite pays). The parts (env, policy, buffer, sampling, update,
+logging, evaluation, checkpoints) come from the current tree's status.json `time_s`.
+
+    BENCH_BASELINE  the commit to compare with (default 0d72e86, main before issue #26)
+    BENCH_STEPS     online env steps per cell (default 3000)
+    BENCH_ROUNDS    alternating rounds alone (default 3)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from test_speed import report
+
+pytestmark = pytest.mark.benchmark
+ROOT = Path(__file__).resolve().parents[2]
+BASELINE = os.environ.get("BENCH_BASELINE", "0d72e86")
+STEPS = int(os.environ.get("BENCH_STEPS", "3000"))
+ROUNDS = int(os.environ.get("BENCH_ROUNDS", "3"))
+PARTS = ("env", "policy", "buffer", "sample", "update", "log", "eval", "checkpoint")
+
+
+def gemm_floor_ms(obs_dim: int, act_dim: int, hidden=(256, 256), batch: int = 100) -> float:
+    """A TD3 update's matrix multiplies at this core's own GEMM rate (torch.mm, one thread, a
+    100x256 by 256x256 product): the learner's floor. Multiply-adds per sample: A for the
+    actor, C for one critic; the critic step runs pi'(s') (A), both target and both online
+    critics (4C) and their backward (~2x the online forward, 4C); the actor step, every 2nd
+    update, runs pi (A), Q1 (C), Q1's input gradient (C) and pi's backward (2A)."""
+    import time
+
+    import torch
+
+    torch.set_num_threads(1)
+    a, b = torch.randn(100, 256), torch.randn(256, 256)
+    for _ in range(50):
+        torch.mm(a, b)
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        torch.mm(a, b)
+    rate = 2 * 100 * 256 * 256 * 2000 / (time.perf_counter() - t0)  # FLOP/s
+    sizes = lambda first, last: [first, *hidden, last]  # noqa: E731
+    macs = lambda dims: sum(x * y for x, y in zip(dims, dims[1:]))  # noqa: E731
+    actor, critic = macs(sizes(obs_dim, act_dim)), macs(sizes(obs_dim + act_dim, 1))
+    per_sample = (actor + 8 * critic) + (3 * actor + 2 * critic) / 2
+    return 2 * batch * per_sample / rate * 1000
+
+
+def _config(dataset: str, steps: int) -> str:
+    return (
+        f"algorithm: btd3\ndataset: {dataset}\ndataset_demos: 10\n"
+        "task: {horizon: 200, hold_steps: 20, obs_keys: thesis}\n"
+        f"budget: {{pretrain_steps: 1000, env_steps: {steps}}}\n"
+        "eval_every: 5\neval_episodes: 5\neval_fresh_starts: true\n"
+        "log_every: 200\ncheckpoint_every: 50\nrecord: false\nthreads: 1\n"
+    )
+
+
+def _start(tree: Path, out: Path, dataset: str, steps: int, cache: Path) -> subprocess.Popen:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cfg = out.parent / f"{out.name}.yaml"
+    cfg.write_text(_config(dataset, steps))
+    env = {**os.environ, "PYTHONPATH": str(tree), "HARNESS_CACHE": str(cache)}
+    env["OMP_NUM_THREADS"] = "1"
+    return subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "train", "--out", str(out), str(cfg)],
+        cwd=tree,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _finish(proc: subprocess.Popen, out: Path) -> dict:
+    _, err = proc.communicate()
+    assert proc.returncode == 0, err[-2000:]
+    return json.loads((out / "status.json").read_text())
+
+
+def _cells(tree: Path, outs: list[Path], dataset: str, steps: int, cache: Path) -> list[dict]:
+    """Run len(outs) identical cells side by side; their status.json."""
+    procs = [_start(tree, o, dataset, steps, cache) for o in outs]
+    return [_finish(p, o) for p, o in zip(procs, outs)]
+
+
+@pytest.fixture(scope="module")
+def trees(tmp_path_factory):
+    base = tmp_path_factory.mktemp("baseline") / "tree"
+    subprocess.run(
+        ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), BASELINE],
+        check=True,
+        capture_output=True,
+    )
+    yield {"baseline": base, "current": ROOT}
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)])
+
+
+@pytest.mark.parametrize("dataset", ["lift-mg", "can-mg"])
+def test_thesis_cell_cost_vs_baseline(benchmark, tmp_path, trees, dataset):
+    caches = {k: tmp_path / f"cache-{k}" for k in trees}  # generator versions may differ
+    zero = {}
+    for k, tree in trees.items():  # datasets and numba caches first, then the 1-step wall
+        _cells(tree, [tmp_path / k / "warm"], dataset, 1, caches[k])
+        (zero[k],) = _cells(tree, [tmp_path / k / "zero"], dataset, 1, caches[k])
+    ms: dict[str, list[float]] = {k: [] for k in trees}
+    parts: list[dict] = []
+    for r in range(ROUNDS):
+        for k, tree in trees.items():
+            (st,) = _cells(tree, [tmp_path / k / f"alone{r}"], dataset, STEPS, caches[k])
+            ms[k].append((st["wall_seconds"] - zero[k]["wall_seconds"]) * 1000 / (STEPS - 1))
+            if k == "current":
+                parts.append(st["time_s"])
+    pair: dict[str, float] = {}
+    for k, tree in trees.items():
+        outs = [tmp_path / k / f"pair{i}" for i in range(2)]
+        sts = _cells(tree, outs, dataset, STEPS, caches[k])
+        pair[k] = statistics.mean(
+            (st["wall_seconds"] - zero[k]["wall_seconds"]) * 1000 / (STEPS - 1) for st in sts
+        )
+    benchmark.pedantic(lambda: None, rounds=1)
+    med = {k: statistics.median(v) for k, v in ms.items()}
+    per_part = {p: statistics.median(t[p] * 1000 / t["env_steps"] for t in parts) for p in PARTS}
+    evals = statistics.median(t["eval_steps"] / t["env_steps"] for t in parts)
+    from harness.env.tasks import TaskConfig, make_task
+
+    task = make_task(TaskConfig(name=dataset.split("-")[0], obs_keys="thesis"))
+    floor = gemm_floor_ms(task.obs_dim, task.act_dim)
+    task.close()
+    update_ms = statistics.median(t["update"] * 1000 / max(t["updates"], 1) for t in parts)
+    report(
+        f"thesis-protocol BTD3 cell on {dataset}: {STEPS} online env steps after 1000 "
+        f"pretraining updates, ms per training env step, median of {ROUNDS} rounds",
+        [
+            f"alone         baseline {BASELINE} {med['baseline']:.2f}   current "
+            f"{med['current']:.2f}   {med['baseline'] / med['current']:.2f}x fewer ms "
+            "(target >= 1.5x)",
+            f"two side by side  baseline {pair['baseline']:.2f}   current "
+            f"{pair['current']:.2f}   {pair['baseline'] / pair['current']:.2f}x",
+            "current, part by part (ms per training env step): "
+            + ", ".join(f"{p} {v:.2f}" for p, v in per_part.items()),
+            f"  ({evals:.2f} test-episode steps per training step; parts sum to "
+            f"{sum(per_part.values()):.2f})",
+            f"one update {update_ms:.2f} ms; its matrix multiplies at this core's GEMM rate "
+            f"{floor:.2f} ms (the learner floor; {update_ms / floor:.1f}x)",
+        ],
+    )
