@@ -275,7 +275,11 @@ def mlp(sizes: list[int], out_act: nn.Module | None = None, dropout: float = 0.0
 
 @contextlib.contextmanager
 def eval_mode(module: nn.Module) -> Iterator[nn.Module]:
-    """The module in eval mode for the block (no dropout while acting), then as it was."""
+    """The module in eval mode for the block (no dropout while acting), then as it was. A module
+    without dropout is left alone: switching modes walks every submodule (~0.1 ms an action)."""
+    if not any(isinstance(m, nn.Dropout) for m in module.modules()):
+        yield module
+        return
     was_training = module.training
     module.eval()
     try:
