@@ -6,10 +6,13 @@ steps, 5 fresh test episodes after every 5th training episode, the thesis' obser
 1,000 pretraining updates on 10 generated demos, then STEPS online env steps with one update
 each, one thread. Its cost per training env step is (wall(STEPS) - wall(1)) / (STEPS - 1): the
 same cell run to 1 online step pays start-up, pretraining and the first evaluation, so the
-difference is the online phase alone, test episodes included. Both trees run in subprocesses,
-alternating round by round; once alone and once as two identical cells side by side (what
-each cell of a 2-worker suite pays). The parts (env, policy, buffer, sampling, update,
-logging, evaluation, checkpoints) come from the current tree's status.json `time_s`.
+difference is the online phase alone, test episodes included. Both trees run in subprocesses;
+in each round the 1-step cells of both run side by side, then the cells alone one after the
+other, then the baseline's and the current cell side by side, one per core (what each cell of
+a 2-worker suite pays, both on the same machine state: this shared machine's speed drifts by
+tens of percent within minutes, so per-round ratios are what to read). The parts (env,
+policy, buffer, sampling, update, logging, evaluation, checkpoints) come from the current
+tree's status.json `time_s`.
 
     BENCH_BASELINE  the commit to compare with (default 0d72e86, main before issue #26)
     BENCH_STEPS     online env steps per cell (default 3000)
@@ -114,48 +117,58 @@ def trees(tmp_path_factory):
 @pytest.mark.parametrize("dataset", ["lift-mg", "can-mg"])
 def test_thesis_cell_cost_vs_baseline(benchmark, tmp_path, trees, dataset):
     caches = {k: tmp_path / f"cache-{k}" for k in trees}  # generator versions may differ
-    zero = {}
-    for k, tree in trees.items():  # datasets and numba caches first, then the 1-step wall
+    for k, tree in trees.items():  # datasets and numba caches first
         _cells(tree, [tmp_path / k / "warm"], dataset, 1, caches[k])
-        (zero[k],) = _cells(tree, [tmp_path / k / "zero"], dataset, 1, caches[k])
-    ms: dict[str, list[float]] = {k: [] for k in trees}
+    alone: dict[str, list[float]] = {k: [] for k in trees}
+    pair: dict[str, list[float]] = {k: [] for k in trees}
     parts: list[dict] = []
+
+    def side_by_side(name: str, steps: int) -> dict[str, dict]:
+        """The baseline and the current cell at once, one per core: the same machine state."""
+        procs = {
+            k: _start(tree, tmp_path / k / name, dataset, steps, caches[k])
+            for k, tree in trees.items()
+        }
+        return {k: _finish(p, tmp_path / k / name) for k, p in procs.items()}
+
     for r in range(ROUNDS):
+        start = side_by_side(f"one{r}", 1)  # start-up, pretraining, the first evaluation
         for k, tree in trees.items():
             (st,) = _cells(tree, [tmp_path / k / f"alone{r}"], dataset, STEPS, caches[k])
-            ms[k].append((st["wall_seconds"] - zero[k]["wall_seconds"]) * 1000 / (STEPS - 1))
+            alone[k].append((st["wall_seconds"] - start[k]["wall_seconds"]) * 1000 / (STEPS - 1))
             if k == "current":
                 parts.append(st["time_s"])
-    pair: dict[str, float] = {}
-    for k, tree in trees.items():
-        outs = [tmp_path / k / f"pair{i}" for i in range(2)]
-        sts = _cells(tree, outs, dataset, STEPS, caches[k])
-        pair[k] = statistics.mean(
-            (st["wall_seconds"] - zero[k]["wall_seconds"]) * 1000 / (STEPS - 1) for st in sts
-        )
+        both = side_by_side(f"pair{r}", STEPS)
+        for k in trees:
+            pair[k].append(
+                (both[k]["wall_seconds"] - start[k]["wall_seconds"]) * 1000 / (STEPS - 1)
+            )
     benchmark.pedantic(lambda: None, rounds=1)
-    med = {k: statistics.median(v) for k, v in ms.items()}
-    per_part = {p: statistics.median(t[p] * 1000 / t["env_steps"] for t in parts) for p in PARTS}
-    evals = statistics.median(t["eval_steps"] / t["env_steps"] for t in parts)
+    ratio = lambda d: [b / c for b, c in zip(d["baseline"], d["current"])]  # noqa: E731
+    med = lambda xs: statistics.median(xs)  # noqa: E731
+    per_part = {p: med([t[p] * 1000 / t["env_steps"] for t in parts]) for p in PARTS}
+    evals = med([t["eval_steps"] / t["env_steps"] for t in parts])
+    update_ms = med([t["update"] * 1000 / max(t["updates"], 1) for t in parts])
     from harness.env.tasks import TaskConfig, make_task
 
     task = make_task(TaskConfig(name=dataset.split("-")[0], obs_keys="thesis"))
     floor = gemm_floor_ms(task.obs_dim, task.act_dim)
     task.close()
-    update_ms = statistics.median(t["update"] * 1000 / max(t["updates"], 1) for t in parts)
+    fmt = lambda xs: " ".join(f"{x:.2f}" for x in xs)  # noqa: E731
     report(
         f"thesis-protocol BTD3 cell on {dataset}: {STEPS} online env steps after 1000 "
-        f"pretraining updates, ms per training env step, median of {ROUNDS} rounds",
+        f"pretraining updates, ms per training env step, {ROUNDS} rounds (medians; per-round "
+        "ratios in brackets)",
         [
-            f"alone         baseline {BASELINE} {med['baseline']:.2f}   current "
-            f"{med['current']:.2f}   {med['baseline'] / med['current']:.2f}x fewer ms "
-            "(target >= 1.5x)",
-            f"two side by side  baseline {pair['baseline']:.2f}   current "
-            f"{pair['current']:.2f}   {pair['baseline'] / pair['current']:.2f}x",
-            "current, part by part (ms per training env step): "
+            f"alone         baseline {BASELINE} {med(alone['baseline']):.2f}   current "
+            f"{med(alone['current']):.2f}   {med(ratio(alone)):.2f}x fewer ms "
+            f"[{fmt(ratio(alone))}] (target >= 1.5x)",
+            f"side by side  baseline {med(pair['baseline']):.2f}   current "
+            f"{med(pair['current']):.2f}   {med(ratio(pair)):.2f}x [{fmt(ratio(pair))}]",
+            "current alone, part by part (ms per training env step): "
             + ", ".join(f"{p} {v:.2f}" for p, v in per_part.items()),
-            f"  ({evals:.2f} test-episode steps per training step; parts sum to "
-            f"{sum(per_part.values()):.2f})",
+            f"  ({evals:.2f} test-episode steps per training step, the first evaluation's "
+            f"included; parts sum to {sum(per_part.values()):.2f})",
             f"one update {update_ms:.2f} ms; its matrix multiplies at this core's GEMM rate "
             f"{floor:.2f} ms (the learner floor; {update_ms / floor:.1f}x)",
         ],
