@@ -332,8 +332,7 @@ def generate(
     env_args = default_env_args("Lift" if task_name == "lift" else "PickPlaceCan")
     task = make_task(TaskConfig(name=task_name, horizon=10_000, hold_steps=10_000), env_args)
     rng = np.random.default_rng([GENERATOR_VERSION, seed])
-    first_reset_seed = int(rng.integers(2**31))
-    task.reset(seed=first_reset_seed)
+    task.reset(seed=int(rng.integers(2**31)))
     episodes: list[Episode] = []
     attempts = steps = 0
     elapsed_before = 0.0

@@ -541,6 +541,7 @@ class Trainer:
         cfg = self.cfg
         obs = self._first_observation()
         ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
+        times = self.times
         while True:
             planned = cfg.budget.planned_stop(self.c.env_step, self.c.grad_step)
             if planned:
@@ -548,7 +549,6 @@ class Trainer:
             if self._wall_exceeded():
                 return "budget_exceeded", "wall_seconds"
             # Act and step; `term` is success, the done of the TD target (a horizon cut is not).
-            times = self.times
             t0 = time.perf_counter()
             a = self._act(obs)
             t1 = time.perf_counter()

@@ -96,10 +96,9 @@ def _finish(proc: subprocess.Popen, out: Path) -> dict:
     return json.loads((out / "status.json").read_text())
 
 
-def _cells(tree: Path, outs: list[Path], dataset: str, steps: int, cache: Path) -> list[dict]:
-    """Run len(outs) identical cells side by side; their status.json."""
-    procs = [_start(tree, o, dataset, steps, cache) for o in outs]
-    return [_finish(p, o) for p, o in zip(procs, outs)]
+def _online_ms(cell: dict, one_step: dict) -> float:
+    """ms per online env step: a STEPS cell's wall time less that of the same cell to 1 step."""
+    return (cell["wall_seconds"] - one_step["wall_seconds"]) * 1000 / (STEPS - 1)
 
 
 @pytest.fixture(scope="module")
@@ -117,35 +116,30 @@ def trees(tmp_path_factory):
 @pytest.mark.parametrize("dataset", ["lift-mg", "can-mg"])
 def test_thesis_cell_cost_vs_baseline(benchmark, tmp_path, trees, dataset):
     caches = {k: tmp_path / f"cache-{k}" for k in trees}  # generator versions may differ
-    for k, tree in trees.items():  # datasets and numba caches first
-        _cells(tree, [tmp_path / k / "warm"], dataset, 1, caches[k])
+
+    def cells(name: str, steps: int, keys) -> dict[str, dict]:
+        """The cells of the trees in `keys` at once (one per core); their status.json."""
+        outs = {k: tmp_path / k / name for k in keys}
+        procs = {k: _start(trees[k], out, dataset, steps, caches[k]) for k, out in outs.items()}
+        return {k: _finish(proc, outs[k]) for k, proc in procs.items()}
+
+    for k in trees:  # datasets and numba caches first
+        cells("warm", 1, [k])
     alone: dict[str, list[float]] = {k: [] for k in trees}
     pair: dict[str, list[float]] = {k: [] for k in trees}
     parts: list[dict] = []
-
-    def side_by_side(name: str, steps: int) -> dict[str, dict]:
-        """The baseline and the current cell at once, one per core: the same machine state."""
-        procs = {
-            k: _start(tree, tmp_path / k / name, dataset, steps, caches[k])
-            for k, tree in trees.items()
-        }
-        return {k: _finish(p, tmp_path / k / name) for k, p in procs.items()}
-
     for r in range(ROUNDS):
-        start = side_by_side(f"one{r}", 1)  # start-up, pretraining, the first evaluation
-        for k, tree in trees.items():
-            (st,) = _cells(tree, [tmp_path / k / f"alone{r}"], dataset, STEPS, caches[k])
-            alone[k].append((st["wall_seconds"] - start[k]["wall_seconds"]) * 1000 / (STEPS - 1))
+        start = cells(f"one{r}", 1, trees)  # start-up, pretraining, the first evaluation
+        for k in trees:
+            st = cells(f"alone{r}", STEPS, [k])[k]
+            alone[k].append(_online_ms(st, start[k]))
             if k == "current":
                 parts.append(st["time_s"])
-        both = side_by_side(f"pair{r}", STEPS)
-        for k in trees:
-            pair[k].append(
-                (both[k]["wall_seconds"] - start[k]["wall_seconds"]) * 1000 / (STEPS - 1)
-            )
+        for k, st in cells(f"pair{r}", STEPS, trees).items():
+            pair[k].append(_online_ms(st, start[k]))
     benchmark.pedantic(lambda: None, rounds=1)
     ratio = lambda d: [b / c for b, c in zip(d["baseline"], d["current"])]  # noqa: E731
-    med = lambda xs: statistics.median(xs)  # noqa: E731
+    med = statistics.median
     per_part = {p: med([t[p] * 1000 / t["env_steps"] for t in parts]) for p in PARTS}
     evals = med([t["eval_steps"] / t["env_steps"] for t in parts])
     update_ms = med([t["update"] * 1000 / max(t["updates"], 1) for t in parts])
