@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from algorithms.agent import Batch, Box
+from algorithms.host_forward import host_forward, policy_action
 from algorithms.td3 import eval_mode, mlp
 
 
@@ -69,6 +70,7 @@ class BC:
         torch.manual_seed(seed)
         self.actor = mlp([obs_dim, *config.hidden, act_dim], torch.nn.Tanh(), config.dropout)
         self.actor = self.actor.to(self.device)
+        self._host_actor = host_forward(self.actor)  # acting on one row: numpy, same weights
         self.opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
         t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
         self.obs_mean = t(np.zeros(obs_dim) if obs_mean is None else obs_mean)
@@ -89,8 +91,7 @@ class BC:
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-        a = self.policy(self.normalize(o))[0].cpu().numpy().astype(np.float64)
+        a = policy_action(self._host_actor, self.policy, obs, self.obs_mean, self.obs_std)
         if explore:
             a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
         return np.clip(a, -1.0, 1.0)

@@ -149,12 +149,14 @@ class IBRL(TD3):
         """Explore: pi(s) + noise against mu(s), the soft (or greedy) pick on a random target
         pair, its draws from the exploration RNG. Test: the greedy pick on the min over all
         target critics (no randomness). mu alone until the first RL update."""
-        o = self.normalize(torch.as_tensor(obs, dtype=torch.float32, device=self.device))[None]
-        a_bc = self.reference.policy(o)
+        mu = self.reference.act(obs, explore=False)  # mu(s), no noise
         if self.updates == 0:
-            return np.clip(a_bc[0].cpu().numpy().astype(np.float64), -1.0, 1.0)
+            return mu
         a_rl = super().act(obs, explore)  # TD3's pi(s) (+ its noise, clipped)
-        a_rl_t = torch.as_tensor(a_rl, dtype=torch.float32, device=self.device)[None]
+        o = self.normalize(torch.as_tensor(obs, dtype=torch.float32, device=self.device))[None]
+        a_rl_t, a_bc = (
+            torch.as_tensor(a, dtype=torch.float32, device=self.device)[None] for a in (a_rl, mu)
+        )
         pair = None
         if explore and self.cfg.n_critics > 2:
             pair = torch.as_tensor(self.np_rng.permutation(self.cfg.n_critics)[:2])
@@ -165,8 +167,7 @@ class IBRL(TD3):
         if explore:
             self._acts[0] += 1
             self._acts[1] += int(pick[0])
-        a = a_bc[0].cpu().numpy().astype(np.float64) if bool(pick[0]) else a_rl
-        return np.clip(a, -1.0, 1.0)
+        return mu if bool(pick[0]) else a_rl
 
     def _next_action(self, next_obs: torch.Tensor) -> torch.Tensor:
         """The target's a' is the pick between TD3's smoothed pi'(s') and mu(s')."""

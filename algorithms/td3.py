@@ -31,6 +31,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from algorithms.agent import Batch
+from algorithms.host_forward import host_forward, policy_action
 from algorithms.q_window import QWindow
 
 
@@ -385,6 +386,7 @@ class TD3:
         torch.manual_seed(seed)
         self.actor = mlp([obs_dim, *config.hidden, act_dim], nn.Tanh(), config.actor_dropout)
         self.actor = self.actor.to(self.device)
+        self._host_actor = host_forward(self.actor)  # acting on one row: numpy, same weights
         n, ln = config.n_critics, config.layer_norm
         self.critic = CriticEnsemble(obs_dim + act_dim, config.hidden, n, ln).to(self.device)
         self.actor_targ = copy.deepcopy(self.actor).requires_grad_(False)
@@ -453,10 +455,7 @@ class TD3:
     # -- interface ----------------------------------------------------------------------------
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        o = self.normalize(
-            torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-        )
-        a = self._policy(o)[0].cpu().numpy().astype(np.float64)
+        a = policy_action(self._host_actor, self._policy, obs, self.obs_mean, self.obs_std)
         if explore:
             a = a + self.cfg.act_noise * self.np_rng.standard_normal(self.act_dim)
         return np.clip(a, -1.0, 1.0)

@@ -285,6 +285,31 @@ def test_learner_updates_vs_stable_baselines3(benchmark, threads):
     )
 
 
+def test_acting_numpy_forward_vs_torch(benchmark):
+    """Microseconds per action of a thesis actor (obs 42, 256x256, act 7) on one observation:
+    TD3.act with its numpy forward (algorithms/host_forward.py) against the same call on torch."""
+    from algorithms.td3 import TD3, preset
+
+    torch.set_num_threads(1)
+    host, ref = TD3(preset("btd3"), 42, 7, seed=0), TD3(preset("btd3"), 42, 7, seed=0)
+    ref._host_actor = None  # the torch path
+    observations = np.random.default_rng(0).normal(size=(500, 42))
+
+    def acting(agent):
+        return lambda: [agent.act(o, explore=True) for o in observations]
+
+    med = paired({"numpy": acting(host), "torch": acting(ref)}, rounds=15)
+    us = {k: 1e6 * v / len(observations) for k, v in med.items()}
+    benchmark.pedantic(acting(host), rounds=1)
+    report(
+        "TD3.act on one observation, 1 thread (thesis actor: obs 42, 256x256, act 7)",
+        [
+            f"numpy forward {us['numpy']:.0f} us, torch {us['torch']:.0f} us "
+            f"({us['torch'] / us['numpy']:.1f}x)"
+        ],
+    )
+
+
 def test_end_to_end_training_cell_vs_sb3_gymwrapper(benchmark, tmp_path):
     """Milliseconds per env step of online training on Lift (env + 1 update per step, batch 100)."""
     pytest.importorskip("stable_baselines3", reason="make bench installs the bench extra")
