@@ -19,7 +19,12 @@ from algorithms.sac import SAC
 from algorithms.sac import preset as sac_preset
 from algorithms.td3 import CriticEnsemble, target_pair
 from harness.errors import HarnessError
-from harness.train.training import TrainConfig, due_updates, resolve_updates_per_step
+from harness.train.training import (
+    TrainConfig,
+    block_updates,
+    due_updates,
+    resolve_updates_per_step,
+)
 
 T = lambda *x: torch.tensor(x, dtype=torch.float32)  # noqa: E731
 OBS, ACT = 5, 2
@@ -238,6 +243,17 @@ def test_fractional_updates_per_step_spread_floor_n_u_over_n_steps():
     assert [due_updates(n, 20) for n in (1, 7)] == [20, 20]
     for u in (0.1, 0.3, 2.5, 0.7):
         assert sum(due_updates(n, u) for n in range(1, 101)) == math.floor(100 * u + 1e-9)
+
+
+def test_a_block_of_update_every_steps_runs_the_updates_due_over_it_at_its_end():
+    assert block_updates(50, 1, 50, 0) == 50  # Spinning Up: 50 updates every 50 steps
+    assert block_updates(100, 1, 50, 0) == 50
+    assert block_updates(50, 1, 50, 30) == 20  # only the steps past update_after
+    assert block_updates(4, 2.5, 4, 0) == 10 and block_updates(6, 2.5, 3, 0) == 8  # 3 + 2 + 3
+    assert block_updates(1, 20, 1, 0) == 20
+    for u, every in ((1, 7), (2.5, 3), (0.3, 10)):  # a block schedule's total at a block end
+        total = sum(block_updates(n, u, every, 5) for n in range(every, 211, every))
+        assert total == sum(due_updates(n, u) for n in range(6, (210 // every) * every + 1))
 
 
 def test_a_learner_declares_its_updates_per_step_and_the_cell_may_set_it_once():

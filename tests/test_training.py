@@ -151,7 +151,8 @@ def _wait_for(predicate, timeout=120):
         # SIGTERM's exact resume is also pinned in the default run by test_faults'
         # killed-runner test
         pytest.param(signal.SIGTERM, "", marks=pytest.mark.slow),
-        (signal.SIGKILL, "eval_fresh_starts: true\n"),
+        # a block of 7 spans episode ends, so checkpoints (each episode's end) fall mid-block
+        (signal.SIGKILL, "eval_fresh_starts: true\nupdate_every: 7\n"),
     ],
 )
 def test_killed_and_resumed_run_equals_a_straight_run(tmp_path, tiny_config, sig, extra):
@@ -186,6 +187,18 @@ def _pendulum(tmp_path, name, extra=""):
         "eval_every: 1\neval_episodes: 2\nrecord: false\n" + extra
     )
     return cfg
+
+
+@pytest.mark.parametrize("every, updates", [(1, 200), (10, 200), (30, 180)])
+def test_update_every_runs_the_same_updates_in_blocks(tmp_path, every, updates):
+    """Gradient steps only at multiples of update_every, as many as the per-step schedule by
+    each block's end (the last, unfinished block runs none)."""
+    extra = f"start_steps: 0\nupdate_after: 0\nupdate_every: {every}\nlog_every: 10\n"
+    out = tmp_path / f"every{every}"
+    assert train(out, str(_pendulum(tmp_path, f"every{every}", extra))) == "done"
+    assert store.read_status(out)["time_s"]["updates"] == updates
+    logged = [r for r in rows(out) if r[0] == "online" and r[4] == "critic_loss"]
+    assert logged and all(int(r[2]) % every == 0 for r in logged)  # (phase, grad, env, ...)
 
 
 def test_warm_up_defaults_resolve_by_whether_there_are_demos():

@@ -120,6 +120,12 @@ class TrainConfig:
     """Gradient steps per online env step; a fraction u spreads floor(n u) steps over n env
     steps (IBRL's 5 every 2nd step is 2.5). None = what the learner's config declares in its own
     updates_per_step (RLPD 20, IBRL 2.5), else 1; resolved."""
+    update_every: int = 1
+    """Spinning Up's update_every: the gradient steps due over every this many online env steps
+    run together after the last of them (the same number in all, the policy fixed within the
+    block). 1 = after every env step (what every run so far used); Spinning Up's TD3, on which
+    the thesis' code is built, defaults to 50. A block keeps the learner's and the simulator's
+    memory warm: measured in `make bench` (test_cell_cost.py)."""
     log_every: int = 100
     """Log batch and random-pair metrics every this many gradient steps."""
     pretrain_checkpoint_every: int = 5_000
@@ -160,6 +166,8 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.updates_per_step is not None and self.updates_per_step < 0:
             raise ValueError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
+        if self.update_every < 1:
+            raise ValueError(f"update_every must be >= 1, got {self.update_every}")
         if self.eval_every is None and self.eval_every_steps is None:
             raise ValueError("give eval_every (episodes) or eval_every_steps (env steps), or both")
         for name in ("eval_every", "eval_every_steps"):
@@ -598,10 +606,12 @@ class Trainer:
         return self.agent.act(obs, explore=True)
 
     def _learn(self) -> str | None:
-        """The online gradient steps of one env step; a divergence reason, if any."""
-        learning = self.agent.learns_online and self.c.env_step > (self.cfg.update_after or 0)
+        """The online gradient steps due at this env step; a divergence reason, if any."""
+        after, every = self.cfg.update_after or 0, self.cfg.update_every
+        if not self.agent.learns_online or self.c.env_step <= after or self.c.env_step % every:
+            return None
         per_step = self.cfg.updates_per_step if self.cfg.updates_per_step is not None else 1
-        for _ in range(due_updates(self.c.env_step, per_step) if learning else 0):
+        for _ in range(block_updates(self.c.env_step, per_step, every, after)):
             reason = self._update("online")
             if reason:
                 return reason
@@ -663,6 +673,15 @@ def due_updates(env_step: int, per_step: float) -> int:
     of the step index alone, so a resume continues the same schedule."""
     eps = 1e-9  # n u a hair below an integer in floating point still counts it
     return math.floor(env_step * per_step + eps) - math.floor((env_step - 1) * per_step + eps)
+
+
+def block_updates(env_step: int, per_step: float, every: int, after: int) -> int:
+    """Gradient steps due at env step n, the end of a block of `every` steps: those
+    due_updates gives the block's steps past `after`, so a block schedule runs as many updates
+    by its end as the per-step one."""
+    first = min(max(env_step - every, after), env_step)  # none due up to update_after
+    eps = 1e-9  # as in due_updates, whose sum over the block this is
+    return math.floor(env_step * per_step + eps) - math.floor(first * per_step + eps)
 
 
 def demo_mc_returns(rewards, dones, demo_lengths, gamma: float) -> np.ndarray:
