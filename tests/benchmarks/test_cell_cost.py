@@ -17,6 +17,8 @@ tree's status.json `time_s`.
     BENCH_BASELINE  the commit to compare with (default 0d72e86, main before issue #26)
     BENCH_STEPS     online env steps per cell (default 3000)
     BENCH_ROUNDS    alternating rounds alone (default 3)
+    BENCH_CURRENT   YAML lines added to the current tree's cell only, e.g. "update_every: 50"
+                    (Spinning Up's block schedule; a key the baseline may not know)
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BASELINE = os.environ.get("BENCH_BASELINE", "0d72e86")
 STEPS = int(os.environ.get("BENCH_STEPS", "3000"))
 ROUNDS = int(os.environ.get("BENCH_ROUNDS", "3"))
+CURRENT = os.environ.get("BENCH_CURRENT", "")
 PARTS = ("env", "policy", "buffer", "sample", "update", "log", "eval", "checkpoint")
 
 
@@ -64,20 +67,22 @@ def gemm_floor_ms(obs_dim: int, act_dim: int, hidden=(256, 256), batch: int = 10
     return 2 * batch * per_sample / rate * 1000
 
 
-def _config(dataset: str, steps: int) -> str:
+def _config(dataset: str, steps: int, extra: str = "") -> str:
     return (
         f"algorithm: btd3\ndataset: {dataset}\ndataset_demos: 10\n"
         "task: {horizon: 200, hold_steps: 20, obs_keys: thesis}\n"
         f"budget: {{pretrain_steps: 1000, env_steps: {steps}}}\n"
         "eval_every: 5\neval_episodes: 5\neval_fresh_starts: true\n"
-        "log_every: 200\ncheckpoint_every: 50\nrecord: false\nthreads: 1\n"
+        "log_every: 200\ncheckpoint_every: 50\nrecord: false\nthreads: 1\n" + extra
     )
 
 
-def _start(tree: Path, out: Path, dataset: str, steps: int, cache: Path) -> subprocess.Popen:
+def _start(
+    tree: Path, out: Path, dataset: str, steps: int, cache: Path, extra: str
+) -> subprocess.Popen:
     out.parent.mkdir(parents=True, exist_ok=True)
     cfg = out.parent / f"{out.name}.yaml"
-    cfg.write_text(_config(dataset, steps))
+    cfg.write_text(_config(dataset, steps, extra))
     env = {**os.environ, "PYTHONPATH": str(tree), "HARNESS_CACHE": str(cache)}
     env["OMP_NUM_THREADS"] = "1"
     return subprocess.Popen(
@@ -120,7 +125,10 @@ def test_thesis_cell_cost_vs_baseline(benchmark, tmp_path, trees, dataset):
     def cells(name: str, steps: int, keys) -> dict[str, dict]:
         """The cells of the trees in `keys` at once (one per core); their status.json."""
         outs = {k: tmp_path / k / name for k in keys}
-        procs = {k: _start(trees[k], out, dataset, steps, caches[k]) for k, out in outs.items()}
+        extra = {"baseline": "", "current": CURRENT.strip() + "\n" if CURRENT else ""}
+        procs = {
+            k: _start(trees[k], out, dataset, steps, caches[k], extra[k]) for k, out in outs.items()
+        }
         return {k: _finish(proc, outs[k]) for k, proc in procs.items()}
 
     for k in trees:  # datasets and numba caches first
@@ -152,7 +160,7 @@ def test_thesis_cell_cost_vs_baseline(benchmark, tmp_path, trees, dataset):
     report(
         f"thesis-protocol BTD3 cell on {dataset}: {STEPS} online env steps after 1000 "
         f"pretraining updates, ms per training env step, {ROUNDS} rounds (medians; per-round "
-        "ratios in brackets)",
+        f"ratios in brackets){'; current cell with ' + CURRENT if CURRENT else ''}",
         [
             f"alone         baseline {BASELINE} {med(alone['baseline']):.2f}   current "
             f"{med(alone['current']):.2f}   {med(ratio(alone)):.2f}x fewer ms "
