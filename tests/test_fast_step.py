@@ -89,11 +89,15 @@ def demo_file(request):
     return request.param, make_dataset(f"{request.param}-ph", 3, 0)
 
 
-def test_one_step_equals_robosuite_from_demo_states(demo_file):
+@pytest.mark.parametrize(
+    "n_pairs", [150, pytest.param(500, marks=pytest.mark.slow)], ids=["150", "500"]
+)
+def test_one_step_equals_robosuite_from_demo_states(demo_file, n_pairs):
     """Contact states can be chaotic within one env step: there a one-ulp change of robosuite's
     own arm torques moves the result by up to ~5 in qvel (Can grasps). The fast step must
     match robosuite to 1e-9 on most pairs, and leave that tolerance on hardly more pairs than
-    robosuite does when its torques are nudged by one ulp."""
+    robosuite does when its torques are nudged by one ulp. The default run takes 150 random
+    (state, action) pairs per task, `make test-slow` the 500 the README's figures come from."""
     name, path = demo_file
     with h5py.File(path) as f:
         states = np.concatenate([f["data"][d]["states"][()] for d in f["data"]])
@@ -106,7 +110,7 @@ def test_one_step_equals_robosuite_from_demo_states(demo_file):
         task.reset(seed=4)
     _nudge_torques(nudged)  # after the reset, which builds a new sim
     pairs = [(None, rng.uniform(-1, 1, 7))]
-    for i in rng.integers(0, len(states), 500):
+    for i in rng.integers(0, len(states), n_pairs):
         action = rng.uniform(-1, 1, 7)
         action[6] = grips[i] if rng.random() < 0.5 else action[6]
         pairs.append((states[i], action))
