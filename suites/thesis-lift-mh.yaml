@@ -9,8 +9,9 @@
 # cell's last 10 evaluations (50 test episodes) >= 0.8. Fisher's exact test on learned / not
 # learned per pair; with 4 vs 4 seeds its smallest two-sided p is 0.029 (a 4/4 vs 0/4 split;
 # 4/4 vs 1/4 gives 0.14), and with TD3's 2 seeds no split reaches p < 0.05 (2/2 vs 0/4: 0.067).
-# Cost: ~12 ms per training env step on one core here (env ~3.8, update ~5.3, evaluations ~3),
-# ~100 min per 500k-step cell; 10 cells ~17 core-hours, ~8-9 h with 2 workers. Longer than one
+# Cost: planned at ~12 ms per training env step on one core (env ~3.8, update ~5.3, evaluations
+# ~3), ~100 min per 500k-step cell, 10 cells ~17 core-hours; in this run, sharing 2 cores with
+# other work, the first cell took 5.8 h (41 ms per env step): budget ~2-4x the plan on a busy host. Longer than one
 # sitting: run it from its own clone with --runs-dir outside any work tree and restart the same
 # command to resume exactly. checkpoint_every 50 episodes: a stop costs at most ~2-3 min of work.
 name: thesis-lift-mh
