@@ -3,8 +3,8 @@
 A cell acts one observation at a time, twice or more per training env step (the training step
 and the test episodes'). At one row torch pays tens of microseconds of dispatch per layer
 (`nn.Linear` on a 1 x 256 input ~16-40 us here, MKL's sgemm path), numpy's matrix-vector product
-on the same weights a few: a thesis actor's action drops from ~270 us to ~30 us on this machine
-(`make bench`, test_acting_numpy_forward_vs_torch).
+on the same weights a few: a thesis actor's action (noise and clip included) costs 3.3x fewer
+microseconds than torch's, side by side (`make bench`, test_acting_numpy_forward_vs_torch).
 
 The arrays are views of the module's parameters, never copies, so the forward follows every
 optimiser step and `load_state_dict` (both write in place). A parameter replaced by a new
