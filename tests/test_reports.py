@@ -34,10 +34,6 @@ matrix:
   seed: [0, 1]
 """
 
-# One worker runs this module (make test: --dist loadgroup), so its suite_run store is built
-# once, not once per worker (~40 s each).
-pytestmark = pytest.mark.xdist_group("reports")
-
 
 @pytest.fixture(scope="module")
 def suite_run(tmp_path_factory):
