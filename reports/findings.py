@@ -4,10 +4,30 @@ from __future__ import annotations
 
 import pandas as pd
 
+RULES = {
+    "not_pretrained": "could not be pretrained",
+    "unstable_online": "unstable online",
+    "learned": "learned",
+}
+
+
+def rule_counts(g: pd.DataFrame) -> str:
+    """'could not be pretrained: td3 3/3, btd3 0/3; ...' for the rules read on some variant of
+    one dataset's summary rows (the README's critic rules and 'learned'); '' where none is."""
+    parts = []
+    for rule, name in RULES.items():
+        if rule not in g:
+            continue
+        read = [(r["label"], r[rule]) for _, r in g.iterrows() if r[rule] not in ("–", "")]
+        if read:
+            parts.append(f"{name} {', '.join(f'{label} {k}' for label, k in read)}")
+    return "; ".join(parts)
+
 
 def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     """One line per dataset (the best final test success by IQM, and whether its 95% CI stands
-    clear of every other variant's), then divergences and cells that have not finished."""
+    clear of every other variant's) and its rule counts, then divergences and cells that have
+    not finished."""
     lines = []
     for ds, g in summary.groupby("dataset", sort=False):
         scored = g[g["final_success_iqm"].notna()].sort_values(
@@ -59,6 +79,9 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         else:
             text += " No cell reached 50% test success at any evaluation."
         lines.append(text)
+        counts = rule_counts(g)
+        if counts:
+            lines.append(f"{ds}, cells per rule (README, Critic rules): {counts}.")
     diverged = cells[cells["status"] == "diverged"]
     if len(diverged):
         lines.append(

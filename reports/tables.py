@@ -67,7 +67,9 @@ def per_cell(run) -> pd.DataFrame:
     m = run.metrics
     rows = []
     for _, cell in run.cells.iterrows():
-        ev = m[(m["cell"] == cell["cell"]) & (m["phase"] == "eval")]
+        mc = m[m["cell"] == cell["cell"]]
+        ev = mc[mc["phase"] == "eval"]
+        online = (mc["phase"] == "online").any()  # 'learned' speaks of online learning only
         succ = ev[ev["metric"] == "eval_success"].sort_values(["grad_step", "env_step"])
         ret = ev[ev["metric"] == "eval_return"].sort_values(["grad_step", "env_step"])
         rows.append(
@@ -88,11 +90,11 @@ def per_cell(run) -> pd.DataFrame:
                 if len(succ)
                 else np.nan,
                 "learned": ""
-                if not len(succ)
+                if not len(succ) or not online
                 else "yes"
                 if succ["value"].iloc[-LEARNED_EVALS:].mean() >= LEARNED_LEVEL - 1e-9
                 else "no",
-                **critic_rules(cell, m[m["cell"] == cell["cell"]]),
+                **critic_rules(cell, mc),
             }
         )
     return pd.DataFrame(rows)

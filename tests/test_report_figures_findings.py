@@ -123,3 +123,18 @@ def test_findings_do_not_call_a_suite_with_some_success_a_suite_with_none():
         "lift-ph: no cell succeeds at its last evaluation "
         "(final test success 0 for all 2 variants)."
     )
+
+
+def test_findings_give_each_datasets_rule_counts_where_a_rule_was_read():
+    cells = _cells([("td3", "lift-mh", [0.0, 0.0, 0.0]), ("btd3", "lift-mh", [0.0, 0.0])])
+    cells["not_pretrained"] = ["yes", "yes", "no", "no", ""]  # the last: not read yet
+    cells["unstable_online"] = ""  # a pretraining-only suite
+    cells["learned"] = ""
+    lines = findings(summary(cells), cells)
+    assert lines[1] == (
+        "lift-mh, cells per rule (README, Critic rules): could not be pretrained td3 2/3, btd3 0/1."
+    )
+    assert not any(
+        "cells per rule" in ln
+        for ln in findings(summary(_cells([("td3", "x", [0.0])])), _cells([("td3", "x", [0.0])]))
+    )

@@ -312,6 +312,13 @@ def test_per_cell_steps_to_success():
 
     row = per_cell(Run).iloc[0]
     assert (row["env_steps_to_80"], row["env_steps_to_100"]) == (200.0, 600.0)
+    assert row["learned"] == ""  # no online phase: 'learned' is not read
+    episode = {"cell": "c", "phase": "online", "grad_step": 40, "env_step": 800}
+    online = pd.concat(
+        [Run.metrics, pd.DataFrame([{**episode, "metric": "train_return", "value": 0}])]
+    )
+    went_online = type("R", (), {"cells": Run.cells, "metrics": online})
+    assert per_cell(went_online).iloc[0]["learned"] == "no"  # mean of the 5 evaluations: 0.68
     assert (row["final_success"], row["best_success"], row["final_return"]) == (1.0, 1.0, 5.0)
     assert np.isnan(
         per_cell(
