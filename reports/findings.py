@@ -18,7 +18,7 @@ def rule_counts(g: pd.DataFrame) -> str:
     for rule, name in RULES.items():
         if rule not in g:
             continue
-        read = [(r["label"], r[rule]) for _, r in g.iterrows() if r[rule] not in ("–", "")]
+        read = [(r["label"], r[rule]) for _, r in g.iterrows() if r[rule] != "–"]
         if read:
             parts.append(f"{name} {', '.join(f'{label} {k}' for label, k in read)}")
     return "; ".join(parts)

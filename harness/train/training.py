@@ -667,12 +667,17 @@ class Trainer:
             self.eval_task.close()
 
 
-def due_updates(env_step: int, per_step: float) -> int:
-    """Gradient steps due at online env step n (1-based): floor(n u) - floor((n - 1) u), so the
-    first n steps get floor(n u) in all: u for an integer u; 2, 3, 2, 3, ... for 2.5. A function
+def updates_by(env_step: int, per_step: float) -> int:
+    """Gradient steps the schedule owes by the end of online env step n: floor(n u). A function
     of the step index alone, so a resume continues the same schedule."""
     eps = 1e-9  # n u a hair below an integer in floating point still counts it
-    return math.floor(env_step * per_step + eps) - math.floor((env_step - 1) * per_step + eps)
+    return math.floor(env_step * per_step + eps)
+
+
+def due_updates(env_step: int, per_step: float) -> int:
+    """Gradient steps due at online env step n (1-based): floor(n u) - floor((n - 1) u), so the
+    first n steps get floor(n u) in all: u for an integer u; 2, 3, 2, 3, ... for 2.5."""
+    return updates_by(env_step, per_step) - updates_by(env_step - 1, per_step)
 
 
 def block_updates(env_step: int, per_step: float, every: int, after: int) -> int:
@@ -680,8 +685,7 @@ def block_updates(env_step: int, per_step: float, every: int, after: int) -> int
     due_updates gives the block's steps past `after`, so a block schedule runs as many updates
     by its end as the per-step one."""
     first = min(max(env_step - every, after), env_step)  # none due up to update_after
-    eps = 1e-9  # as in due_updates, whose sum over the block this is
-    return math.floor(env_step * per_step + eps) - math.floor(first * per_step + eps)
+    return updates_by(env_step, per_step) - updates_by(first, per_step)
 
 
 def demo_mc_returns(rewards, dones, demo_lengths, gamma: float) -> np.ndarray:
