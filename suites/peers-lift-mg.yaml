@@ -15,7 +15,9 @@
 # 161x and ibrl 145x. calql at batch 256 and 10 actions was ~20x td3 per update (#21's
 # measurement). At ~5 ms per td3 update and ~7 ms env + evaluation per step on a quiet core,
 # a td3 cell is ~17 min and this suite's 16 cells ~25 core-hours: a cluster's job (executor
-# ray), or `--workers` on a many-core machine; not a 2-core one.
+# ray), or `--workers` on a many-core machine; not a 2-core one. On this 2-core machine it runs
+# from its own clone with --workers 1 beside the thesis-scale run (issue #20): every seed-0 cell
+# (rlpd's, listed under include, come last) before any seed-15 one.
 name: peers-lift-mg
 description: td3/btd3/ubtd3, sac, calql (+bound), rlpd, ibrl on lift-mg (200 demos), 20k pretraining + 80k env steps, seeds 0 and 15.
 base:
@@ -39,5 +41,5 @@ include:
      learner.updates_per_step: 1, learner.policy_delay: 1}
   - {seed: 15, algorithm: rlpd, budget.pretrain_steps: 0, start_steps: 5000, update_after: 5000,
      learner.updates_per_step: 1, learner.policy_delay: 1}
-budget: {wall_seconds: 21600, memory_mb: 6000}
+budget: {wall_seconds: 43200, memory_mb: 6000}  # calql ~3 h a cell alone at its paper settings
 executor: {kind: local, workers: 2, grace_seconds: 60}
