@@ -7,19 +7,21 @@
 # under include.
 #
 # The CPU variants (the papers' defaults are in algorithms/: rlpd 20 updates per env step over 10
-# critics of 256x3, ibrl 2.5 per step over 5 critics and an actor of 1024x3): rlpd with 1 update
-# per env step and its actor every update; ibrl with 256x256 networks (actor, critics, BC
-# reference). Measured learning cost per online env step relative to td3's, one thread
-# (`make bench`, tests/benchmarks/test_peer_update_cost.py::test_learning_cost_per_env_step, a
-# loaded machine; ratios): sac 3.0x, rlpd-cpu 13.9x, ibrl-cpu 9.8x; the papers' defaults rlpd
-# 161x and ibrl 145x. calql at batch 256 and 10 actions was ~20x td3 per update (#21's
-# measurement). At ~5 ms per td3 update and ~7 ms env + evaluation per step on a quiet core,
-# a td3 cell is ~17 min and this suite's 16 cells ~25 core-hours: a cluster's job (executor
-# ray), or `--workers` on a many-core machine; not a 2-core one. On this 2-core machine it runs
-# from its own clone with --workers 1 beside the thesis-scale run (issue #20): every seed-0 cell
-# (rlpd's, listed under include, come last) before any seed-15 one.
+# critics of 256x3, ibrl 2.5 per step over 5 critics and an actor of 1024x3, calql batch 256 with
+# 10 actions per source in its CQL term): rlpd with 1 update per env step and its actor every
+# update; ibrl with 256x256 networks (actor, critics, BC reference); calql at td3's batch of 100
+# with 4 actions per source (12 scored per state, not 30). Measured learning cost relative to
+# td3's, one thread, a loaded machine (ratios; `make bench`,
+# tests/benchmarks/test_peer_update_cost.py): per online env step sac 3.0x, rlpd-cpu 13.9x,
+# ibrl-cpu 9.8x (the papers' defaults: rlpd 161x, ibrl 145x); per update calql at its defaults
+# 26.7x, calql-cpu 4.7x (2026-12-17, alternating rounds, 3 other jobs on the 2 cores). At ~5 ms a
+# td3 update and ~7 ms env + evaluation per env step on a quiet core: td3 cells ~17 min, sac ~35,
+# calql-cpu ~50, rlpd-cpu and ibrl-cpu ~95; ~6.5 core-hours a seed, 13 for the suite (calql at
+# its defaults would add ~4 h a cell). On this 2-core machine it runs from its own clone with
+# --workers 1 beside the thesis-scale run (issue #20); seeds first, so every seed-0 cell (rlpd's,
+# listed under include, too) runs before any seed-15 one.
 name: peers-lift-mg
-description: td3/btd3/ubtd3, sac, calql (+bound), rlpd, ibrl on lift-mg (200 demos), 20k pretraining + 80k env steps, seeds 0 and 15.
+description: td3/btd3/ubtd3, sac, calql (+bound), rlpd, ibrl (CPU variants) on lift-mg (200 demos), 20k pretraining + 80k env steps, seeds 0 and 15.
 base:
   dataset_demos: 200
   dataset: lift-mg
@@ -34,6 +36,8 @@ matrix:  # seeds first: every algorithm gets seed 0 before any gets seed 15
   seed: [0, 15]
   algorithm: [td3, btd3, ubtd3, sac, calql, ibrl]
   calql.target_bounds: [null, [0.0, 1.0]]
+  calql.batch_size: [100]
+  calql.n_actions: [4]
   ibrl.hidden: [[256, 256]]
   ibrl.bc_hidden: [[256, 256]]
 include:
@@ -41,5 +45,5 @@ include:
      learner.updates_per_step: 1, learner.policy_delay: 1}
   - {seed: 15, algorithm: rlpd, budget.pretrain_steps: 0, start_steps: 5000, update_after: 5000,
      learner.updates_per_step: 1, learner.policy_delay: 1}
-budget: {wall_seconds: 43200, memory_mb: 6000}  # calql ~3 h a cell alone at its paper settings
+budget: {wall_seconds: 43200, memory_mb: 6000}
 executor: {kind: local, workers: 2, grace_seconds: 60}

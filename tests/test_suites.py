@@ -199,3 +199,15 @@ def test_dry_run_prints_cells_and_budgets(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "2 cells" in out and "td3: pretrain 10, env_steps 20" in out
     assert not (tmp_path / "runs").exists()
+
+
+def test_seeds_first_puts_include_cells_with_their_seed(tmp_path):
+    """Matrix led by seed: an include rule's cell runs with its seed's cells, not after them all;
+    a matrix led by another axis keeps include rules last."""
+    include = [{"algorithm": "btd3", "seed": 15}, {"algorithm": "btd3", "seed": 0}]
+    seeds_first = {**GOOD, "matrix": {"seed": [0, 15], "algorithm": ["td3"]}, "include": include}
+    ids = [c.id for c in load_suite(write(tmp_path, seeds_first)).cells]
+    assert ids == ["td3__seed0", "btd3__seed0", "td3__seed15", "btd3__seed15"]
+    algo_first = {**seeds_first, "matrix": {"algorithm": ["td3"], "seed": [0, 15]}}
+    ids = [c.id for c in load_suite(write(tmp_path, algo_first, "b.yaml")).cells]
+    assert ids == ["td3__seed0", "td3__seed15", "btd3__seed15", "btd3__seed0"]

@@ -13,6 +13,10 @@
     budget: {wall_seconds: 3600, memory_mb: 6000}  # per cell, over base.budget
     executor: {kind: local, workers: 2}
 
+Cells run in the matrix's order, include rules after it; where the matrix's first axis is
+`seed` (seeds first: every algorithm gets seed 0 before any gets the next), an include rule's
+cell runs with its seed's cells, so a partial run holds whole seeds.
+
 Every error is one line naming the file, the line and the key, with the nearest valid name for
 a typo. YAML is loaded with the safe loader: a suite can never run code.
 """
@@ -272,7 +276,17 @@ def load_suite(path: str | Path) -> Suite:
             cid = f"{cid}__{seen[cid]}"
         seen[cid] = seen.get(cid, 0) + 1
         cells.append(Cell(cid, combo, resolved))
+    cells = _seeds_first(cells, sf.matrix)
     return Suite(name, path, text, sf.description, tuple(cells), sf.executor, shared_budget)
+
+
+def _seeds_first(cells: list[Cell], matrix: dict[str, list]) -> list[Cell]:
+    """Where the matrix's first axis is the seed, every cell (include rules' too) in the order of
+    its seed on that axis, stably; seeds not on it last. Otherwise the order as it stands."""
+    if next(iter(matrix), None) != SEED_KEY:
+        return cells
+    order = {repr(v): i for i, v in enumerate(matrix[SEED_KEY])}
+    return sorted(cells, key=lambda c: order.get(repr(c.keys.get(SEED_KEY)), len(order)))
 
 
 def _check_name(name: str, loc: _Located) -> str:

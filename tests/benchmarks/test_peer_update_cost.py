@@ -1,6 +1,7 @@
 """What one gradient update costs for each peer learner beside TD3 (`make bench`; never part of
 `make test`): td3, sac, cql and calql at batch 100 and 256, one thread, obs 19, act 7, MLPs
-256x256, each learner's own defaults otherwise (cql/calql: 10 actions per source, max backup).
+256x256, each learner's own defaults otherwise (cql/calql: 10 actions per source, max backup),
+and the CPU variant suites/peers-lift-mg.yaml runs (calql with 4 actions per source, batch 100).
 Rounds alternate between the learners so a busy machine slows them alike (test_speed.paired)."""
 
 from __future__ import annotations
@@ -26,11 +27,11 @@ def _buffer():
     return buf
 
 
-def _learner(name: str, batch: int, box):
+def _learner(name: str, batch: int, box, **overrides):
     from algorithms.registry import LEARNERS
 
     spec = LEARNERS[name]
-    cfg = spec.config(**{**spec.preset, "batch_size": batch, "hidden": (256, 256)})
+    cfg = spec.config(**{**spec.preset, "batch_size": batch, "hidden": (256, 256), **overrides})
     return spec.make(cfg, OBS, ACT, None, None, box, seed=0)
 
 
@@ -40,8 +41,8 @@ def test_peer_update_cost(benchmark, batch):
     buf = _buffer()
     g = torch.Generator().manual_seed(0)
 
-    def run(name: str):
-        agent = _learner(name, batch, buf.box())
+    def run(name: str, **overrides):
+        agent = _learner(name, batch, buf.box(), **overrides)
         mc = agent.needs_mc_return  # random returns: the floor is exercised
 
         def sample():
@@ -56,13 +57,14 @@ def test_peer_update_cost(benchmark, batch):
         return updates
 
     fns = {name: run(name) for name in ("td3", "sac", "cql", "calql")}
+    fns["calql[n_actions=4]"] = run("calql", n_actions=4)  # the peers suite's CPU variant at 100
     med = paired(fns, rounds=ROUNDS)
     benchmark.pedantic(fns["calql"], rounds=1)
     ms = {k: 1000 * v / UPDATES for k, v in med.items()}
     report(
         f"ms per update, batch {batch}, 1 thread, fp32 CPU, MLP 256x256, obs {OBS}, act {ACT} "
         f"(median of {ROUNDS} rounds x {UPDATES} updates)",
-        [f"{k:6s} {v:8.2f} ms/update  ({v / ms['td3']:.1f}x td3)" for k, v in ms.items()],
+        [f"{k:18s} {v:8.2f} ms/update  ({v / ms['td3']:.1f}x td3)" for k, v in ms.items()],
     )
 
 
