@@ -31,6 +31,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from algorithms.agent import Batch, Box
+from algorithms.host_forward import host_forward, policy_action
 from algorithms.q_window import QWindow
 from algorithms.td3 import (
     CriticEnsemble,
@@ -252,6 +253,7 @@ class SAC:
         if config.orthogonal_init:
             orthogonal_init_(self.actor, self.critic)
         self.actor, self.critic = self.actor.to(self.device), self.critic.to(self.device)
+        self._host_net = host_forward(self.actor.net)  # acting on one row: numpy, same weights
         self.critic_targ = copy.deepcopy(self.critic).requires_grad_(False)
         # alpha = 1 at the start (log 0): SB3's ent_coef "auto" and the Cal-QL code's Scalar(0.0).
         self.log_alpha = torch.zeros((), device=self.device, requires_grad=True)
@@ -304,12 +306,15 @@ class SAC:
     # -- interface ----------------------------------------------------------------------------
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        """tanh(mean) when not exploring; a sample of the squashed Gaussian when exploring."""
-        mean, log_std = self.actor(self.normalize(self._tensor(obs).unsqueeze(0)))
+        """tanh(mean) when not exploring; a sample of the squashed Gaussian when exploring. The
+        actor's net on one row in numpy where it can be (algorithms/host_forward.py)."""
+        out = policy_action(self._host_net, self.actor.net, obs, self.obs_mean, self.obs_std)
+        mean, log_std = np.split(out, 2)
         u = mean
         if explore:
-            u = mean + log_std.exp() * self._tensor(self.np_rng.standard_normal(self.act_dim))
-        return np.clip(torch.tanh(u)[0].cpu().numpy().astype(np.float64), -1.0, 1.0)
+            log_std = np.clip(log_std + self.actor.log_std_offset, LOG_STD_MIN, LOG_STD_MAX)
+            u = mean + np.exp(log_std) * self.np_rng.standard_normal(self.act_dim)
+        return np.clip(np.tanh(u), -1.0, 1.0)
 
     @torch.no_grad()
     def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:

@@ -125,3 +125,24 @@ def test_behaviour_cloning_acts_with_it_too():
 )
 def test_a_module_it_cannot_run_keeps_torch(module):
     assert host_forward(module) is None
+
+
+def test_sac_acts_through_numpy_as_torch_does():
+    """SAC (and RLPD, CQL, Cal-QL over it) acts on the numpy forward: tanh(mean) and the squashed
+    Gaussian sample equal torch's path (host None) to float32 round-off, on the same noise draw."""
+    from algorithms.registry import LEARNERS
+
+    spec = LEARNERS["calql"]
+    make = lambda: spec.make(spec.config(**spec.preset), OBS, ACT, None, None, None, seed=4)  # noqa: E731
+    host, ref = make(), make()
+    assert host._host_net is not None
+    ref._host_net = None  # torch's forward
+    for o in _observations(20):
+        for explore in (False, True):
+            np.testing.assert_allclose(host.act(o, explore), ref.act(o, explore), atol=2e-6)
+    # the sample itself, by hand: tanh(mean + exp(clamped log_std) * eps) on the agent's next draw
+    o = _observations(1)[0]
+    eps = copy.deepcopy(host.np_rng).standard_normal(ACT)
+    mean, log_std = host.actor(torch.as_tensor(o, dtype=torch.float32).unsqueeze(0))
+    want = torch.tanh(mean + log_std.exp() * torch.as_tensor(eps, dtype=torch.float32))[0]
+    np.testing.assert_allclose(host.act(o, True), want.detach().numpy(), atol=2e-6)
