@@ -12,8 +12,11 @@
 # - unstable online: at some online log interval some batch Q lies outside [-1, 2], or the cell
 #   diverged online (not read here: no online phase).
 # Cost: generating can-mg (585k env steps) ~75 min and lift-mh ~8 min, once (cached), and the
-# thesis' observations recomputed from their states (~8 min and ~1 min); then ~2-3 min per cell
-# on one core (24 cells).
+# thesis' observations recomputed from their states (~8 min and ~1 min); then a cell's wall time,
+# measured in the run of 2026-12-17 on this 2-core machine beside another long run: median 4.4 min
+# for td3, 5.1 for btd3, 6.4 for ubtd3 (2.2 to 17 min by load), ~2.5 h for the 24 cells on one
+# core. Result (docs/results.md, C3): could not be pretrained TD3 4/4 on either dataset, BTD3 and
+# UBTD3 0/4.
 name: thesis-pretrain
 description: C3 at full size - TD3 / BTD3 / UBTD3 pretrained 20k updates on full-size lift-mh and can-mg, 4 seeds, thesis obs.
 base:
