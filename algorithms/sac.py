@@ -30,6 +30,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from algorithms.adam_step import adam_step, clear_grads
 from algorithms.agent import Batch, Box
 from algorithms.host_forward import host_forward, policy_action
 from algorithms.q_window import QWindow
@@ -330,27 +331,27 @@ class SAC:
         if actor_step:
             pi, log_pi = self.actor.sample(obs, self._noise(obs.shape[0], self.act_dim))
             loss_alpha = temperature_loss(self.log_alpha, log_pi, self.target_entropy)
-            self.alpha_opt.zero_grad(set_to_none=True)
+            clear_grads(self.alpha_opt)
             loss_alpha.backward()
-            self.alpha_opt.step()
+            adam_step(self.alpha_opt)
 
         with torch.no_grad():
             v = self._next_value(next_obs, alpha)
             rew, done, bounds = batch.rew, batch.done, cfg.target_bounds
             y, y_raw = soft_td_target(rew, done, v, cfg.gamma, bounds)  # bound: before the loss
         loss_q, q, extra = self._critic_loss(obs, next_obs, batch, y)
-        self.q_opt.zero_grad(set_to_none=True)
+        clear_grads(self.q_opt)
         loss_q.backward()
-        self.q_opt.step()
+        adam_step(self.q_opt)
         self.q_window.add(q[:2])  # q1_*, q2_*: the first two critics of an ensemble
 
         if actor_step:
             self.critic.requires_grad_(False)  # the actor's gradient reaches only its actions
             loss_pi = sac_actor_loss(self.critic(obs, pi), log_pi, alpha, cfg.actor_q)
             self.critic.requires_grad_(True)
-            self.pi_opt.zero_grad(set_to_none=True)
+            clear_grads(self.pi_opt)
             loss_pi.backward()
-            self.pi_opt.step()
+            adam_step(self.pi_opt)
             self._last_pi = (loss_pi.detach(), -log_pi.detach().mean())
         polyak_update(self._targets, self._online, cfg.polyak)
         self.updates += 1

@@ -30,6 +30,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from algorithms.adam_step import adam_step, clear_grads
 from algorithms.agent import Batch
 from algorithms.host_forward import host_forward, policy_action
 from algorithms.q_window import QWindow
@@ -493,18 +494,18 @@ class TD3:
         else:
             q = self.critic(obs, batch.act)
             loss_q = critic_loss(q, y)
-        self.q_opt.zero_grad(set_to_none=True)
+        clear_grads(self.q_opt)
         loss_q.backward()
-        self.q_opt.step()
+        adam_step(self.q_opt)
         self.updates += 1
         self.q_window.add(q[:2])  # q1_*, q2_*: the first two critics of an ensemble
 
         if self.updates % cfg.policy_delay == 0:
             pi = self.actor(obs)
             loss_pi = actor_loss(self._actor_q(obs, pi), pi, batch.act, cfg.bc_alpha)
-            self.pi_opt.zero_grad(set_to_none=True)
+            clear_grads(self.pi_opt)
             loss_pi.backward()
-            self.pi_opt.step()
+            adam_step(self.pi_opt)
             polyak_update(self._targets, self._online, cfg.polyak)
             self._last_pi_loss = loss_pi.detach()
 

@@ -614,3 +614,53 @@ def test_thesis_cell_cost_per_env_step(benchmark, tmp_path, dataset):
         )
     benchmark.pedantic(lambda: None, rounds=1)
     report(f"thesis cell cost on {dataset}, fast engine, 1 core", lines)
+
+
+def test_adam_step_vs_torch_optim(benchmark):
+    """ms per BTD3 update (batch 100, 256x256, obs 42, act 7, one thread) with adam_step and
+    clear_grads (algorithms/adam_step.py) against torch.optim.Adam's step and zero_grad: the
+    same kernel and the same numbers, less the optimiser's Python."""
+    import algorithms.td3 as td3_module
+    from harness.data.replay import ReplayBuffer
+
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(42, 7, 5000)
+    f32 = lambda x: x.astype(np.float32)  # noqa: E731
+    n = 4000
+    buf.load_demonstrations(
+        f32(rng.normal(size=(n, 42))),
+        f32(rng.uniform(-1, 1, (n, 7))),
+        f32(rng.random(n) < 0.1),
+        f32(rng.normal(size=(n, 42))),
+        f32(rng.random(n) < 0.1),
+    )
+    batches = [buf.sample(100) for _ in range(40)]
+    lean = td3_module.TD3(td3_module.preset("btd3"), 42, 7, seed=0)
+    ref = td3_module.TD3(td3_module.preset("btd3"), 42, 7, seed=0)
+
+    def with_torch_optim():
+        saved = td3_module.adam_step, td3_module.clear_grads
+        td3_module.adam_step = lambda o: o.step()  # type: ignore[assignment]
+        td3_module.clear_grads = lambda o: o.zero_grad(set_to_none=True)  # type: ignore[assignment]
+        try:
+            for b in batches:
+                ref.update(b)
+        finally:
+            td3_module.adam_step, td3_module.clear_grads = saved
+
+    def with_adam_step():
+        for b in batches:
+            lean.update(b)
+
+    with_torch_optim(), with_adam_step()  # warm
+    med = paired({"adam_step": with_adam_step, "torch": with_torch_optim}, rounds=15)
+    ms = {k: 1e3 * v / len(batches) for k, v in med.items()}
+    benchmark.pedantic(with_adam_step, rounds=1)
+    report(
+        "BTD3 update, batch 100, 1 thread: adam_step + clear_grads vs torch.optim.Adam (fused)",
+        [
+            f"adam_step {ms['adam_step']:.2f} ms, torch {ms['torch']:.2f} ms per update "
+            f"({ms['torch'] / ms['adam_step']:.2f}x)"
+        ],
+    )
