@@ -10,13 +10,12 @@
 # critics of 256x3, ibrl 2.5 per step over 5 critics and an actor of 1024x3, calql batch 256 with
 # 10 actions per source in its CQL term): rlpd with 1 update per env step and its actor every
 # update; ibrl with 256x256 networks (actor, critics, BC reference); calql at td3's batch of 100
-# with 4 actions per source (12 scored per state, not 30). Measured learning cost relative to
-# td3's, one thread, a loaded machine (ratios; `make bench`,
-# tests/benchmarks/test_peer_update_cost.py): per online env step sac 3.0x, rlpd-cpu 13.9x,
-# ibrl-cpu 9.8x (the papers' defaults: rlpd 161x, ibrl 145x); per update calql at its defaults
-# 26.7x, calql-cpu 4.7x (2026-12-17, alternating rounds, 3 other jobs on the 2 cores). At ~5 ms a
-# td3 update and ~7 ms env + evaluation per env step on a quiet core: td3 cells ~17 min, sac ~35,
-# calql-cpu ~50, rlpd-cpu and ibrl-cpu ~95; ~6.5 core-hours a seed, 13 for the suite (calql at
+# with 4 actions per source (12 scored per state, not 30). Measured on a quiet core, one thread
+# (`make bench`, tests/benchmarks/test_peer_update_cost.py, 2026-12-17 22:20), ms per update:
+# td3 4.48 at batch 100; calql-cpu 29.4 (6.6x td3); calql at its defaults (batch 256) 174 (39x);
+# per online env step: td3 4.96, sac 13.5, rlpd-cpu 85, ibrl-cpu 71 (the papers' defaults: rlpd
+# 1,059, ibrl 1,071). With ~7 ms env + evaluation per env step: td3 cells ~18 min, sac ~35,
+# calql-cpu ~60, rlpd-cpu and ibrl-cpu ~2 h; ~7.3 core-hours a seed, ~15 for the suite (calql at
 # its defaults would add ~4 h a cell). On this 2-core machine it runs from its own clone with
 # --workers 1 beside the thesis-scale run (issue #20); seeds first, so every seed-0 cell (rlpd's,
 # listed under include, too) runs before any seed-15 one.
