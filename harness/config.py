@@ -75,7 +75,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
             raise HarnessError(f"{where}: expected a mapping, got {value!r}")
         args = get_args(tp)
         vt = args[1] if args else Any
-        return {str(k): _coerce(v, vt, f"{where}.{k}") for k, v in value.items()}
+        return {str(k): _coerce(v, vt, f"{where}.{printable(k)}") for k, v in value.items()}
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value

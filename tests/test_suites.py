@@ -4,7 +4,7 @@ import textwrap
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from harness.errors import HarnessError
@@ -176,6 +176,7 @@ def _put(d, dotted, value):
     max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(edits=st.lists(st.tuples(keys, values), min_size=1, max_size=3))
+@example(edits=[("matrix", {"\n": None})])  # found by hypothesis: a matrix key with a newline
 def test_malformed_suites_always_get_a_clean_error(tmp_path, edits):
     data = yaml.safe_load(yaml.safe_dump(GOOD))
     for k, v in edits:
