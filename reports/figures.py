@@ -230,10 +230,11 @@ def draw(
     hold_steps: float | None = None,
     pretrain_steps: float | None = None,
 ) -> list[str] | None:
-    """One figure; returns the files written (None if the suite has no such metric)."""
+    """One figure; returns the files written (None if the suite has no such metric, or all of
+    it at one x)."""
     df = metrics[metrics["metric"].isin(fig_spec.metrics) & metrics["phase"].isin(fig_spec.phase)]
-    if df.empty:
-        return None
+    if df.empty or df[fig_spec.x].nunique() < 2:
+        return None  # no curve: absent, or one point (a suite of pretraining only evaluates once)
     present = list(dict.fromkeys(df["dataset"]))
     datasets = [d for d in DATASET_ORDER if d in present] + sorted(
         d for d in present if d not in DATASET_ORDER

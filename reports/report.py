@@ -382,15 +382,33 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     overall, improvement = across_datasets(cells)
     overall.to_csv(out / "across_datasets.csv", index=False, float_format=FLOAT)
     improvement.to_csv(out / "probability_of_improvement.csv", index=False, float_format=FLOAT)
+    # a suite of pretraining only: its result is the pretraining section, shown first, and
+    # curves over online env steps would be empty axes
+    online = bool((run.metrics.get("phase", pd.Series(dtype=str)) == "online").any())
     overall_figs = (
         draw_across_datasets(cells, run.metrics, out / "figures")
-        if cells["final_success"].notna().any()
+        if online and cells["final_success"].notna().any()
         else []
     )
     across_md, across_html = _across_sections(overall, improvement, overall_figs, out)
 
     desc = _describe(run, run.cells)
     found = findings(summ, cells)
+    pre_md, pre_html = [], []
+    if not pre.empty:
+        pre_md = [
+            "## Pretraining (demonstrations only)",
+            "",
+            PRETRAIN_NOTE,
+            "",
+            markdown_table(_view(pre, PRETRAIN_VIEW)),
+            "",
+        ]
+        pre_html = [
+            "<h2>Pretraining (demonstrations only)</h2>",
+            f"<p>{html.escape(PRETRAIN_NOTE)}</p>",
+            _html_table(_view(pre, PRETRAIN_VIEW)),
+        ]
     md = [
         "# Report: " + str(run.manifest.get("suite")),
         "",
@@ -400,6 +418,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         "",
         *[f"{d}  " for d in desc],
         "",
+        *([] if online else pre_md),
         "## Summary per variant x dataset",
         "",
         *_tables_md(summ),
@@ -410,15 +429,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         markdown_table(cells, CELL_VIEW),
         "",
     ]
-    if not pre.empty:
-        md += [
-            "## Pretraining (demonstrations only)",
-            "",
-            PRETRAIN_NOTE,
-            "",
-            markdown_table(_view(pre, PRETRAIN_VIEW)),
-            "",
-        ]
+    md += pre_md if online else []
     if not data.empty:
         md += ["## Datasets", "", DATA_NOTE, "", markdown_table(data), ""]
     md += ["## Figures", ""]
@@ -427,18 +438,14 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         "<h2>Findings</h2>",
         "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>",
         *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+        *([] if online else pre_html),
         "<h2>Summary per variant x dataset</h2>",
         *_tables_html(summ),
         *across_html,
         "<h2>Cells</h2>",
         _html_table(cells, CELL_VIEW),
     ]
-    if not pre.empty:
-        parts += [
-            "<h2>Pretraining (demonstrations only)</h2>",
-            f"<p>{html.escape(PRETRAIN_NOTE)}</p>",
-            _html_table(_view(pre, PRETRAIN_VIEW)),
-        ]
+    parts += pre_html if online else []
     if not data.empty:
         parts += ["<h2>Datasets</h2>", f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data)]
     parts.append("<h2>Figures</h2>")

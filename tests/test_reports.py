@@ -480,3 +480,44 @@ def test_view_live_streams_a_running_cell_into_the_viewer(tmp_path):
         viewer.terminate()
         viewer.wait(timeout=30)
     assert not (runs / "l" / LIVE_FILE).exists()  # the address goes with the viewer
+
+
+PRETRAIN_ONLY = """\
+name: pre
+base:
+  dataset_demos: 2
+  dataset: lift-ph
+  task: {horizon: 30, hold_steps: 5}
+  learner: {hidden: [32, 32]}
+  budget: {pretrain_steps: 60, grad_steps: 60, env_steps: null}
+  eval_episodes: 1
+  log_every: 20
+matrix:
+  algorithm: [td3]
+  seed: [0, 1]
+"""
+
+
+def test_a_pretraining_only_report_leads_with_pretraining_and_draws_no_empty_curves(tmp_path):
+    """No online phase: the pretraining table comes right after the findings, and no figure is
+    drawn over test episodes or online env steps (one evaluation per cell: no curve)."""
+    (tmp_path / "pre.yaml").write_text(PRETRAIN_ONLY)
+    cmd = [sys.executable, "-m", "harness.cli", "run", str(tmp_path / "pre.yaml")]
+    res = subprocess.run(
+        [*cmd, "--runs-dir", str(tmp_path / "runs"), "--workers", "2"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = write_report(tmp_path / "runs" / "pre")
+    md = (out / "report.md").read_text()
+    assert md.index("## Pretraining") < md.index("## Summary per variant x dataset")
+    figures = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert "fig_7_1_batch_q_minmax.png" in figures
+    online = ("test_", "bias", "profile", "iqm")  # test return/success, bias, across datasets
+    assert not [f for f in figures if any(k in f for k in online)], figures
+    html_page = (out / "index.html").read_text()
+    assert html_page.index("Pretraining (demonstrations only)") < html_page.index(
+        "Summary per variant x dataset"
+    )
