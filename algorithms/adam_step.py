@@ -5,7 +5,7 @@ spends about as long in Python (profiler hooks, grouping tensors by device and d
 per-tensor fallback for the CPU step counters) as in its fused kernel, and `zero_grad` walks the
 same machinery to set a handful of `.grad` to None. `adam_step` calls the very kernel,
 `torch._fused_adam_`, on the optimiser's own state tensors, so `state_dict`, `load_state_dict`
-and every number stay torch's, bit for bit (tests/test_adam_step.py); a TD3 update is ~1.09x
+and every number stay torch's, bit for bit (tests/test_adam_step.py); a BTD3 update is ~1.07x
 faster for it (`make bench`, test_adam_step_vs_torch_optim). Anything outside the plain case
 (not fused, several groups, a missing grad, weight decay, amsgrad, a state not yet made, a
 tensor off the CPU or not float32) takes `opt.step()`.
