@@ -6,25 +6,12 @@ Rounds alternate between the learners so a busy machine slows them alike (test_s
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 import torch
-from test_speed import paired, report
+from test_speed import paired, random_buffer, report
 
 pytestmark = pytest.mark.benchmark
 OBS, ACT, UPDATES, ROUNDS = 19, 7, 10, 7
-
-
-def _buffer():
-    from harness.data.replay import ReplayBuffer
-
-    rng = np.random.default_rng(0)
-    buf = ReplayBuffer(OBS, ACT, 20_000)
-    f32 = lambda x: x.astype(np.float32)  # noqa: E731
-    obs, act = f32(rng.normal(size=(10_000, OBS))), f32(rng.uniform(-1, 1, (10_000, ACT)))
-    rew, next_obs = f32(rng.random(10_000) < 0.1), f32(rng.normal(size=(10_000, OBS)))
-    buf.load_demonstrations(obs, act, rew, next_obs, f32(rng.random(10_000) < 0.1))
-    return buf
 
 
 def _learner(name: str, batch: int, box, **overrides):
@@ -38,7 +25,7 @@ def _learner(name: str, batch: int, box, **overrides):
 @pytest.mark.parametrize("batch", [100, 256])
 def test_peer_update_cost(benchmark, batch):
     torch.set_num_threads(1)
-    buf = _buffer()
+    buf = random_buffer(OBS, ACT)
     g = torch.Generator().manual_seed(0)
 
     def run(name: str, **overrides):
@@ -90,7 +77,7 @@ def test_learning_cost_per_env_step(benchmark):
     from algorithms.registry import LEARNERS
 
     torch.set_num_threads(1)
-    buf, n = _buffer(), 20
+    buf, n = random_buffer(OBS, ACT), 20
 
     def run(algorithm: str, overrides: dict):
         spec = LEARNERS[algorithm]

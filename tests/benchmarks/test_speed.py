@@ -37,6 +37,20 @@ def report(title: str, lines: list[str]) -> None:
         fh.write(text)
 
 
+def random_buffer(obs_dim: int, act_dim: int, n: int = 10_000):
+    """A replay buffer holding n random transitions as demonstrations (10% rewarded, 10% done):
+    what a learner's update reads, without a dataset."""
+    from harness.data.replay import ReplayBuffer
+
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(obs_dim, act_dim, 2 * n)
+    f32 = lambda x: x.astype(np.float32)  # noqa: E731
+    obs, act = f32(rng.normal(size=(n, obs_dim))), f32(rng.uniform(-1, 1, (n, act_dim)))
+    rew, next_obs = f32(rng.random(n) < 0.1), f32(rng.normal(size=(n, obs_dim)))
+    buf.load_demonstrations(obs, act, rew, next_obs, f32(rng.random(n) < 0.1))
+    return buf
+
+
 def _warm(task, steps=30):
     task.reset(seed=0)
     for _ in range(steps):  # numba JIT and caches, kept out of measured time
@@ -621,20 +635,9 @@ def test_adam_step_vs_torch_optim(benchmark):
     clear_grads (algorithms/adam_step.py) against torch.optim.Adam's step and zero_grad: the
     same kernel and the same numbers, less the optimiser's Python."""
     import algorithms.td3 as td3_module
-    from harness.data.replay import ReplayBuffer
 
     torch.set_num_threads(1)
-    rng = np.random.default_rng(0)
-    buf = ReplayBuffer(42, 7, 5000)
-    f32 = lambda x: x.astype(np.float32)  # noqa: E731
-    n = 4000
-    buf.load_demonstrations(
-        f32(rng.normal(size=(n, 42))),
-        f32(rng.uniform(-1, 1, (n, 7))),
-        f32(rng.random(n) < 0.1),
-        f32(rng.normal(size=(n, 42))),
-        f32(rng.random(n) < 0.1),
-    )
+    buf = random_buffer(42, 7, 4000)
     batches = [buf.sample(100) for _ in range(40)]
     lean = td3_module.TD3(td3_module.preset("btd3"), 42, 7, seed=0)
     ref = td3_module.TD3(td3_module.preset("btd3"), 42, 7, seed=0)
