@@ -98,6 +98,14 @@ class SACConfig:
     """Gradient steps per online env step this learner asks of the loop (the cell's
     updates_per_step, where the cell leaves it unset); None = the loop's 1."""
 
+    @property
+    def soft_value(self) -> bool:
+        """The critic learns a soft value: the entropy backup adds alpha * (entropy to come) to
+        every target, so the return's interval (harness/value_range.py) does not hold for it
+        (measured on lift-mg: batch Q up to 103 after 4,000 pretraining updates, alpha 0.31).
+        A bound on the target clips it back into the interval."""
+        return self.backup_entropy and self.target_bounds is None
+
     def __post_init__(self) -> None:
         if self.batch_size < 1 or self.diag_pairs < 1 or self.policy_delay < 1:
             raise ValueError("batch_size, diag_pairs and policy_delay must be >= 1")

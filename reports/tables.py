@@ -31,7 +31,8 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
     """The two rules of harness/value_range.py on one cell's logged batch Q: 'could not be
     pretrained' (the last PRETRAIN_TAIL of pretraining's updates, or diverged there) and
     'unstable online' (any online log interval, or diverged online). '' where a rule cannot be
-    read: no q_range (reward range unknown), no critic, or the phase has not run."""
+    read: no q_range (reward range unknown, or a soft value: SAC's entropy backup), no critic,
+    or the phase has not run."""
     pre, onl = m[m["phase"] == "pretrain"], m[m["phase"] == "online"]
     has_q = m["metric"].isin(["q1_min"]).any()
     diverged = cell["status"] == "diverged"

@@ -53,6 +53,27 @@ def test_resolved_configs_carry_the_interval_and_bound():
     assert pendulum.q_range is None and pendulum.q_bound == 1e4  # Gymnasium 1.x: no reward_range
 
 
+@pytest.mark.parametrize(
+    "algorithm, learner, soft",
+    [
+        ("sac", {}, True),  # the entropy backup: a soft value, not a return
+        ("sac", {"target_bounds": [0.0, 1.0]}, False),  # the bound clips it back
+        ("sac", {"backup_entropy": False}, False),
+        ("rlpd", {}, False),  # no entropy in RLPD's backup
+        ("calql", {}, False),
+        ("td3", {}, False),
+    ],
+)
+def test_a_soft_value_gets_no_interval_and_the_unknown_bound(algorithm, learner, soft):
+    from harness.train.training import TrainConfig, resolve
+
+    cell = resolve(TrainConfig(dataset="lift-ph", algorithm=algorithm, learner=learner))
+    if soft:
+        assert cell.q_range is None and cell.q_bound == 1e4
+    else:
+        assert cell.q_range == (0.0, 1.0) and cell.q_bound == 100.0
+
+
 def test_q_window_reduces_over_every_update_since_the_last_read():
     w = QWindow()
     w.add(torch.tensor([[0.0, 2.0], [1.0, 1.0]]))

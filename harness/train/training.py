@@ -137,7 +137,8 @@ class TrainConfig:
     q_range: tuple[float, float] | None = None
     """The interval every true Q lies in (harness/value_range.py): None = from the task's reward
     range and the learner's gamma ([0, 1] on lift and can: 0/1 reward, terminal on success);
-    resolved, and left None where the task's reward range is unknown."""
+    resolved, and left None where the task's reward range is unknown or the learner's critic
+    learns a soft value (a learner config whose `soft_value` is True: SAC's entropy backup)."""
     q_bound: float | None = None
     """|Q| above this on a logged batch ends the cell as `diverged` (NaN/inf always do). None =
     100 x the largest |Q| in q_range (100 on lift and can), 1e4 without a q_range; resolved."""
@@ -249,7 +250,8 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
     lc = cfg.learner_config()
     q_range = cfg.q_range
-    if q_range is None and (rewards := reward_range(task)) is not None:
+    soft = getattr(lc, "soft_value", False)  # a soft value's range is not the return's
+    if q_range is None and not soft and (rewards := reward_range(task)) is not None:
         q_range = q_interval(*rewards[:2], lc.gamma, terminal_on_reward=rewards[2])
     q_bound = cfg.q_bound if cfg.q_bound is not None else default_q_bound(q_range)
     updates_per_step = resolve_updates_per_step(cfg, lc)
