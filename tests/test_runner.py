@@ -160,6 +160,39 @@ def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
     assert code == 0 and list(runs.glob("p.old-*"))
 
 
+def test_a_cell_never_started_takes_the_changed_suite(tmp_path):
+    """Only cells with results make a changed suite refused; one planned but never started
+    (its config and a pending status alone) takes the new config."""
+    import shutil
+
+    import yaml
+
+    runs = tmp_path / "runs"
+    suite = suite_file(tmp_path, seeds="[0, 1]", env_steps=50)
+    assert harness("run", str(suite), "--runs-dir", str(runs))[0] == 0
+
+    def as_never_started(cell: str) -> None:
+        d = runs / "p" / cell
+        for f in d.iterdir():
+            if f.name != store.CONFIG:
+                shutil.rmtree(f) if f.is_dir() else f.unlink()
+        store.write_status(d, status="pending")
+
+    as_never_started("seed1")
+    suite.write_text(suite.read_text().replace("env_steps: 50", "env_steps: 60"))
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 2 and "cell seed0 has a different stored config" in out, out
+    env_steps = lambda c: yaml.safe_load((runs / "p" / c / store.CONFIG).read_text())["budget"][  # noqa: E731
+        "env_steps"
+    ]
+    assert env_steps("seed0") == 50  # a refused run changes nothing
+    as_never_started("seed0")
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 0 and "2 cells not started yet take the suite's changed config" in out, out
+    assert env_steps("seed0") == env_steps("seed1") == 60
+    assert store.read_status(runs / "p" / "seed1")["env_step"] == 60
+
+
 def test_a_setting_added_since_a_run_does_not_make_its_suite_changed(tmp_path):
     """A key added to TrainConfig later (eval_every_steps here) is absent from older cells'
     config.yaml; it takes the value that reproduces them, so the rerun skips them as finished."""

@@ -21,7 +21,7 @@ from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.run.status import cell_progress
-from harness.run.suites import Suite, load_suite
+from harness.run.suites import Cell, Suite, load_suite
 from harness.version import git_commit
 
 LOCK = ".lock"
@@ -99,24 +99,41 @@ def _stored_config(cell_dir: Path) -> dict | None:
         return None
 
 
+def _never_started(cell_dir: Path) -> bool:
+    """A cell planned but never run: its folder holds its config and a pending status alone."""
+    return store.read_status(cell_dir).get("status", "pending") == "pending" and {
+        p.name for p in cell_dir.iterdir()
+    } <= {store.CONFIG, store.STATUS}
+
+
 def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
-    """Refuse to mix a changed suite into an existing run folder (unless --force-new)."""
-    mismatched = []
+    """Refuse to mix a changed suite into an existing run folder (unless --force-new). A cell
+    that never started has no results to mix: it takes the suite's config as it is now."""
+    mismatched: list[Cell] = []
+    replanned: list[Cell] = []
     for cell in suite.cells:
-        if (suite_dir / cell.id / store.CONFIG).exists() and _stored_config(
-            suite_dir / cell.id
-        ) != to_mapping(cell.config):
-            mismatched.append(cell.id)
+        d = suite_dir / cell.id
+        if (d / store.CONFIG).exists() and _stored_config(d) != to_mapping(cell.config):
+            (replanned if _never_started(d) else mismatched).append(cell)
     manifest = suite_dir / store.MANIFEST
     stale = []
     if manifest.exists():
         old = store.read_manifest(suite_dir).get("cells", {})
         stale = [c for c in old if c not in {cell.id for cell in suite.cells}]
     if not (mismatched or stale):
+        for cell in replanned:
+            write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
+        if replanned:
+            names = ", ".join(c.id for c in replanned[:3]) + (", ..." if len(replanned) > 3 else "")
+            print(
+                f"harness: {len(replanned)} cells not started yet take the suite's changed "
+                f"config ({names})",
+                file=sys.stderr,
+            )
         return
     if not force_new:
         what = (
-            f"cell {mismatched[0]} has a different stored config"
+            f"cell {mismatched[0].id} has a different stored config"
             if mismatched
             else f"cell {stale[0]} is no longer in the suite"
         )
