@@ -667,3 +667,102 @@ def test_adam_step_vs_torch_optim(benchmark):
             f"({ms['torch'] / ms['adam_step']:.2f}x)"
         ],
     )
+
+
+def test_update_dispatch_floor_and_compile(benchmark):
+    """Where a BTD3 update's time goes beyond its matrix multiplies (lift's thesis observation:
+    obs 18, act 7; batch 100, 256x256; one thread): the same update on 8-wide networks at batch
+    2, whose kernels cost next to nothing, is its dispatch, autograd and Python alone; and the
+    update's two losses under torch.compile (inductor, C++), the lever that is left beside it
+    (not used: compiling takes tens of seconds per process, and its numbers are no longer
+    eager's bit for bit)."""
+    import algorithms.td3 as td3_module
+    from algorithms.adam_step import adam_step, clear_grads
+
+    torch.set_num_threads(1)
+    obs_dim, act_dim = 18, 7
+    buf = random_buffer(obs_dim, act_dim, 4000)
+    agents = {
+        "256x256, batch 100": td3_module.TD3(td3_module.preset("btd3"), obs_dim, act_dim),
+        "8x8, batch 2": td3_module.TD3(
+            td3_module.preset("btd3", hidden=(8, 8), batch_size=2), obs_dim, act_dim
+        ),
+    }
+    batches = {k: [buf.sample(a.batch_size) for _ in range(40)] for k, a in agents.items()}
+
+    def updates(k):
+        return lambda: [agents[k].update(b) for b in batches[k]]
+
+    compiled = td3_module.TD3(td3_module.preset("btd3"), obs_dim, act_dim)
+
+    def losses(agent, b, eps):
+        """The critic's loss (with its targets) and the actor's, as TD3.update computes them."""
+        obs, next_obs = agent.normalize(b.obs), agent.normalize(b.next_obs)
+        with torch.no_grad():
+            a_t = (agent.actor_targ(next_obs) + eps.clamp(-0.5, 0.5)).clamp(-1, 1)
+            t1, t2 = agent.critic_targ(next_obs, a_t)
+            y, _ = td3_module.td_target(b.rew, b.done, t1, t2, 0.99, (0.0, 1.0))
+        return td3_module.critic_loss(agent.critic(obs, b.act), y)
+
+    def pi_loss(agent, obs):
+        obs = agent.normalize(obs)
+        return -agent.critic.q1(obs, agent.actor(obs)).mean()
+
+    q_fn, pi_fn = torch.compile(losses), torch.compile(pi_loss)
+
+    def compiled_updates():
+        for i, b in enumerate(batches["256x256, batch 100"]):
+            eps = torch.randn(b.obs.shape[0], act_dim, generator=compiled.gen) * 0.2
+            loss = q_fn(compiled, b, eps)
+            clear_grads(compiled.q_opt)
+            loss.backward()
+            adam_step(compiled.q_opt)
+            if i % 2 == 0:
+                lp = pi_fn(compiled, b.obs)
+                clear_grads(compiled.pi_opt)
+                lp.backward()
+                adam_step(compiled.pi_opt)
+                td3_module.polyak_update(compiled._targets, compiled._online, 0.995)
+
+    t0 = time.perf_counter()
+    compiled_updates()
+    compile_s = time.perf_counter() - t0
+    fns = {k: updates(k) for k in agents} | {"compiled": compiled_updates}
+    for f in fns.values():
+        f()
+    med = paired(fns, rounds=15)
+    ms = {k: 1e3 * v / 40 for k, v in med.items()}
+    benchmark.pedantic(fns["256x256, batch 100"], rounds=1)
+    full, floor = ms["256x256, batch 100"], ms["8x8, batch 2"]
+    report(
+        "BTD3 update (obs 18, act 7, 1 thread): its dispatch floor and torch.compile",
+        [
+            f"256x256, batch 100 {full:.2f} ms per update; 8x8, batch 2 {floor:.2f} ms "
+            f"(dispatch, autograd and Python: {100 * floor / full:.0f}% of the update)",
+            f"the losses under torch.compile {ms['compiled']:.2f} ms per update "
+            f"({full / ms['compiled']:.2f}x; {compile_s:.0f} s to compile, first calls)",
+        ],
+    )
+
+
+def test_env_step_parts(benchmark):
+    """What one Lift env step (thesis observation set) spends where: `task.step` whole, the fast
+    step alone, the observation recomputed from the state, and its forward kinematics."""
+    from harness.env.tasks import TaskConfig, make_task
+
+    task = make_task(TaskConfig(name="lift", obs_keys="thesis", horizon=10**6, hold_steps=10**6))
+    _warm(task, 50)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(100, 7))
+    fast_step = task._step_env
+    fns = {
+        "task.step": lambda: [task.step(a) for a in actions],
+        "fast step": lambda: [fast_step(a) for a in actions],
+        "observe_state": lambda: [task.observe_state() for _ in actions],
+        "sim.forward": lambda: [task.env.sim.forward() for _ in actions],
+    }
+    med = paired(fns, rounds=20)
+    benchmark.pedantic(fns["task.step"], rounds=1)
+    report(
+        "lift env step (thesis observation set), its parts, ms per step (100 steps x 20 rounds)",
+        [", ".join(f"{k} {v * 10:.3f}" for k, v in med.items())],
+    )
