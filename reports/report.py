@@ -106,7 +106,8 @@ GLOSSARY = {
     "could not be pretrained": (
         "cells whose batch Q (both critics, min/max over every update) left the true interval "
         "widened by half its width ([-0.5, 1.5] on [0, 1]) over the last 10% of pretraining, or "
-        "that diverged while pretraining; of the cells the rule reads on (harness/value_range.py)"
+        "that diverged while pretraining; of the cells the rule reads on once their pretraining "
+        "is over (harness/value_range.py)"
     ),
     "unstable online": (
         "cells whose batch Q left the true interval widened by its width ([-1, 2] on [0, 1]) at "

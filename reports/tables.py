@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from harness.store import FINISHED
 from harness.value_range import ONLINE_MARGIN, PRETRAIN_MARGIN, PRETRAIN_TAIL, outside
 from reports.runstore import GROUP
 from reports.stats import aggregate
@@ -32,7 +33,8 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
     pretrained' (the last PRETRAIN_TAIL of pretraining's updates, or diverged there) and
     'unstable online' (any online log interval, or diverged online). '' where a rule cannot be
     read: no q_range (reward range unknown, or a soft value: SAC's entropy backup), no critic,
-    or the phase has not run."""
+    or the phase has not run; pretraining's rule only once pretraining is over (the online
+    phase begun, or the cell finished), so a partial report judges no tail before it exists."""
     pre, onl = m[m["phase"] == "pretrain"], m[m["phase"] == "online"]
     has_q = m["metric"].isin(["q1_min"]).any()
     diverged = cell["status"] == "diverged"
@@ -44,7 +46,8 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
         tail_from = pre["grad_step"].max() * (1.0 - PRETRAIN_TAIL)
         lo, hi = _batch_q_range(pre[pre["grad_step"] > tail_from])
         out.update(pretrain_tail_q_min=lo, pretrain_tail_q_max=hi)
-        if q_range is not None and has_q:
+        pretrain_over = len(onl) > 0 or cell["status"] in FINISHED
+        if q_range is not None and has_q and pretrain_over:
             bad = (diverged and not diverged_online) or outside(lo, hi, q_range, PRETRAIN_MARGIN)
             out["not_pretrained"] = "yes" if bad else "no"
     if len(onl):

@@ -176,3 +176,8 @@ def test_critic_rules_on_hand_made_traces():
     # no interval known: nothing read.
     r = critic_rules(_cell(q_range=None), _cell_metrics(late_bad, [(10, (0.0, 5.0))]))
     assert r["not_pretrained"] == "" and r["unstable_online"] == ""
+    # still pretraining (a partial report): no verdict on a tail that does not exist yet; the
+    # same trace read once the cell stopped there.
+    for status, verdict in [("running", ""), ("interrupted", ""), ("budget_exceeded", "yes")]:
+        r = critic_rules(_cell(status), _cell_metrics(late_bad, []))
+        assert r["not_pretrained"] == verdict and r["pretrain_tail_q_min"] == -0.6
