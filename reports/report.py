@@ -158,6 +158,16 @@ CELL_VIEW = [
 ]
 
 
+def _code_line(m: dict) -> str:
+    """'git C' for a store one commit ran; every commit with the time it took over otherwise
+    (the manifest's git_history), so a reader sees which cells may have run which code."""
+    history = [h for h in m.get("git_history", []) if isinstance(h, dict) and h.get("commit")]
+    if len(history) < 2:
+        return f"git {m.get('git_commit') or 'unknown'}"
+    runs = [f"{h['commit'][:10]} from {h.get('since') or '?'}" for h in history]
+    return "git " + ", then ".join(runs) + " (cells started or resumed after a change ran it)"
+
+
 def _describe(run, cells: pd.DataFrame) -> list[str]:
     m = run.manifest
     configs = [c["config"] for c in m.get("cells", {}).values()]
@@ -171,8 +181,7 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
         f"datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
         f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",
         "Budget per cell: " + budgets + ".",
-        f"Code: git {m.get('git_commit') or 'unknown'}; host {m.get('host')}; "
-        f"versions: {versions}.",
+        f"Code: {_code_line(m)}; host {m.get('host')}; versions: {versions}.",
         "Aggregates over seeds: mean and sd (ddof 1); "
         "IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
         "Figures: mean over seeds, only where every seed has reached, "

@@ -160,6 +160,27 @@ def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
     assert code == 0 and list(runs.glob("p.old-*"))
 
 
+def test_the_manifest_keeps_every_commit_the_store_ran_at(tmp_path):
+    from harness.version import git_commit
+    from reports.report import _code_line
+
+    runs = tmp_path / "runs"
+    suite = suite_file(tmp_path, env_steps=50)
+    assert harness("run", str(suite), "--runs-dir", str(runs))[0] == 0
+    path = runs / "p" / store.MANIFEST
+    manifest = json.loads(path.read_text())
+    assert [h["commit"] for h in manifest["git_history"]] == [git_commit()]
+    assert _code_line(manifest) == f"git {git_commit()}"
+    # as if the first run had been at another commit
+    manifest["git_history"] = [{"commit": "a" * 40, "since": "2026-01-01T00:00:00+00:00"}]
+    path.write_text(json.dumps(manifest))
+    assert harness("run", str(suite), "--runs-dir", str(runs))[0] == 0
+    manifest = json.loads(path.read_text())
+    assert [h["commit"] for h in manifest["git_history"]] == ["a" * 40, git_commit()]
+    line = _code_line(manifest)
+    assert line.startswith("git aaaaaaaaaa from 2026-01-01") and git_commit()[:10] in line
+
+
 def test_a_cell_never_started_takes_the_changed_suite(tmp_path):
     """Only cells with results make a changed suite refused; one planned but never started
     (its config and a pending status alone) takes the new config."""

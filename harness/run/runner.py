@@ -149,6 +149,18 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     print(f"harness: earlier runs moved to {aside}", file=sys.stderr)
 
 
+def _commit_history(old: dict) -> list[dict]:
+    """Every commit a `harness run` of this store ran at, oldest first, each with when it first
+    did: cells resumed or started after a code change ran the newer code."""
+    history = [h for h in old.get("git_history", []) if isinstance(h, dict) and "commit" in h]
+    if not history and old.get("git_commit"):  # a manifest from before the history
+        history = [{"commit": old["git_commit"], "since": old.get("first_started")}]
+    commit = git_commit()
+    if not history or history[-1]["commit"] != commit:
+        history.append({"commit": commit, "since": _now()})
+    return history
+
+
 def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
     path = suite_dir / store.MANIFEST
     old = store.read_manifest(suite_dir) if path.exists() else {}
@@ -160,6 +172,7 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
         "cells": {c.id: {"keys": c.keys, "config": to_mapping(c.config)} for c in suite.cells},
         "cell_order": [c.id for c in suite.cells],
         "git_commit": git_commit(),
+        "git_history": _commit_history(old),
         "versions": _versions(),
         "host": socket.gethostname(),
         "platform": platform.platform(),
