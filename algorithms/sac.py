@@ -101,9 +101,10 @@ class SACConfig:
     @property
     def soft_value(self) -> bool:
         """The critic learns a soft value: the entropy backup adds alpha * (entropy to come) to
-        every target, so the return's interval (harness/value_range.py) does not hold for it
-        (measured on lift-mg: batch Q up to 103 after 4,000 pretraining updates, alpha 0.31).
-        A bound on the target clips it back into the interval."""
+        every target, so the return's interval (harness/value_range.py) does not hold for it:
+        at temperature alpha and policy entropy H a state's soft value lies about
+        alpha * H / (1 - gamma) off its return (on lift-mg after 4,000 pretraining updates
+        0.31 x 2.0 / 0.01 = 62). A bound on the target clips it back into the interval."""
         return self.backup_entropy and self.target_bounds is None
 
     def __post_init__(self) -> None:
