@@ -50,6 +50,7 @@ from harness.env.tasks import (
 from harness.errors import HarnessError
 from harness.train.budgets import Budget
 from harness.train.evaluation import eval_episode, evaluation_row
+from harness.train.heap import release_freed_memory
 from harness.train.metrics import MetricsWriter
 from harness.train.progress import PartTimes, Reporter
 from harness.value_range import default_q_bound, q_interval
@@ -435,6 +436,7 @@ class Trainer:
         values = torch.stack([metrics[n].float() for n in names]).cpu().tolist()  # one host sync
         row = dict(zip(names, values))
         self._write(phase, row)
+        release_freed_memory()  # else glibc keeps freed tensors' pages (harness/train/heap.py)
         bad = [n for n, v in row.items() if not np.isfinite(v)]
         if bad:
             return f"{bad[0]} is {row[bad[0]]}"
