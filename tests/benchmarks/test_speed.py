@@ -766,3 +766,42 @@ def test_env_step_parts(benchmark):
         "lift env step (thesis observation set), its parts, ms per step (100 steps x 20 rounds)",
         [", ".join(f"{k} {v * 10:.3f}" for k, v in med.items())],
     )
+
+
+def test_resident_memory_over_calql_updates_with_and_without_heap_release(benchmark):
+    """RSS of a fresh process over 6,000 Cal-QL updates (the peers suite's CPU variant: batch
+    100, 4 actions per source; obs 18, act 7), with and without release_freed_memory() every
+    500 updates (the loop's log steps): glibc's retention of freed tensors, measured."""
+    import subprocess
+    import sys
+
+    probe = """
+import sys, torch
+sys.path.insert(0, "tests/benchmarks")
+from test_speed import random_buffer
+from algorithms.calql import CQL, preset
+from harness.train.heap import release_freed_memory
+torch.set_num_threads(1)
+rss = lambda: int(open("/proc/self/statm").read().split()[1]) * 4096 / 2**20
+buf = random_buffer(18, 7, 4000)
+agent = CQL(preset("calql", batch_size=100, n_actions=4), 18, 7)
+out = []
+for i in range(1, 6001):
+    agent.update(buf.sample(100, with_mc_return=True), want_metrics=i % 500 == 0)
+    if i % 500 == 0:
+        if sys.argv[1] == "release":
+            release_freed_memory()
+        if i % 2000 == 0:
+            out.append(f"{rss():.0f}")
+print(" ".join(out))
+"""
+    root = Path(__file__).resolve().parents[2]
+    rows = {}
+    for mode in ("keep", "release"):
+        run = [sys.executable, "-c", probe, mode]
+        rows[mode] = subprocess.run(run, cwd=root, capture_output=True, text=True, check=True)
+    benchmark.pedantic(lambda: None, rounds=1)
+    report(
+        "Cal-QL updates (batch 100, 4 actions), resident MB after 2,000 / 4,000 / 6,000 updates",
+        [f"{k:8s} {v.stdout.strip()}" for k, v in rows.items()],
+    )
