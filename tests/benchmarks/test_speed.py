@@ -695,34 +695,38 @@ def test_update_dispatch_floor_and_compile(benchmark):
 
     compiled = td3_module.TD3(td3_module.preset("btd3"), obs_dim, act_dim)
 
-    def losses(agent, b, eps):
-        """The critic's loss (with its targets) and the actor's, as TD3.update computes them."""
+    cfg = compiled.cfg
+
+    def q_loss(agent, b, eps):
+        """The critic's loss with its targets, as TD3.update computes it (eps drawn outside:
+        a generator does not compile)."""
         obs, next_obs = agent.normalize(b.obs), agent.normalize(b.next_obs)
         with torch.no_grad():
-            a_t = (agent.actor_targ(next_obs) + eps.clamp(-0.5, 0.5)).clamp(-1, 1)
-            t1, t2 = agent.critic_targ(next_obs, a_t)
-            y, _ = td3_module.td_target(b.rew, b.done, t1, t2, 0.99, (0.0, 1.0))
+            smoothed = agent.actor_targ(next_obs) + eps.clamp(-cfg.noise_clip, cfg.noise_clip)
+            t1, t2 = agent.critic_targ(next_obs, smoothed.clamp(-1, 1))
+            y, _ = td3_module.td_target(b.rew, b.done, t1, t2, cfg.gamma, cfg.target_bounds)
         return td3_module.critic_loss(agent.critic(obs, b.act), y)
 
     def pi_loss(agent, obs):
+        """The actor's loss, as TD3.update computes it."""
         obs = agent.normalize(obs)
-        return -agent.critic.q1(obs, agent.actor(obs)).mean()
+        return td3_module.actor_loss(agent.critic.q1(obs, agent.actor(obs)))
 
-    q_fn, pi_fn = torch.compile(losses), torch.compile(pi_loss)
+    q_fn, pi_fn = torch.compile(q_loss), torch.compile(pi_loss)
 
     def compiled_updates():
-        for i, b in enumerate(batches["256x256, batch 100"]):
-            eps = torch.randn(b.obs.shape[0], act_dim, generator=compiled.gen) * 0.2
+        for i, b in enumerate(batches["256x256, batch 100"], start=1):
+            eps = torch.randn(b.obs.shape[0], act_dim, generator=compiled.gen) * cfg.target_noise
             loss = q_fn(compiled, b, eps)
             clear_grads(compiled.q_opt)
             loss.backward()
             adam_step(compiled.q_opt)
-            if i % 2 == 0:
+            if i % cfg.policy_delay == 0:
                 lp = pi_fn(compiled, b.obs)
                 clear_grads(compiled.pi_opt)
                 lp.backward()
                 adam_step(compiled.pi_opt)
-                td3_module.polyak_update(compiled._targets, compiled._online, 0.995)
+                td3_module.polyak_update(compiled._targets, compiled._online, cfg.polyak)
 
     t0 = time.perf_counter()
     compiled_updates()
