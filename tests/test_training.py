@@ -287,7 +287,10 @@ def test_train_prints_progress_lines_into_its_log(tmp_path, tiny_config):
     assert res.returncode == 0 and any(ln.startswith("[pretrain] grad ") for ln in lines), (
         res.stdout
     )
-    assert any(ln.startswith("[online]") and "env steps/s" in ln for ln in lines), res.stdout
+    online = [ln for ln in lines if ln.startswith("[online]")]
+    assert online and all("env steps/s" in ln for ln in online), res.stdout
+    # once pretraining is over the line leads with env steps, not "grad N/M pretraining"
+    assert all(ln.startswith("[online] env ") and "pretraining" not in ln for ln in online)
     assert any("last eval: return " in ln for ln in lines), res.stdout
 
 

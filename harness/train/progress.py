@@ -97,7 +97,7 @@ class Reporter:
         if ev is not None and self.has_success:
             last += f", success {ev[1]:.0%}"
         env = f"env {c.env_step}/{self.env_steps or '-'}"
-        if self.pretrain_steps:
+        if self.pretrain_steps and not c.pretrain_done:
             steps_text = f"grad {c.grad_step}/{self.pretrain_steps} pretraining | {env}"
         else:
             steps_text = f"{env} | grad {c.grad_step}"
