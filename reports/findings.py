@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pandas as pd
 
+from reports.tables import rule_tests
+
 RULES = {
     "not_pretrained": "could not be pretrained",
     "unstable_online": "unstable online",
@@ -24,11 +26,32 @@ def rule_counts(g: pd.DataFrame) -> str:
     return "; ".join(parts)
 
 
+def fisher_line(tests: pd.DataFrame) -> str:
+    """The pairs of one dataset's rule tests at p < 0.05, or that there are none, with the
+    smallest p the pairs' cell counts allow (the test's power); '' where nothing was tested."""
+    if tests.empty:
+        return ""
+    hits = tests[tests["fisher_p"] < 0.05]
+    floor = f"{tests['smallest_p'].min():.2g}"
+    if tests["smallest_p"].max() != tests["smallest_p"].min():
+        floor += f" to {tests['smallest_p'].max():.2g}"
+    if hits.empty:
+        return (
+            "no pair of variants differs at p < 0.05 on any rule "
+            f"(the smallest p their finished cell counts allow: {floor})"
+        )
+    return "; ".join(
+        f"{RULES[r['rule']]} {r['X']} {r['X yes']} vs {r['Y']} {r['Y yes']}: p = {r['fisher_p']:.2g}"
+        for _, r in hits.iterrows()
+    ) + f" (the smallest p these cell counts allow: {floor})"
+
+
 def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     """One line per dataset (the best final test success by IQM, and whether its 95% CI stands
-    clear of every other variant's) and its rule counts, then divergences and cells that have
-    not finished."""
+    clear of every other variant's), its rule counts and their Fisher tests, then divergences
+    and cells that have not finished."""
     lines = []
+    tests = rule_tests(cells)
     for ds, g in summary.groupby("dataset", sort=False):
         scored = g[g["final_success_iqm"].notna()].sort_values(
             ["final_success_iqm", "final_success_mean"], ascending=False, kind="stable"
@@ -82,6 +105,9 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         counts = rule_counts(g)
         if counts:
             lines.append(f"{ds}, cells per rule (README, Critic rules): {counts}.")
+        fisher = fisher_line(tests[tests["dataset"] == ds] if len(tests) else tests)
+        if fisher:
+            lines.append(f"{ds}, Fisher's exact test on those counts (two-sided): {fisher}.")
     diverged = cells[cells["status"] == "diverged"]
     if len(diverged):
         lines.append(

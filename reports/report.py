@@ -19,7 +19,15 @@ from harness.errors import HarnessError
 from reports.figures import draw_across_datasets, draw_all
 from reports.findings import findings
 from reports.runstore import read_suite_run
-from reports.tables import across_datasets, datasets, markdown_table, per_cell, pretraining, summary
+from reports.tables import (
+    across_datasets,
+    datasets,
+    markdown_table,
+    per_cell,
+    pretraining,
+    rule_tests,
+    summary,
+)
 
 FLOAT = "%.6g"
 STATUS_VIEW = [
@@ -307,6 +315,14 @@ ACROSS_NOTE = (
 )
 
 
+RULE_TESTS_NOTE = (
+    "Per dataset and rule (README, Critic rules; 'learned': last 10 evaluations' mean test "
+    "success >= 0.8), each pair of variants' finished cells: how many the rule holds for, "
+    "Fisher's exact test of the two counts (two-sided) and the smallest p those cell counts "
+    "could give at all (with 4 seeds against 4 only a 4/4 against 0/4 split reaches p < 0.05)."
+)
+
+
 def _img(out: Path, png: str, caption: str) -> str:
     data = base64.b64encode((out / "figures" / png).read_bytes()).decode()
     return (
@@ -392,6 +408,17 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     overall, improvement = across_datasets(cells)
     overall.to_csv(out / "across_datasets.csv", index=False, float_format=FLOAT)
     improvement.to_csv(out / "probability_of_improvement.csv", index=False, float_format=FLOAT)
+    tests = rule_tests(cells)
+    tests.to_csv(out / "rule_tests.csv", index=False, float_format=FLOAT)
+    tests_md, tests_html = [], []
+    if not tests.empty:
+        view = tests.rename(columns={"fisher_p": "Fisher p", "smallest_p": "smallest p possible"})
+        tests_md = ["## Rule counts, tested", "", RULE_TESTS_NOTE, "", markdown_table(view), ""]
+        tests_html = [
+            "<h2>Rule counts, tested</h2>",
+            f"<p>{html.escape(RULE_TESTS_NOTE)}</p>",
+            _html_table(view),
+        ]
     # a suite of pretraining only: its result is the pretraining section, shown first, and
     # curves over online env steps would be empty axes
     online = bool((run.metrics.get("phase", pd.Series(dtype=str)) == "online").any())
@@ -434,6 +461,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         *_tables_md(summ),
         "",
         *across_md,
+        *tests_md,
         "## Cells",
         "",
         markdown_table(cells, CELL_VIEW),
@@ -452,6 +480,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         "<h2>Summary per variant x dataset</h2>",
         *_tables_html(summ),
         *across_html,
+        *tests_html,
         "<h2>Cells</h2>",
         _html_table(cells, CELL_VIEW),
     ]
@@ -470,7 +499,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         "## Files",
         "",
         "metrics.csv / metrics.parquet (tidy, every logged value), cells.csv, summary.csv, "
-        "figures/*.png|svg",
+        "across_datasets.csv, probability_of_improvement.csv, rule_tests.csv, figures/*.png|svg",
         "",
     ]
     (out / "report.md").write_text("\n".join(md))

@@ -5,6 +5,8 @@ beside pandas 3."""
 
 from __future__ import annotations
 
+from math import comb
+
 import numpy as np
 
 
@@ -128,3 +130,23 @@ def probability_of_improvement(
     alpha = (1.0 - level) / 2
     lo, hi = np.quantile(boot, [alpha, 1 - alpha])
     return stat(pairs), float(lo), float(hi)
+
+
+def _hypergeometric(n1: int, n2: int, k: int) -> dict[int, float]:
+    """P(x of the k 'yes' cells fall in the first group) with group sizes n1, n2 fixed."""
+    total = comb(n1 + n2, k)
+    return {x: comb(n1, x) * comb(n2, k - x) / total for x in range(max(0, k - n2), min(n1, k) + 1)}
+
+
+def fisher_exact(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Two-sided Fisher's exact test of k1/n1 against k2/n2 (yes / cells): the chance, under no
+    difference, of a split no more likely than the one seen (scipy.stats.fisher_exact's rule)."""
+    probs = _hypergeometric(n1, n2, k1 + k2)
+    seen = probs[k1] * (1 + 1e-7)  # ties within round-off count as as extreme
+    return min(1.0, sum(p for p in probs.values() if p <= seen))
+
+
+def smallest_fisher_p(n1: int, n2: int) -> float:
+    """The smallest two-sided p any counts can give with n1 and n2 cells (n1/n1 against 0/n2
+    and its mirror): the test's power floor, 0.029 for 4 seeds against 4."""
+    return min(fisher_exact(k, n1, k2, n2) for k in range(n1 + 1) for k2 in range(n2 + 1))

@@ -279,6 +279,44 @@ def across_datasets(cells: pd.DataFrame, seed: int = 0) -> tuple[pd.DataFrame, p
     return pd.DataFrame(rows), pd.DataFrame(pairs)
 
 
+RULE_COLUMNS = ("learned", "not_pretrained", "unstable_online")
+
+
+def rule_tests(cells: pd.DataFrame) -> pd.DataFrame:
+    """Per dataset and rule, every pair of variants whose finished cells both read the rule:
+    their counts, Fisher's exact test (two-sided) and the smallest p those cell counts allow
+    (4 seeds against 4: 0.029, only a 4/4 against 0/4 split gets below 0.05). Unfinished cells
+    are left out: a running cell's 'learned' is not yet its result."""
+    from reports.stats import fisher_exact, smallest_fisher_p
+
+    rows = []
+    done = cells[cells["status"].isin(FINISHED)]
+    for ds, g in done.groupby("dataset", sort=False):
+        for rule in RULE_COLUMNS:
+            if rule not in g:
+                continue
+            read = g[g[rule].isin(["yes", "no"])]
+            counts = [
+                (label, int((v[rule] == "yes").sum()), len(v))
+                for label, v in read.groupby("label", sort=False)
+            ]
+            for i, (x, kx, nx) in enumerate(counts):
+                for y, ky, ny in counts[i + 1 :]:
+                    rows.append(
+                        {
+                            "dataset": ds,
+                            "rule": rule,
+                            "X": x,
+                            "X yes": f"{kx}/{nx}",
+                            "Y": y,
+                            "Y yes": f"{ky}/{ny}",
+                            "fisher_p": fisher_exact(kx, nx, ky, ny),
+                            "smallest_p": smallest_fisher_p(nx, ny),
+                        }
+                    )
+    return pd.DataFrame(rows)
+
+
 # The public robomimic datasets our generated names stand in for: demos per the robomimic v0.1
 # documentation's dataset table and the TFDS catalog (robomimic_ph/mh/mg); samples where the
 # figure is known (lift/mh/low_dim_v15.hdf5: 31,127; mg: 150-step rollouts, 1500 x 150 and

@@ -138,3 +138,23 @@ def test_findings_give_each_datasets_rule_counts_where_a_rule_was_read():
         "cells per rule" in ln
         for ln in findings(summary(_cells([("td3", "x", [0.0])])), _cells([("td3", "x", [0.0])]))
     )
+
+
+def test_findings_test_the_rule_counts_of_finished_cells_only():
+    cells = _cells([("ubtd3", "lift-mh", [1.0] * 4), ("td3", "lift-mh", [0.0] * 4)])
+    cells["learned"] = ["yes"] * 4 + ["no"] * 4
+    cells["not_pretrained"] = ["no"] * 4 + ["yes", "yes", "no", "no"]
+    cells["unstable_online"] = ""
+    lines = findings(summary(cells), cells)
+    assert lines[2] == (
+        "lift-mh, Fisher's exact test on those counts (two-sided): "
+        "learned ubtd3 4/4 vs td3 0/4: p = 0.029 (the smallest p these cell counts allow: 0.029)."
+    )
+    # two cells still running: their 'learned' is no result yet. 2/2 against 0/4: of the
+    # C(6, 2) = 15 placements only 2|0 is as unlikely as the split seen (0|2 has 6 in 15)
+    cells.loc[[2, 3], "status"] = "running"
+    lines = findings(summary(cells), cells)
+    assert lines[2] == (
+        "lift-mh, Fisher's exact test on those counts (two-sided): no pair of variants differs "
+        "at p < 0.05 on any rule (the smallest p their finished cell counts allow: 0.067)."
+    )

@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from reports.stats import aggregate, iqm, stratified_bootstrap_ci
+from reports.stats import (
+    aggregate,
+    fisher_exact,
+    iqm,
+    smallest_fisher_p,
+    stratified_bootstrap_ci,
+)
 
 
 def test_iqm_hand_computed():
@@ -73,3 +79,24 @@ def test_probability_of_improvement_hand_computed():
     )
     assert p == (0.5 + 0.75) / 2 and lo <= p <= hi
     assert np.isnan(probability_of_improvement({"t": [1.0]}, {"u": [0.0]})[0])  # no task in common
+
+
+def test_fisher_exact_hand_computed():
+    # 4/4 against 0/4: of the C(8, 4) = 70 ways to place 4 'yes' among 8 cells, only 4|0 and
+    # its mirror 0|4 are as unlikely (1/70 each): p = 2/70.
+    assert fisher_exact(4, 4, 0, 4) == pytest.approx(2 / 70)
+    # 3/4 against 0/4: P(3|0) = C(4,3) C(4,0) / C(8,3) = 4/56, as unlikely as 0|3; 4/56 each.
+    assert fisher_exact(3, 4, 0, 4) == pytest.approx(8 / 56)
+    assert fisher_exact(2, 4, 2, 4) == pytest.approx(1.0) and fisher_exact(0, 3, 0, 5) == 1.0
+    assert smallest_fisher_p(4, 4) == pytest.approx(2 / 70)  # the README's power statement
+    assert smallest_fisher_p(4, 2) == pytest.approx(2 / 30)  # 4 vs 2 seeds never reach 0.05
+    assert smallest_fisher_p(8, 8) == pytest.approx(2 / 12870)
+
+
+def test_fisher_exact_matches_scipy():
+    scipy_stats = pytest.importorskip("scipy.stats")
+    for n1, n2 in [(4, 4), (4, 2), (3, 5), (1, 1), (8, 8)]:
+        for k1 in range(n1 + 1):
+            for k2 in range(n2 + 1):
+                want = scipy_stats.fisher_exact([[k1, n1 - k1], [k2, n2 - k2]])[1]
+                assert fisher_exact(k1, n1, k2, n2) == pytest.approx(want, abs=1e-12)

@@ -87,6 +87,7 @@ def test_report_files_tables_and_labels(suite_run, tmp_path):
         "metrics.parquet",
         "summary.csv",
         "cells.csv",
+        "rule_tests.csv",
     ):
         assert (out / name).is_file(), name
     for fig in (
