@@ -128,6 +128,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="rerun cells that failed (finished ones are always skipped)",
     )
     run.add_argument(
+        "--retry-exceeded",
+        action="store_true",
+        help="continue cells that ended budget_exceeded from their last checkpoint, under the "
+        "same budget (after a fix of what cut them, e.g. memory creep)",
+    )
+    run.add_argument(
         "--force-new",
         action="store_true",
         help="the suite changed: move the old runs aside and start anew",

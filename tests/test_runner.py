@@ -149,6 +149,34 @@ def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(
     )
 
 
+def test_a_cell_over_budget_continues_from_its_checkpoint_only_on_request(tmp_path):
+    """As the peers' Cal-QL cell cut by the heap's creep under memory_mb, fixed since: a rerun
+    leaves it be; --retry-exceeded continues it and it ends as a straight run does."""
+    runs = tmp_path / "runs"
+    straight = suite_file(tmp_path, name="straight", seeds="[1]", env_steps=400)
+    assert harness("run", str(straight), "--runs-dir", str(runs))[0] == 0
+    suite = suite_file(tmp_path, seeds="[1]", env_steps=400)
+    proc = harness("run", str(suite), "--runs-dir", str(runs), wait=False)
+    cell = runs / "p" / "seed1"
+    t0 = time.time()
+    while not (
+        (cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= 3
+    ):
+        assert time.time() - t0 < 120
+        time.sleep(0.05)
+    os.kill(store.read_status(cell)["pid"], signal.SIGKILL)
+    proc.communicate(timeout=300)
+    store.write_status(cell, status="budget_exceeded", stop_reason="memory_mb")  # the cut
+
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 0 and "--retry-exceeded continues those over budget" in out, out
+    assert store.read_status(cell)["status"] == "budget_exceeded"
+    code, out = harness("run", str(suite), "--runs-dir", str(runs), "--retry-exceeded")
+    status = store.read_status(cell)
+    assert code == 0 and status["status"] == "done" and status["resumed"], out
+    assert metrics(cell) == metrics(runs / "straight" / "seed1")
+
+
 def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
     runs = tmp_path / "runs"
     suite = suite_file(tmp_path, env_steps=50)

@@ -362,7 +362,11 @@ def run_suite(args) -> int:
         _check_store(suite, suite_dir, args.force_new)
         _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
         todo, skipped = _cells_to_run(
-            suite, suite_dir, args.retry_failed, executor_cfg.grace_seconds
+            suite,
+            suite_dir,
+            args.retry_failed,
+            executor_cfg.grace_seconds,
+            retry_exceeded=getattr(args, "retry_exceeded", False),
         )
         view = ProgressView(suite_dir, [c.id for c in suite.cells], len(suite.cells), skipped)
         if todo and kind == "local":
@@ -394,17 +398,31 @@ def _print_plan(suite: Suite, suite_dir: Path, kind: str, workers: int) -> None:
 
 
 def _cells_to_run(
-    suite: Suite, suite_dir: Path, retry_failed: bool, grace_seconds: float
+    suite: Suite,
+    suite_dir: Path,
+    retry_failed: bool,
+    grace_seconds: float,
+    retry_exceeded: bool = False,
 ) -> tuple[list[Job], int]:
-    """Each cell's folder and config written; the jobs of those not finished (nor failed,
-    unless retried) and not held by another process; and how many were skipped as finished."""
+    """Each cell's folder and config written; the jobs of those not finished (nor failed, nor
+    over budget, unless retried) and not held by another process; and how many were skipped.
+    A retried budget_exceeded cell continues from its last checkpoint under the same budget:
+    for a cell cut by a fault since fixed (the heap's creep under memory_mb, harness/train/heap.py)."""
     todo, skipped = [], 0
     for cell in suite.cells:
         d = suite_dir / cell.id
         d.mkdir(parents=True, exist_ok=True)
         if not (d / store.CONFIG).exists():
             write_yaml(d / store.CONFIG, cell.config)
-        status = store.read_status(d).get("status", "pending")
+        previous = store.read_status(d)
+        status = previous.get("status", "pending")
+        if status == "budget_exceeded" and retry_exceeded:
+            status = "interrupted"
+            store.write_status(
+                d,
+                status=status,
+                stop_reason=f"retried after budget_exceeded ({previous.get('stop_reason')})",
+            )
         if status in store.FINISHED or (status == "failed" and not retry_failed):
             skipped += 1
             continue
@@ -422,7 +440,8 @@ def _cells_to_run(
     if skipped:
         print(
             f"harness: {skipped} cells already finished or failed "
-            f"(see `harness status {suite_dir}`; --retry-failed reruns failed ones)",
+            f"(see `harness status {suite_dir}`; --retry-failed reruns failed ones, "
+            "--retry-exceeded continues those over budget)",
             file=sys.stderr,
         )
     return todo, skipped
