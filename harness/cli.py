@@ -123,6 +123,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--address", default=None, help="ray executor: cluster address (auto or HOST:PORT)"
     )
     run.add_argument(
+        "--cells",
+        default=None,
+        metavar="PATTERNS",
+        help="run only the cells whose folder name matches one of these comma-separated "
+        "shell patterns (e.g. 'ibrl__*,*__seed15'); the others are left as they are",
+    )
+    run.add_argument(
         "--retry-failed",
         action="store_true",
         help="rerun cells that failed (finished ones are always skipped)",

@@ -40,10 +40,12 @@ def fisher_line(tests: pd.DataFrame) -> str:
             "no pair of variants differs at p < 0.05 on any rule "
             f"(the smallest p their finished cell counts allow: {floor})"
         )
-    return "; ".join(
-        f"{RULES[r['rule']]} {r['X']} {r['X yes']} vs {r['Y']} {r['Y yes']}: p = {r['fisher_p']:.2g}"
+    pairs = (
+        f"{RULES[r['rule']]} {r['X']} {r['X yes']} vs {r['Y']} {r['Y yes']}: "
+        f"p = {r['fisher_p']:.2g}"
         for _, r in hits.iterrows()
-    ) + f" (the smallest p these cell counts allow: {floor})"
+    )
+    return "; ".join(pairs) + f" (the smallest p these cell counts allow: {floor})"
 
 
 def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:

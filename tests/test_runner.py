@@ -177,6 +177,32 @@ def test_a_cell_over_budget_continues_from_its_checkpoint_only_on_request(tmp_pa
     assert metrics(cell) == metrics(runs / "straight" / "seed1")
 
 
+def test_cells_runs_a_share_of_the_matrix_and_leaves_the_rest_planned(tmp_path):
+    """--cells: a share of the suite now, the rest later."""
+    suite = suite_file(tmp_path, seeds="[0, 1, 2]", env_steps=100)
+    runs = tmp_path / "runs"
+    code, out = harness("run", str(suite), "--runs-dir", str(runs), "--cells", "*1, seed2")
+    assert code == 0, out
+    d = runs / "p"
+    assert [store.read_status(d / c)["status"] for c in ("seed0", "seed1", "seed2")] == [
+        "pending",
+        "done",
+        "done",
+    ]
+    assert (d / "seed0" / store.CONFIG).exists()  # planned all the same
+    code, out = harness("run", str(suite), "--runs-dir", str(runs), "--cells", "seed0", "--dry-run")
+    assert code == 0 and "1 of 3 cells" in out and "seed0:" in out and "seed1:" not in out, out
+
+    code, out = harness("run", str(suite), "--runs-dir", str(runs), "--cells", "ibrl__*")
+    lines = out.strip().splitlines()
+    assert code != 0 and len(lines) == 1, out
+    assert "'ibrl__*' matches no cell of" in lines[0] and "seed0, seed1, seed2" in lines[0]
+
+    code, out = harness("run", str(suite), "--runs-dir", str(runs))
+    assert code == 0 and "2 cells already finished" in out, out
+    assert store.read_status(d / "seed0")["status"] == "done"
+
+
 def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
     runs = tmp_path / "runs"
     suite = suite_file(tmp_path, env_steps=50)

@@ -21,7 +21,7 @@ from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.run.status import cell_progress
-from harness.run.suites import Cell, Suite, load_suite
+from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.version import git_commit
 
 LOCK = ".lock"
@@ -240,15 +240,15 @@ class ProgressView:
         sys.stderr.flush()
 
 
-def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
-    """Generate the suite's generated datasets up front, then recompute the obs of those whose
+def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
+    """Generate the cells' generated datasets up front, then recompute the obs of those whose
     files lack a cell's obs keys, `workers` at a time, so that no cell waits on another's work
     (cells would serialise on the cache locks otherwise)."""
     from harness.data.demos import DATASET_NAMES, cache_path
 
     specs = {
         (c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
-        for c in suite.cells
+        for c in cells
         if c.config.dataset in DATASET_NAMES
     }
     queue = sorted(
@@ -268,7 +268,7 @@ def prepare_datasets(suite: Suite, suite_dir: Path, workers: int) -> None:
     from harness.data.obs_from_states import needs_recompute
 
     recompute = {}
-    for c in suite.cells:
+    for c in cells:
         if (
             c.config.dataset is None
             or not isinstance(c.config.task.obs_keys, tuple)
@@ -339,12 +339,13 @@ def _run_before_cells(
 def run_suite(args) -> int:
     """`harness run`: every cell of the suite not yet finished, each as its own process."""
     suite = load_suite(args.suite)
+    cells = select_cells(suite, getattr(args, "cells", None))
     suite_dir = Path(args.runs_dir) / suite.name
     executor_cfg = suite.executor
     kind = args.executor or executor_cfg.kind
     workers = args.workers or executor_cfg.workers or os.cpu_count() or 1
     if args.dry_run:
-        _print_plan(suite, suite_dir, kind, workers)
+        _print_plan(suite, cells, suite_dir, kind, workers)
         return 0
     # Before anything is written: a missing Ray, or no cluster, leaves the store as it was.
     executor: LocalExecutor | RayExecutor
@@ -363,19 +364,20 @@ def run_suite(args) -> int:
         _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
         todo, skipped = _cells_to_run(
             suite,
+            {c.id for c in cells},
             suite_dir,
             args.retry_failed,
             executor_cfg.grace_seconds,
             retry_exceeded=getattr(args, "retry_exceeded", False),
         )
-        view = ProgressView(suite_dir, [c.id for c in suite.cells], len(suite.cells), skipped)
+        view = ProgressView(suite_dir, [c.id for c in cells], len(cells), skipped)
         if todo and kind == "local":
-            prepare_datasets(suite, suite_dir, workers)
+            prepare_datasets(cells, suite_dir, workers)
         _execute(executor, todo, view, workers)
         _write_manifest(
             suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3)
         )
-    statuses = [store.read_status(suite_dir / c.id).get("status") for c in suite.cells]
+    statuses = [store.read_status(suite_dir / c.id).get("status") for c in cells]
     summary = ", ".join(f"{s} {statuses.count(s)}" for s in store.STATUSES if statuses.count(s))
     print(f"{suite_dir}: {summary}")
     if executor.stop.is_set():
@@ -383,12 +385,13 @@ def run_suite(args) -> int:
     return 0 if all(s in store.FINISHED for s in statuses) else 1
 
 
-def _print_plan(suite: Suite, suite_dir: Path, kind: str, workers: int) -> None:
+def _print_plan(suite: Suite, cells: list[Cell], suite_dir: Path, kind: str, workers: int) -> None:
+    of = f" of {len(suite.cells)}" if len(cells) < len(suite.cells) else ""
     print(
-        f"suite {suite.name}: {len(suite.cells)} cells -> {suite_dir}/ "
+        f"suite {suite.name}: {len(cells)}{of} cells -> {suite_dir}/ "
         f"(executor {kind}, {workers} workers)"
     )
-    for cell in suite.cells:
+    for cell in cells:
         b = cell.config.budget
         print(
             f"  {cell.id}: pretrain {b.pretrain_steps}, env_steps {b.env_steps}, "
@@ -399,21 +402,25 @@ def _print_plan(suite: Suite, suite_dir: Path, kind: str, workers: int) -> None:
 
 def _cells_to_run(
     suite: Suite,
+    selected: set[str],
     suite_dir: Path,
     retry_failed: bool,
     grace_seconds: float,
     retry_exceeded: bool = False,
 ) -> tuple[list[Job], int]:
-    """Each cell's folder and config written; the jobs of those not finished (nor failed, nor
-    over budget, unless retried) and not held by another process; and how many were skipped.
-    A retried budget_exceeded cell continues from its last checkpoint under the same budget:
-    for a cell cut by a fault since fixed (the heap's creep under memory_mb, harness/train/heap.py)."""
+    """Each cell's folder and config written; the jobs of the selected ones not finished (nor
+    failed, nor over budget, unless retried) and not held by another process; and how many
+    were skipped. A retried budget_exceeded cell continues from its last checkpoint under the
+    same budget: for a cell cut by a fault since fixed (the heap's creep under memory_mb,
+    harness/train/heap.py)."""
     todo, skipped = [], 0
     for cell in suite.cells:
         d = suite_dir / cell.id
         d.mkdir(parents=True, exist_ok=True)
         if not (d / store.CONFIG).exists():
             write_yaml(d / store.CONFIG, cell.config)
+        if cell.id not in selected:
+            continue  # planned (its folder and config), run by another --cells share
         previous = store.read_status(d)
         status = previous.get("status", "pending")
         if status == "budget_exceeded" and retry_exceeded:

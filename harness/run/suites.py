@@ -23,6 +23,7 @@ a typo. YAML is loaded with the safe loader: a suite can never run code.
 
 from __future__ import annotations
 
+import fnmatch
 import itertools
 import re
 from dataclasses import dataclass, field, fields, is_dataclass
@@ -278,6 +279,26 @@ def load_suite(path: str | Path) -> Suite:
         cells.append(Cell(cid, combo, resolved))
     cells = _seeds_first(cells, sf.matrix)
     return Suite(name, path, text, sf.description, tuple(cells), sf.executor, shared_budget)
+
+
+def select_cells(suite: Suite, patterns: str | None) -> list[Cell]:
+    """The suite's cells whose folder name matches one of the comma-separated shell patterns
+    (all of them for None), in the suite's order: a share of the matrix to run first (the
+    cells not measured yet), the rest by a later run. A pattern matching no cell is an error,
+    not a silent empty run."""
+    if patterns is None:
+        return list(suite.cells)
+    wanted = [p.strip() for p in patterns.split(",") if p.strip()]
+    if not wanted:
+        raise HarnessError("--cells: no pattern given (e.g. --cells 'ibrl__*,*__seed15')")
+    ids = [c.id for c in suite.cells]
+    for pattern in wanted:
+        if not fnmatch.filter(ids, pattern):
+            shown = ", ".join(ids[:6]) + (f", ... ({len(ids)} cells)" if len(ids) > 6 else "")
+            raise HarnessError(
+                f"--cells: '{printable(pattern)}' matches no cell of {suite.path} (cells: {shown})"
+            )
+    return [c for c in suite.cells if any(fnmatch.fnmatchcase(c.id, p) for p in wanted)]
 
 
 def _seeds_first(cells: list[Cell], matrix: dict[str, list]) -> list[Cell]:
