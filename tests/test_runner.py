@@ -66,6 +66,17 @@ def wait_for_checkpoints(cells, timeout=120):
         time.sleep(0.05)
 
 
+def kill_after_a_checkpoint(cell, episodes=3, timeout=120):
+    """SIGKILL a running cell once it has checkpointed and run `episodes` episodes."""
+    t0 = time.time()
+    while not (
+        (cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= episodes
+    ):
+        assert time.time() - t0 < timeout
+        time.sleep(0.05)
+    os.kill(store.read_status(cell)["pid"], signal.SIGKILL)
+
+
 def metrics(cell):
     return [
         ln
@@ -114,13 +125,7 @@ def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(
 
     proc = harness("run", str(suite), "--runs-dir", str(runs), "--workers", "2", wait=False)
     cell = runs / "p" / "seed1"
-    t0 = time.time()
-    while not (
-        (cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= 3
-    ):
-        assert time.time() - t0 < 120
-        time.sleep(0.05)
-    os.kill(store.read_status(cell)["pid"], signal.SIGKILL)  # a cell killed at some point
+    kill_after_a_checkpoint(cell)  # a cell killed at some point
     out = proc.communicate(timeout=300)[0].decode()
     assert store.read_status(cell)["status"] == "interrupted", out
     assert "killed by SIGKILL" in store.read_status(cell)["stop_reason"]
@@ -158,13 +163,7 @@ def test_a_cell_over_budget_continues_from_its_checkpoint_only_on_request(tmp_pa
     suite = suite_file(tmp_path, seeds="[1]", env_steps=400)
     proc = harness("run", str(suite), "--runs-dir", str(runs), wait=False)
     cell = runs / "p" / "seed1"
-    t0 = time.time()
-    while not (
-        (cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= 3
-    ):
-        assert time.time() - t0 < 120
-        time.sleep(0.05)
-    os.kill(store.read_status(cell)["pid"], signal.SIGKILL)
+    kill_after_a_checkpoint(cell)
     proc.communicate(timeout=300)
     store.write_status(cell, status="budget_exceeded", stop_reason="memory_mb")  # the cut
 
