@@ -252,8 +252,11 @@ def target_pair(n: int, generator: torch.Generator) -> torch.Tensor | None:
     return torch.randperm(n, generator=generator, device=generator.device)[:2]
 
 
+@torch.no_grad()
 def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], polyak: float) -> None:
-    """theta' <- polyak * theta' + (1 - polyak) * theta, in place, all tensors at once."""
+    """theta' <- polyak * theta' + (1 - polyak) * theta, in place, all tensors at once. Under
+    no_grad: an in-place op with a source that requires grad would record itself on the target,
+    each update chaining a node onto the last (~4 KB a BTD3 update, held to the end)."""
     torch._foreach_lerp_(targets, sources, 1.0 - polyak)
 
 

@@ -199,6 +199,17 @@ def test_target_bounds_keep_every_target_inside(name, monkeypatch):
 
 
 @pytest.mark.parametrize("name", PEERS)
+def test_target_critics_stay_out_of_autograd_after_updates(name):
+    """The polyak step once left every target parameter with an autograd node chained onto the
+    last one, a little more memory at every update."""
+    a = make(name)
+    for i in range(3):
+        a.update(batch(seed=i))
+    targets = list(a.critic_targ.parameters())
+    assert targets and all(p.grad_fn is None and not p.requires_grad for p in targets)
+
+
+@pytest.mark.parametrize("name", PEERS)
 def test_q_window_spans_every_update_since_the_last_log(name):
     a = make(name)
     keys = {f"q{i}_{s}" for i in (1, 2) for s in ("min", "max", "mean")}

@@ -91,6 +91,32 @@ def test_polyak_update():
     torch.testing.assert_close(targ[0], torch.full((2,), 0.005))
 
 
+def test_polyak_update_records_no_graph_and_is_lerp_bit_for_bit():
+    """A source that requires grad (an online parameter) leaves the target a plain tensor: the
+    update once chained an autograd node onto every target at every call."""
+    torch.manual_seed(0)
+    src = [torch.randn(5, 4, requires_grad=True), torch.randn(4, requires_grad=True)]
+    targ = [torch.randn(5, 4), torch.randn(4)]
+    expected = [t.clone() for t in targ]
+    for _ in range(3):
+        polyak_update(targ, src, polyak=0.995)
+        expected = [torch.lerp(e, s.detach(), 0.005) for e, s in zip(expected, src)]
+    for t, e in zip(targ, expected):
+        assert t.grad_fn is None and not t.requires_grad
+        assert torch.equal(t, e)
+
+
+@pytest.mark.parametrize("name", list(PRESETS))
+def test_target_networks_stay_out_of_autograd_after_updates(name):
+    box = (-np.ones(3), np.ones(3), -np.ones(2), np.ones(2))
+    agent = TD3(preset(name, hidden=(8,), batch_size=64), 3, 2, box=box, seed=0)
+    for i in range(4):
+        agent.update(_batch(seed=i))
+    targets = [*agent.actor_targ.parameters(), *agent.critic_targ.parameters()]
+    assert agent.updates == 4 and targets
+    assert all(p.grad_fn is None and not p.requires_grad for p in targets)
+
+
 def test_twin_critic_equals_two_separate_mlps():
     torch.manual_seed(0)
     twin = CriticEnsemble(5, (8, 8))

@@ -776,9 +776,6 @@ def test_resident_memory_over_calql_updates_with_and_without_heap_release(benchm
     """RSS of a fresh process over 6,000 Cal-QL updates (the peers suite's CPU variant: batch
     100, 4 actions per source; obs 18, act 7), with and without release_freed_memory() every
     500 updates (the loop's log steps): glibc's retention of freed tensors, measured."""
-    import subprocess
-    import sys
-
     probe = """
 import sys, torch
 sys.path.insert(0, "tests/benchmarks")
@@ -799,13 +796,55 @@ for i in range(1, 6001):
             out.append(f"{rss():.0f}")
 print(" ".join(out))
 """
-    root = Path(__file__).resolve().parents[2]
-    rows = {}
-    for mode in ("keep", "release"):
-        run = [sys.executable, "-c", probe, mode]
-        rows[mode] = subprocess.run(run, cwd=root, capture_output=True, text=True, check=True)
     benchmark.pedantic(lambda: None, rounds=1)
     report(
         "Cal-QL updates (batch 100, 4 actions), resident MB after 2,000 / 4,000 / 6,000 updates",
-        [f"{k:8s} {v.stdout.strip()}" for k, v in rows.items()],
+        _resident_mb_rows(probe, ("keep", "release")),
+    )
+
+
+def _resident_mb_rows(probe: str, modes: tuple[str, ...]) -> list[str]:
+    """Run the probe in a fresh process per mode (its argv[1]); one row of what each printed."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    rows = []
+    for mode in modes:
+        run = [sys.executable, "-c", probe, mode]
+        out = subprocess.run(run, cwd=root, capture_output=True, text=True, check=True)
+        rows.append(f"{mode:12s} {out.stdout.strip()}")
+    return rows
+
+
+def test_resident_memory_over_btd3_updates_with_the_polyak_step_recorded_or_not(benchmark):
+    """RSS of a fresh process over 6,000 BTD3 updates (obs 32, act 7, batch 100), the heap
+    released every 500 as the loop does, with the target update as it was before the fix
+    (in grad mode: every call chained an autograd node onto each target parameter) and as it
+    is (algorithms/td3.py polyak_update, under no_grad)."""
+    probe = """
+import sys, torch
+sys.path.insert(0, "tests/benchmarks")
+from test_speed import random_buffer
+import algorithms.td3 as td3
+from harness.train.heap import release_freed_memory
+torch.set_num_threads(1)
+if sys.argv[1] == "recorded":
+    td3.polyak_update = lambda t, s, polyak: torch._foreach_lerp_(t, s, 1.0 - polyak)
+rss = lambda: int(open("/proc/self/statm").read().split()[1]) * 4096 / 2**20
+buf = random_buffer(32, 7, 4000)
+agent = td3.TD3(td3.preset("btd3"), 32, 7)
+out = []
+for i in range(1, 6001):
+    agent.update(buf.sample(100), want_metrics=i % 500 == 0)
+    if i % 500 == 0:
+        release_freed_memory()
+        if i % 2000 == 0:
+            out.append(f"{rss():.0f}")
+print(" ".join(out))
+"""
+    benchmark.pedantic(lambda: None, rounds=1)
+    report(
+        "BTD3 updates (batch 100), resident MB after 2,000 / 4,000 / 6,000 updates",
+        _resident_mb_rows(probe, ("recorded", "no_grad")),
     )
