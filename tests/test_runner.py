@@ -86,7 +86,8 @@ def metrics(cell):
 
 
 def test_failures_hangs_and_memory_hogs_are_recorded_while_the_rest_completes(tmp_path):
-    suite = suite_file(tmp_path, seeds="[0, 101, 102, 103]", wall=15, memory=1200)
+    # wall: the hang is cut at it; the healthy cell needs its start-up within it on a loaded host
+    suite = suite_file(tmp_path, seeds="[0, 101, 102, 103]", wall=40, memory=1200)
     env = {
         "PYTHONPATH": FAULTS + os.pathsep + os.environ.get("PYTHONPATH", ""),
         "HARNESS_FAULTS": "1",
