@@ -291,14 +291,16 @@ def select_cells(suite: Suite, patterns: str | None) -> list[Cell]:
     wanted = [p.strip() for p in patterns.split(",") if p.strip()]
     if not wanted:
         raise HarnessError("--cells: no pattern given (e.g. --cells 'ibrl__*,*__seed15')")
-    ids = [c.id for c in suite.cells]
-    for pattern in wanted:
-        if not fnmatch.filter(ids, pattern):
+    matched = {p: {c.id for c in suite.cells if fnmatch.fnmatchcase(c.id, p)} for p in wanted}
+    for pattern, hits in matched.items():
+        if not hits:
+            ids = [c.id for c in suite.cells]
             shown = ", ".join(ids[:6]) + (f", ... ({len(ids)} cells)" if len(ids) > 6 else "")
             raise HarnessError(
                 f"--cells: '{printable(pattern)}' matches no cell of {suite.path} (cells: {shown})"
             )
-    return [c for c in suite.cells if any(fnmatch.fnmatchcase(c.id, p) for p in wanted)]
+    chosen = set().union(*matched.values())
+    return [c for c in suite.cells if c.id in chosen]
 
 
 def _seeds_first(cells: list[Cell], matrix: dict[str, list]) -> list[Cell]:
