@@ -269,6 +269,7 @@ class SAC:
         self.log_alpha = torch.zeros((), device=self.device, requires_grad=True)
         self.target_entropy = config.target_entropy_per_dim * act_dim
         self.demo_fraction = config.demo_fraction
+        self.target_bounds = config.target_bounds  # in the critic's units (calql maps its own)
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
         self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, fused=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.pi_lr, fused=True)
@@ -346,7 +347,7 @@ class SAC:
 
         with torch.no_grad():
             v = self._next_value(next_obs, alpha)
-            rew, done, bounds = batch.rew, batch.done, cfg.target_bounds
+            rew, done, bounds = batch.rew, batch.done, self.target_bounds
             y, y_raw = soft_td_target(rew, done, v, cfg.gamma, bounds)  # bound: before the loss
         loss_q, q, extra = self._critic_loss(obs, next_obs, batch, y)
         clear_grads(self.q_opt)

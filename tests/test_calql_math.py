@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+import algorithms.sac as sac_module
 from algorithms.agent import Batch
 from algorithms.calql import (
     CQL,
@@ -18,7 +19,9 @@ from algorithms.calql import (
     cql_penalty,
     max_backup_value,
     preset,
+    value_units,
 )
+from algorithms.returns import discounted_returns
 from algorithms.sac import SAC, SACConfig
 
 T = lambda *x: torch.tensor(x, dtype=torch.float32)  # noqa: E731
@@ -69,6 +72,13 @@ def test_presets_and_their_sources():
     assert (c.pi_lr, c.q_lr, c.batch_size, c.polyak) == (1e-4, 3e-4, 256, 0.995)
     assert (c.demo_fraction, c.backup_entropy, c.orthogonal_init) == (0.5, False, True)
     assert c.log_std_offset == -1.0
+    assert c.reward_units is None  # the harness fills it from the task (for_task)
+    assert c.for_task((0.0, 1.0, True)).reward_units == (10.0, -5.0)  # run_antmaze.sh's
+    assert c.for_task(None).reward_units == (1.0, 0.0)
+    with pytest.raises(ValueError, match="0/1 reward"):
+        preset("calql", reward_units=(10.0, -5.0)).for_task((-1.0, 0.0, False))
+    with pytest.raises(ValueError, match="worth less"):
+        CQLConfig(reward_units=(10.0, 5.0))  # Adroit's units on a 0/1 reward: success < failure
     assert preset("cql") == CQLConfig() and not preset("cql").calibrated
     with pytest.raises(ValueError, match="backup_entropy"):
         CQLConfig(backup_entropy=True)
@@ -195,3 +205,67 @@ def test_each_methods_contribution_is_exactly_its_tagged_lines():
         "self.needs_mc_return = config.calibrated",
         "q_cur, q_next = calibrate(q_cur, mc), calibrate(q_next, mc)",
     ]
+
+
+def test_value_units_on_hand_numbers():
+    """r' = 10 r - 5 at gamma 0.99: B = -5 / 0.01 = -500, A = 10 - 5 + 500 = 505."""
+    a, b = value_units(10.0, -5.0, 0.99)
+    assert a == pytest.approx(505.0) and b == pytest.approx(-500.0)
+    assert value_units(1.0, 0.0, 0.99) == (1.0, 0.0)
+    # a success after 3 steps and a failure cut at the horizon, in both units
+    rew, done = np.array([0.0, 0.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 0.0, 0.0])
+    g = discounted_returns(rew, done, 0.99)  # 0.9801, 0.99, 1; then 0, 0
+    g_units = discounted_returns(10 * rew - 5, done, 0.99)
+    np.testing.assert_allclose(g_units[:3], a * g[:3] + b, rtol=1e-6)  # -5 -4.95 + 4.9005 ...
+    np.testing.assert_allclose(g_units[:3], [-500 + 505 * 0.9801, -500 + 505 * 0.99, 5.0])
+    assert a * g[3] + b == pytest.approx(-5.0 / 0.01)  # the authors' r_neg / (1 - gamma)
+    # every TD target maps the same way where r = d (0/1 reward, terminal on success)
+    v, rd = torch.tensor([0.3, 0.9, 0.5]), torch.tensor([0.0, 0.0, 1.0])
+    y, _ = sac_module.soft_td_target(rd, rd, v, 0.99)
+    y_units, _ = sac_module.soft_td_target(10 * rd - 5, rd, a * v + b, 0.99)
+    torch.testing.assert_close(y_units, a * y + b)
+
+
+def _in_units(agent: CQL) -> CQL:
+    """The same critics with outputs A Q + B: the last layer's weights x A, its bias x A + B."""
+    a, b = agent.units
+    with torch.no_grad():
+        for net in (agent.critic, agent.critic_targ):
+            net.weights[-1].mul_(a)
+            net.biases[-1].mul_(a).add_(b)
+    return agent
+
+
+def test_the_authors_reward_units_learn_the_same_values_and_report_the_tasks(monkeypatch):
+    """Two calql learners whose critics agree up to Q' = 505 Q - 500, one learning from r, one
+    from 10 r - 5 (on the 0/1 reward, terminal on success): their bounded targets, floors and
+    reported Q agree in the task's units; the CQL term (in units of Q) does not."""
+    seen = []
+    real = sac_module.soft_td_target
+    spy = lambda *x, **k: seen.append(real(*x, **k)) or seen[-1]  # noqa: E731
+    monkeypatch.setattr(sac_module, "soft_td_target", spy)
+    g = torch.Generator().manual_seed(0)
+    done = (torch.rand(64, generator=g) > 0.7).float()
+    mc = torch.where(done > 0, 1.0, 0.99 ** torch.randint(1, 60, (64,), generator=g).float())
+    b = _batch(mc=mc)._replace(rew=done, done=done)
+    kw = {"target_bounds": (0.0, 1.0)}
+    plain = _cql("calql", **kw)
+    units = _in_units(_cql("calql", reward_units=(10.0, -5.0), **kw))
+    a, bias = units.units
+    obs, act = b.obs.numpy(), b.act.numpy()
+    np.testing.assert_allclose(units.q_value(obs, act), plain.q_value(obs, act), atol=1e-5)
+    d_plain, d_units = plain.diagnostics(), units.diagnostics()
+    for k in ("rand_q1_min", "rand_q1_max", "rand_q2_mean"):
+        torch.testing.assert_close(d_units[k], d_plain[k], atol=1e-5, rtol=1e-5)
+    m_plain, m_units = plain.update(b, True), units.update(b, True)
+    (y, y_raw), (y_u, y_raw_u) = seen
+    torch.testing.assert_close(y_raw_u, a * y_raw + bias, atol=2e-3, rtol=1e-5)
+    torch.testing.assert_close(y_u, a * y + bias, atol=2e-3, rtol=1e-5)
+    assert y_u.min() >= bias - 1e-3 and y_u.max() <= a + bias + 1e-3  # [0, 1] in the task's
+    for k in ("q1_min", "q1_max", "q2_mean", "target_min", "target_max"):
+        torch.testing.assert_close(m_units[k], m_plain[k], atol=1e-5, rtol=1e-5)
+    assert m_units["calql_floor_frac"] == m_plain["calql_floor_frac"]
+    assert m_units["target_clip_frac"] == m_plain["target_clip_frac"]
+    # the CQL term's share of the critic loss: 0.94 in the task's units, 0.006 in the authors'
+    share = [m["cql_loss"].item() / m["critic_loss"].item() for m in (m_plain, m_units)]
+    assert share[1] < share[0] / 20, share

@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from harness import store
+from harness.config import to_mapping
 from harness.env.tasks import TaskConfig
 from harness.errors import HarnessError
 from harness.train.training import train
@@ -264,6 +265,35 @@ def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_p
     cfg = read_run_config(None, run)
     assert (cfg.start_steps, cfg.update_after, cfg.task.engine) == (0, 0, "robosuite")
     assert old.start_steps == 10_000  # what a new run of the same config gets
+
+
+def test_a_calql_run_folder_from_before_its_reward_units_resumes_in_the_tasks_units(tmp_path):
+    from harness.config import read_yaml
+    from harness.train.training import TrainConfig, read_run_config, resolve
+
+    run = tmp_path / "old"
+    run.mkdir()
+    new = resolve(TrainConfig(dataset="lift-ph", algorithm="calql"))
+    assert list(new.learner["reward_units"]) == [10.0, -5.0]  # the authors' on the 0/1 reward
+    raw = yaml.safe_load(yaml.safe_dump(to_mapping(new)))
+    raw["learner"].pop("reward_units")
+    (run / store.CONFIG).write_text(yaml.safe_dump(raw))
+    assert list(read_run_config(None, run).learner["reward_units"]) == [1.0, 0.0]
+    assert "reward_units" not in read_yaml(run / store.CONFIG)["learner"]  # read, not rewritten
+
+
+def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit():
+    from harness.train.training import TrainConfig, resolve
+
+    pendulum = TaskConfig(name="Pendulum-v1")
+    own = resolve(TrainConfig(dataset=None, algorithm="calql", task=pendulum))
+    assert list(own.learner["reward_units"]) == [1.0, 0.0]  # no known 0/1 reward: the task's
+    mine = TrainConfig(
+        dataset=None, algorithm="cql", task=pendulum, learner={"reward_units": [10, -5]}
+    )
+    with pytest.raises(HarnessError, match=r"learner.reward_units .* set reward_units: \[1, 0\]"):
+        resolve(mine)
+    assert "reward_units" not in resolve(TrainConfig(dataset="lift-ph")).learner  # td3 has none
 
 
 def test_train_prints_progress_lines_into_its_log(tmp_path, tiny_config):

@@ -48,7 +48,9 @@ METRICS: dict[str, str] = {
     # actor_loss (mean of alpha log pi(a|s) - min_i Q_i(s, a)) and target_* are as above, the
     # target being r + gamma (1 - d) V(s') with V SAC's soft value (cql, calql: the max over
     # n_actions a' ~ pi(s') of min_i Q'_i, no entropy term); their critic_loss includes the CQL
-    # term.
+    # term. cql and calql learn in the authors' reward units (learner.reward_units: Q' = A Q + B,
+    # A = 505 on lift and can): their Q metrics are mapped back to the task's units, while
+    # critic_loss and cql_loss stay in the critic's own (the TD part A^2 times the task's).
     "alpha": "SAC's temperature used in the logged update (before its own step on log alpha)",
     "entropy": "-mean log pi(a|s) over the batch for a ~ pi(s): the policy's entropy estimate",
     "cql_loss": (

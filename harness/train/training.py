@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 from algorithms.agent import Agent, Box
-from algorithms.registry import LEARNERS
+from algorithms.registry import LEARNERS, learner_keys
 from algorithms.returns import discounted_returns, episode_ends
 from harness import store
 from harness.checkpoint import load_checkpoint, previous_path, save_checkpoint
@@ -252,8 +252,15 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
     lc = cfg.learner_config()
     q_range = cfg.q_range
     soft = getattr(lc, "soft_value", False)  # a soft value's range is not the return's
-    if q_range is None and not soft and (rewards := reward_range(task)) is not None:
+    fills = hasattr(lc, "for_task")  # a learner setting that follows the task's reward
+    rewards = reward_range(task) if fills or (q_range is None and not soft) else None
+    if q_range is None and not soft and rewards is not None:
         q_range = q_interval(*rewards[:2], lc.gamma, terminal_on_reward=rewards[2])
+    if fills:
+        try:
+            lc = lc.for_task(rewards)
+        except ValueError as err:
+            raise HarnessError(f"learner.{err}") from None
     q_bound = cfg.q_bound if cfg.q_bound is not None else default_q_bound(q_range)
     updates_per_step = resolve_updates_per_step(cfg, lc)
     if hasattr(lc, "updates_per_step"):  # the resolved learner says what the loop runs
@@ -714,9 +721,13 @@ def write_episode_mc_returns(buffer: ReplayBuffer, ep_len: int, gamma: float) ->
 
 def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
     """A run folder written before a setting existed ran as the code did then: robosuite's own
-    step, no warm-up. Its resume keeps that, rather than taking today's defaults."""
+    step, no warm-up, cql and calql in the task's reward units. Its resume keeps that, rather
+    than taking today's defaults."""
     if "engine" not in (raw.get("task") or {}):
         cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
+    learner = raw.get("learner") or {}
+    if "reward_units" in learner_keys()[cfg.algorithm] and "reward_units" not in learner:
+        cfg = replace(cfg, learner={**cfg.learner, "reward_units": (1.0, 0.0)})  # the task's own
     return replace(
         cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0)
     )
