@@ -21,10 +21,15 @@ temperature (1 in both) and the diff clip (none in the authors' code).
 The authors' reward units (`reward_units`, `grep -n "units[:]"`): both of their scripts turn the
 binary reward into {-5, +5} before anything learns from it, and the CQL term is in units of Q,
 so the units set its weight against the TD error. On the 0/1 reward, terminal on success (lift,
-can; AntMaze's reward too), r' = 10 r - 5 makes every value Q' = 505 Q - 500 exactly
-(value_units): the same Bellman equation, but the term's alpha 1 then weighs 1/505 of what it
-weighs on Q in [0, 1]. The critics learn in those units; every Q that leaves the learner
-(metrics, q_value, diagnostics), target_bounds and the mc_return floor are in the task's.
+can; AntMaze's reward too), r' = 10 r - 5 makes every value Q' = A Q + B = 505 Q - 500 exactly
+(value_units; no entropy in the target): the same Bellman equation, while the CQL term, read in
+the task's units, becomes (alpha / A) [logsumexp_j (A Q_j - log mu_j) / A - Q_data]: 1/505 of
+the weight, at a log-sum-exp temperature of 1/505 (near a hard max over the sampled actions).
+The critics learn in those units; every Q that leaves the learner (metrics, q_value,
+diagnostics), target_bounds and the mc_return floor are in the task's. One departure: a row
+after a demo's last success (the fixed-length generated demos) gets the floor A G + B = B, the
+value of never succeeding, where the authors' code sums the scaled rewards up to the
+trajectory's end (-5 (1 - gamma^k) / (1 - gamma) for k rows left, not a lower bound).
 """
 
 from __future__ import annotations
@@ -86,6 +91,8 @@ class CQLConfig(SACConfig):
         if self.reward_units is not None:
             if len(self.reward_units) != 2:
                 raise ValueError(f"reward_units is [scale, bias], got {list(self.reward_units)}")
+            if self.backup_entropy and tuple(self.reward_units) != (1.0, 0.0):
+                raise ValueError("reward_units other than [1, 0] need backup_entropy false")
             if value_units(*self.reward_units, self.gamma)[0] <= 0:
                 raise ValueError(
                     f"reward_units {list(self.reward_units)} make a success worth less than "
@@ -143,8 +150,9 @@ def value_units(scale: float, bias: float, gamma: float) -> tuple[float, float]:
     """(A, B) with Q' = A Q + B for rewards r' = scale r + bias, where r is 0 on every
     non-terminal step and 1 on the terminal one: a 0 stream that never ends is worth
     B = bias / (1 - gamma), a success r' = scale + bias = A + B. Then y' = A y + B for every TD
-    target and G' = A G + B for every return (0 past a truncation: B, the authors' r / (1 - gamma)
-    for a failed trajectory), so the critic learns the same values in other units."""
+    target (no entropy term) and G' = A G + B for every return counted to a success or forever
+    (a failed trajectory: B, the authors' r_neg / (1 - gamma)), so the critic learns the same
+    values in other units."""
     b = bias / (1.0 - gamma)
     return scale + bias - b, b  # units: Q' = A Q + B
 
@@ -180,13 +188,13 @@ class CQL(SAC):
         self.needs_mc_return = config.calibrated  # CalQL: batches must carry mc_return
         scale, bias = config.reward_units or (1.0, 0.0)
         self.reward_units = (float(scale), float(bias))
-        self.units = value_units(scale, bias, config.gamma)
+        self.q_affine = value_units(scale, bias, config.gamma)
         if config.target_bounds is not None:  # given in the task's units, applied in the critic's
-            a, b = self.units
+            a, b = self.q_affine
             self.target_bounds = (a * config.target_bounds[0] + b, a * config.target_bounds[1] + b)
 
     def _in_task_units(self, metrics: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        a, b = self.units
+        a, b = self.q_affine
         return {k: (v - b) / a if Q_VALUED.fullmatch(k) else v for k, v in metrics.items()}
 
     def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
@@ -194,7 +202,7 @@ class CQL(SAC):
         its Q metrics back in the task's. critic_loss and cql_loss stay in the critic's units."""
         if self.reward_units == (1.0, 0.0):
             return super().update(batch, want_metrics)
-        (scale, bias), (a, b) = self.reward_units, self.units
+        (scale, bias), (a, b) = self.reward_units, self.q_affine
         mc = None if batch.mc_return is None else a * batch.mc_return + b
         batch = batch._replace(rew=scale * batch.rew + bias, mc_return=mc)  # units: r', G'
         metrics = super().update(batch, want_metrics)
@@ -202,7 +210,7 @@ class CQL(SAC):
 
     @torch.no_grad()
     def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
-        a, b = self.units
+        a, b = self.q_affine
         return (super().q_value(obs, act) - b) / a
 
     @torch.no_grad()

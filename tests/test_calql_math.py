@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+import algorithms.calql as calql_module
 import algorithms.sac as sac_module
 from algorithms.agent import Batch
 from algorithms.calql import (
@@ -77,6 +78,8 @@ def test_presets_and_their_sources():
     assert c.for_task(None).reward_units == (1.0, 0.0)
     with pytest.raises(ValueError, match="0/1 reward"):
         preset("calql", reward_units=(10.0, -5.0)).for_task((-1.0, 0.0, False))
+    with pytest.raises(ValueError, match="backup_entropy"):
+        CQLConfig(reward_units=(10.0, -5.0), max_target_backup=False, backup_entropy=True)
     with pytest.raises(ValueError, match="worth less"):
         CQLConfig(reward_units=(10.0, 5.0))  # Adroit's units on a 0/1 reward: success < failure
     assert preset("cql") == CQLConfig() and not preset("cql").calibrated
@@ -212,13 +215,14 @@ def test_value_units_on_hand_numbers():
     a, b = value_units(10.0, -5.0, 0.99)
     assert a == pytest.approx(505.0) and b == pytest.approx(-500.0)
     assert value_units(1.0, 0.0, 0.99) == (1.0, 0.0)
-    # a success after 3 steps and a failure cut at the horizon, in both units
-    rew, done = np.array([0.0, 0.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 0.0, 0.0])
-    g = discounted_returns(rew, done, 0.99)  # 0.9801, 0.99, 1; then 0, 0
+    # a success after 3 steps, in both units: -5 - 4.95 + 4.9005 = -5.0495 = 505 x 0.9801 - 500
+    rew = done = np.array([0.0, 0.0, 1.0])
+    g = discounted_returns(rew, done, 0.99)  # 0.9801, 0.99, 1
     g_units = discounted_returns(10 * rew - 5, done, 0.99)
-    np.testing.assert_allclose(g_units[:3], a * g[:3] + b, rtol=1e-6)  # -5 -4.95 + 4.9005 ...
-    np.testing.assert_allclose(g_units[:3], [-500 + 505 * 0.9801, -500 + 505 * 0.99, 5.0])
-    assert a * g[3] + b == pytest.approx(-5.0 / 0.01)  # the authors' r_neg / (1 - gamma)
+    np.testing.assert_allclose(g_units, a * g + b, rtol=1e-6)
+    np.testing.assert_allclose(g_units, [-500 + 505 * 0.9801, -500 + 505 * 0.99, 5.0], rtol=1e-6)
+    # a failed trajectory (all 0): G = 0, and A 0 + B = -500, the authors' r_neg / (1 - gamma)
+    assert a * 0.0 + b == pytest.approx(-5.0 / (1 - 0.99))
     # every TD target maps the same way where r = d (0/1 reward, terminal on success)
     v, rd = torch.tensor([0.3, 0.9, 0.5]), torch.tensor([0.0, 0.0, 1.0])
     y, _ = sac_module.soft_td_target(rd, rd, v, 0.99)
@@ -228,7 +232,7 @@ def test_value_units_on_hand_numbers():
 
 def _in_units(agent: CQL) -> CQL:
     """The same critics with outputs A Q + B: the last layer's weights x A, its bias x A + B."""
-    a, b = agent.units
+    a, b = agent.q_affine
     with torch.no_grad():
         for net in (agent.critic, agent.critic_targ):
             net.weights[-1].mul_(a)
@@ -240,10 +244,12 @@ def test_the_authors_reward_units_learn_the_same_values_and_report_the_tasks(mon
     """Two calql learners whose critics agree up to Q' = 505 Q - 500, one learning from r, one
     from 10 r - 5 (on the 0/1 reward, terminal on success): their bounded targets, floors and
     reported Q agree in the task's units; the CQL term (in units of Q) does not."""
-    seen = []
-    real = sac_module.soft_td_target
+    seen, floors = [], []
+    real, real_floor = sac_module.soft_td_target, calql_module.calibrate
     spy = lambda *x, **k: seen.append(real(*x, **k)) or seen[-1]  # noqa: E731
     monkeypatch.setattr(sac_module, "soft_td_target", spy)
+    spy_floor = lambda q, mc: floors.append(mc) or real_floor(q, mc)  # noqa: E731
+    monkeypatch.setattr(calql_module, "calibrate", spy_floor)
     g = torch.Generator().manual_seed(0)
     done = (torch.rand(64, generator=g) > 0.7).float()
     mc = torch.where(done > 0, 1.0, 0.99 ** torch.randint(1, 60, (64,), generator=g).float())
@@ -251,7 +257,7 @@ def test_the_authors_reward_units_learn_the_same_values_and_report_the_tasks(mon
     kw = {"target_bounds": (0.0, 1.0)}
     plain = _cql("calql", **kw)
     units = _in_units(_cql("calql", reward_units=(10.0, -5.0), **kw))
-    a, bias = units.units
+    a, bias = units.q_affine
     obs, act = b.obs.numpy(), b.act.numpy()
     np.testing.assert_allclose(units.q_value(obs, act), plain.q_value(obs, act), atol=1e-5)
     d_plain, d_units = plain.diagnostics(), units.diagnostics()
@@ -264,6 +270,7 @@ def test_the_authors_reward_units_learn_the_same_values_and_report_the_tasks(mon
     assert y_u.min() >= bias - 1e-3 and y_u.max() <= a + bias + 1e-3  # [0, 1] in the task's
     for k in ("q1_min", "q1_max", "q2_mean", "target_min", "target_max"):
         torch.testing.assert_close(m_units[k], m_plain[k], atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(floors[2], a * floors[0] + bias)  # the floor: A G + B
     assert m_units["calql_floor_frac"] == m_plain["calql_floor_frac"]
     assert m_units["target_clip_frac"] == m_plain["target_clip_frac"]
     # the CQL term's share of the critic loss: 0.94 in the task's units, 0.006 in the authors'

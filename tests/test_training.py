@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from harness import store
-from harness.config import to_mapping
+from harness.config import read_yaml, to_mapping
 from harness.env.tasks import TaskConfig
 from harness.errors import HarnessError
 from harness.train.training import train
@@ -498,6 +498,12 @@ def test_a_calql_cell_runs_end_to_end_through_harness_train(tmp_path, tiny_confi
     assert store.read_status(run)["status"] == "done"
     assert metric(run, "calql_floor_frac") and metric(run, "eval_success")
     _assert_episode_mc_returns(run)
+    # the cell's learner learnt in the authors' units and logged Q in the task's: its critic
+    # starts near Q' = 0 (a 1e-2 output layer), 500 / 505 = 0.99 in the task's units, where a
+    # learner in the task's units, or one logging Q' itself, starts near 0
+    assert list(read_yaml(run / store.CONFIG)["learner"]["reward_units"]) == [10.0, -5.0]
+    q_low = [v for _, v in metric(run, "q1_min")]
+    assert min(q_low) > -50.0 and q_low[0] > 0.5, q_low
 
 
 def test_calql_online_only_fills_each_episodes_mc_return(tmp_path):

@@ -50,7 +50,9 @@ METRICS: dict[str, str] = {
     # n_actions a' ~ pi(s') of min_i Q'_i, no entropy term); their critic_loss includes the CQL
     # term. cql and calql learn in the authors' reward units (learner.reward_units: Q' = A Q + B,
     # A = 505 on lift and can): their Q metrics are mapped back to the task's units, while
-    # critic_loss and cql_loss stay in the critic's own (the TD part A^2 times the task's).
+    # critic_loss and cql_loss stay in the critic's own (the TD part A^2 times the task's),
+    # actor_loss too (-Q' + alpha log pi), and alpha weighs the entropy against Q' (alpha / A
+    # against Q in the task's units).
     "alpha": "SAC's temperature used in the logged update (before its own step on log alpha)",
     "entropy": "-mean log pi(a|s) over the batch for a ~ pi(s): the policy's entropy estimate",
     "cql_loss": (

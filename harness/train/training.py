@@ -714,7 +714,8 @@ def write_episode_mc_returns(buffer: ReplayBuffer, ep_len: int, gamma: float) ->
     Cal-QL authors' code does: JaxCQL/sampler.py runs calc_return_to_go (replay_buffer.py,
     prev_return 0 but on kitchen) over each collected trajectory. Unlike there, where a
     trajectory enters the buffer only once it is over, the rows of the episode still running
-    are sampled with mc_return 0 until it ends (a lower bound with the 0/1 reward)."""
+    are sampled with mc_return 0 until it ends (a lower bound with the 0/1 reward). In the
+    task's units: a learner with other reward units maps it itself (calql: A G + B)."""
     idx = buffer.last_rows(min(ep_len, buffer.size - buffer.fixed))
     buffer.set_last_mc_return(discounted_returns(buffer.rew[idx], buffer.done[idx], gamma))
 
