@@ -91,7 +91,7 @@ class CQLConfig(SACConfig):
         if self.reward_units is not None:
             if len(self.reward_units) != 2:
                 raise ValueError(f"reward_units is [scale, bias], got {list(self.reward_units)}")
-            if self.backup_entropy and tuple(self.reward_units) != (1.0, 0.0):
+            if self.backup_entropy and tuple(self.reward_units) != TASK_UNITS:
                 raise ValueError("reward_units other than [1, 0] need backup_entropy false")
             if value_units(*self.reward_units, self.gamma)[0] <= 0:
                 raise ValueError(
@@ -104,8 +104,8 @@ class CQLConfig(SACConfig):
         terminal; None: unknown), as the harness resolves a cell."""
         binary = rewards == (0.0, 1.0, True)
         if self.reward_units is None:
-            return replace(self, reward_units=BINARY_REWARD_UNITS if binary else (1.0, 0.0))
-        if not binary and tuple(self.reward_units) != (1.0, 0.0):
+            return replace(self, reward_units=BINARY_REWARD_UNITS if binary else TASK_UNITS)
+        if not binary and tuple(self.reward_units) != TASK_UNITS:
             known = "unknown" if rewards is None else f"[{rewards[0]:g}, {rewards[1]:g}]"
             raise ValueError(
                 f"reward_units {list(self.reward_units)} needs the 0/1 reward, terminal on "
@@ -114,6 +114,8 @@ class CQLConfig(SACConfig):
         return self
 
 
+TASK_UNITS = (1.0, 0.0)
+"""reward_units that leave the reward as the task gives it (Q' = Q)."""
 BINARY_REWARD_UNITS = (10.0, -5.0)
 """The authors' (reward_scale, reward_bias) for AntMaze's 0/1 reward, terminal at the goal: the
 reward of lift and can."""
@@ -186,7 +188,7 @@ class CQL(SAC):
         super().__init__(config, obs_dim, act_dim, obs_mean, obs_std, box, seed=seed, device=device)
         self.cfg: CQLConfig = config
         self.needs_mc_return = config.calibrated  # CalQL: batches must carry mc_return
-        scale, bias = config.reward_units or (1.0, 0.0)
+        scale, bias = config.reward_units or TASK_UNITS
         self.reward_units = (float(scale), float(bias))
         self.q_affine = value_units(scale, bias, config.gamma)
         if config.target_bounds is not None:  # given in the task's units, applied in the critic's
@@ -200,7 +202,7 @@ class CQL(SAC):
     def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
         """SAC's update (with this file's critic loss) on the batch in the authors' reward units;
         its Q metrics back in the task's. critic_loss and cql_loss stay in the critic's units."""
-        if self.reward_units == (1.0, 0.0):
+        if self.reward_units == TASK_UNITS:
             return super().update(batch, want_metrics)
         (scale, bias), (a, b) = self.reward_units, self.q_affine
         mc = None if batch.mc_return is None else a * batch.mc_return + b
