@@ -18,8 +18,9 @@ source; CORL's algorithms/finetune/cal_ql.py and configs/finetune/cal_ql/*/clone
 on each unless a field says otherwise. Left out: the Lagrange form (AntMaze only), the CQL
 temperature (1 in both) and the diff clip (none in the authors' code).
 
-The authors' reward units (`reward_units`, `grep -n "units[:]"`): both of their scripts turn the
-binary reward into {-5, +5} before anything learns from it, and the CQL term is in units of Q,
+The authors' reward units (`binary_reward_units`; sac.py maps them, `grep -n "units[:]"` in both
+files): both of their scripts turn the binary reward into {-5, +5} before anything learns from
+it, and the CQL term is in units of Q,
 so the units set its weight against the TD error. On the 0/1 reward, terminal on success (lift,
 can; AntMaze's reward too), r' = 10 r - 5 makes every value Q' = A Q + B = 505 Q - 500 exactly
 (value_units; no entropy in the target): the same Bellman equation, while the CQL term, read in
@@ -35,10 +36,8 @@ trajectory's end (-5 (1 - gamma^k) / (1 - gamma) for k rows left, not a lower bo
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, replace
 
-import numpy as np
 import torch
 
 from algorithms.agent import Batch, Box
@@ -73,13 +72,10 @@ class CQLConfig(SACConfig):
     """Share of each batch from the demonstrations once online, the rest from online data:
     run_adroit.sh's mixing_ratio 0.5 (CORL: 0.5), for cql too (the authors' one script switches
     only the floor). The harness loop honours it; None = uniform."""
-    reward_units: tuple[float, float] | None = None  # units: the authors' reward scale and bias
-    """(scale, bias): the critics learn from r' = scale r + bias, the authors' reward_scale and
-    reward_bias (run_adroit.sh 10 and +5 on Adroit's {-1, 0}; run_antmaze.sh 10 and -5 on
-    AntMaze's {0, 1}: both make the binary reward {-5, +5}). None: the harness fills it from the
-    task (for_task): (10, -5) on a 0/1 reward terminal on success (lift, can), else (1, 0); a
-    learner built directly reads None as (1, 0). Other than (1, 0) it needs that 0/1 reward,
-    where Q' = A Q + B holds exactly (value_units)."""
+    binary_reward_units: tuple[float, float] = (10.0, -5.0)  # units: the authors' scale, bias
+    """The authors' (reward_scale, reward_bias) for the 0/1 reward, terminal on success, that
+    for_task fills into reward_units (sac.py): run_antmaze.sh's 10 and -5 on AntMaze's {0, 1}
+    (run_adroit.sh's 10 and +5 on Adroit's {-1, 0}: both make the binary reward {-5, +5})."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -88,37 +84,6 @@ class CQLConfig(SACConfig):
             raise ValueError(f"need cql_alpha >= 0 and n_actions >= 1, got {got}")
         if self.max_target_backup and self.backup_entropy:
             raise ValueError("max_target_backup takes no entropy term: set backup_entropy false")
-        if self.reward_units is not None:
-            if len(self.reward_units) != 2:
-                raise ValueError(f"reward_units is [scale, bias], got {list(self.reward_units)}")
-            if self.backup_entropy and tuple(self.reward_units) != TASK_UNITS:
-                raise ValueError("reward_units other than [1, 0] need backup_entropy false")
-            if value_units(*self.reward_units, self.gamma)[0] <= 0:
-                raise ValueError(
-                    f"reward_units {list(self.reward_units)} make a success worth less than "
-                    f"never succeeding on the 0/1 reward (need scale > bias gamma / (1 - gamma))"
-                )
-
-    def for_task(self, rewards: tuple[float, float, bool] | None) -> CQLConfig:
-        """reward_units filled for the task's reward (r_min, r_max, every positive reward
-        terminal; None: unknown), as the harness resolves a cell."""
-        binary = rewards == (0.0, 1.0, True)
-        if self.reward_units is None:
-            return replace(self, reward_units=BINARY_REWARD_UNITS if binary else TASK_UNITS)
-        if not binary and tuple(self.reward_units) != TASK_UNITS:
-            known = "unknown" if rewards is None else f"[{rewards[0]:g}, {rewards[1]:g}]"
-            raise ValueError(
-                f"reward_units {list(self.reward_units)} needs the 0/1 reward, terminal on "
-                f"success (this task's reward range: {known}); set reward_units: [1, 0]"
-            )
-        return self
-
-
-TASK_UNITS = (1.0, 0.0)
-"""reward_units that leave the reward as the task gives it (Q' = Q)."""
-BINARY_REWARD_UNITS = (10.0, -5.0)
-"""The authors' (reward_scale, reward_bias) for AntMaze's 0/1 reward, terminal at the goal: the
-reward of lift and can."""
 
 
 PRESETS: dict[str, dict] = {
@@ -148,21 +113,6 @@ def cql_penalty(q_data, q_rand, q_cur, log_pi_cur, q_next, log_pi_next, act_dim:
     return (torch.logsumexp(torch.cat(scores, -1), -1) - q_data).mean(-1)  # CQL: minus Q(s, a_data)
 
 
-def value_units(scale: float, bias: float, gamma: float) -> tuple[float, float]:
-    """(A, B) with Q' = A Q + B for rewards r' = scale r + bias, where r is 0 on every
-    non-terminal step and 1 on the terminal one: a 0 stream that never ends is worth
-    B = bias / (1 - gamma), a success r' = scale + bias = A + B. Then y' = A y + B for every TD
-    target (no entropy term) and G' = A G + B for every return counted to a success or forever
-    (a failed trajectory: B, the authors' r_neg / (1 - gamma)), so the critic learns the same
-    values in other units."""
-    b = bias / (1.0 - gamma)
-    return scale + bias - b, b  # units: Q' = A Q + B
-
-
-Q_VALUED = re.compile(r"(rand_)?q\d+_(min|max|mean)|target_(min|max)")
-"""Metric names whose values are Q values (harness/train/metrics.py), mapped back to the task's."""
-
-
 def calibrate(q_pi, mc_return):
     """max(Q(s, a_pi), mc_return(s)): Cal-QL's floor; q_pi (2, B, N), mc_return (B,)."""
     return torch.maximum(q_pi, mc_return.unsqueeze(-1))  # CalQL: the floor at the MC return
@@ -188,36 +138,6 @@ class CQL(SAC):
         super().__init__(config, obs_dim, act_dim, obs_mean, obs_std, box, seed=seed, device=device)
         self.cfg: CQLConfig = config
         self.needs_mc_return = config.calibrated  # CalQL: batches must carry mc_return
-        scale, bias = config.reward_units or TASK_UNITS
-        self.reward_units = (float(scale), float(bias))
-        self.q_affine = value_units(scale, bias, config.gamma)
-        if config.target_bounds is not None:  # given in the task's units, applied in the critic's
-            a, b = self.q_affine
-            self.target_bounds = (a * config.target_bounds[0] + b, a * config.target_bounds[1] + b)
-
-    def _in_task_units(self, metrics: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        a, b = self.q_affine
-        return {k: (v - b) / a if Q_VALUED.fullmatch(k) else v for k, v in metrics.items()}
-
-    def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
-        """SAC's update (with this file's critic loss) on the batch in the authors' reward units;
-        its Q metrics back in the task's. critic_loss and cql_loss stay in the critic's units."""
-        if self.reward_units == TASK_UNITS:
-            return super().update(batch, want_metrics)
-        (scale, bias), (a, b) = self.reward_units, self.q_affine
-        mc = None if batch.mc_return is None else a * batch.mc_return + b
-        batch = batch._replace(rew=scale * batch.rew + bias, mc_return=mc)  # units: r', G'
-        metrics = super().update(batch, want_metrics)
-        return None if metrics is None else self._in_task_units(metrics)
-
-    @torch.no_grad()
-    def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
-        a, b = self.q_affine
-        return (super().q_value(obs, act) - b) / a
-
-    @torch.no_grad()
-    def diagnostics(self) -> dict[str, torch.Tensor]:
-        return self._in_task_units(super().diagnostics())
 
     def _next_value(self, next_obs: torch.Tensor, alpha: torch.Tensor) -> torch.Tensor:
         if not self.cfg.max_target_backup:

@@ -12,6 +12,16 @@ The thesis' bound is a switch here as on TD3: `target_bounds` clips the TD targe
 over critics and the entropy term, before the loss, with BTD3's own clamp (td3.td_target);
 `grep -n "bound[:]" algorithms/sac.py` prints where.
 
+Reward units (`reward_units`, `grep -n "units[:]"`): a method's authors may learn from an affine
+image of the binary reward: RLPD's code learns on r - 1 (ikostrikov/rlpd train_finetuning.py,
+`batch["rewards"] -= 1` on AntMaze's 0/1 reward, terminal at the goal, lift's; Adroit's sparse
+reward is {-1, 0} already), Cal-QL's on 10 r - 5 (calql.py). On the 0/1 reward, terminal on
+success, r' = scale r + bias makes every value Q' = A Q + B exactly (value_units; no entropy in
+the target): the same Bellman equation, but the critics start near Q' = 0, which is 1 in the
+task's units under RLPD's shift (optimistic), and a loss term in units of Q (CQL's) weighs
+differently. The critics learn in those units; every Q that leaves the learner (metrics,
+q_value, diagnostics), target_bounds and the mc_return floor are in the task's.
+
 Maths in pure functions (`tanh_log_det`, `squashed_gaussian`, `temperature_loss`,
 `soft_value`, `soft_td_target`, `sac_actor_loss`) tested on hand numbers in
 tests/test_sac_math.py. The learner's `_next_value` and `_critic_loss` are the two places
@@ -22,6 +32,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -97,6 +108,14 @@ class SACConfig:
     updates_per_step: float | None = None
     """Gradient steps per online env step this learner asks of the loop (the cell's
     updates_per_step, where the cell leaves it unset); None = the loop's 1."""
+    reward_units: tuple[float, float] | None = None  # units: the reward the critics learn from
+    """(scale, bias): the critics learn from r' = scale r + bias. None: the harness fills it from
+    the task (for_task): binary_reward_units on a 0/1 reward terminal on success (lift, can),
+    else (1, 0); a learner built directly reads None as (1, 0). Other than (1, 0) it needs that
+    0/1 reward, where Q' = A Q + B holds exactly (value_units)."""
+    binary_reward_units: tuple[float, float] = (1.0, 0.0)
+    """The method's own (scale, bias) for the 0/1 reward, terminal on success, that for_task
+    fills in: SAC's (1, 0); RLPD's (1, -1), its code's `rewards -= 1` on AntMaze."""
 
     @property
     def soft_value(self) -> bool:
@@ -113,6 +132,37 @@ class SACConfig:
         check_critic_settings(self)
         if self.demo_fraction is not None and not 0.0 <= self.demo_fraction <= 1.0:
             raise ValueError(f"demo_fraction must be in [0, 1] or null, got {self.demo_fraction}")
+        for name in ("reward_units", "binary_reward_units"):
+            units = getattr(self, name)
+            if units is None:
+                continue
+            if len(units) != 2:
+                raise ValueError(f"{name} is [scale, bias], got {list(units)}")
+            if self.backup_entropy and tuple(units) != TASK_UNITS:
+                raise ValueError(f"{name} other than [1, 0] need backup_entropy false")
+            if value_units(units[0], units[1], self.gamma)[0] <= 0:
+                raise ValueError(
+                    f"{name} {list(units)} make a success worth less than never succeeding "
+                    f"on the 0/1 reward (need scale > bias gamma / (1 - gamma))"
+                )
+
+    def for_task(self, rewards: tuple[float, float, bool] | None) -> SACConfig:
+        """reward_units filled for the task's reward (r_min, r_max, every positive reward
+        terminal; None: unknown), as the harness resolves a cell."""
+        binary = rewards == (0.0, 1.0, True)
+        if self.reward_units is None:
+            return replace(self, reward_units=self.binary_reward_units if binary else TASK_UNITS)
+        if not binary and tuple(self.reward_units) != TASK_UNITS:
+            known = "unknown" if rewards is None else f"[{rewards[0]:g}, {rewards[1]:g}]"
+            raise ValueError(
+                f"reward_units {list(self.reward_units)} needs the 0/1 reward, terminal on "
+                f"success (this task's reward range: {known}); set reward_units: [1, 0]"
+            )
+        return self
+
+
+TASK_UNITS = (1.0, 0.0)
+"""reward_units that leave the reward as the task gives it (Q' = Q)."""
 
 
 PRESETS: dict[str, dict] = {
@@ -134,6 +184,7 @@ PRESETS: dict[str, dict] = {
         "demo_fraction": 0.5,
         "updates_per_step": 20,
         "policy_delay": 20,
+        "binary_reward_units": (1.0, -1.0),  # units: train_finetuning.py's rewards -= 1
     },
 }
 
@@ -174,6 +225,21 @@ def soft_td_target(rew, done, v_next, gamma: float, bounds=None):
     """(y, y before clipping): y = r + gamma (1 - d) V(s'), through td3.td_target with V as both
     critics' value (min(V, V) = V), so the bound is BTD3's own clamp, after min and entropy."""
     return td_target(rew, done, v_next, v_next, gamma, bounds)  # bound: BTD3's clamp on y
+
+
+def value_units(scale: float, bias: float, gamma: float) -> tuple[float, float]:
+    """(A, B) with Q' = A Q + B for rewards r' = scale r + bias, where r is 0 on every
+    non-terminal step and 1 on the terminal one: a 0 stream that never ends is worth
+    B = bias / (1 - gamma), a success r' = scale + bias = A + B. Then y' = A y + B for every TD
+    target (no entropy term) and G' = A G + B for every return counted to a success or forever
+    (a failed trajectory: B, Cal-QL's r_neg / (1 - gamma)), so the critic learns the same
+    values in other units."""
+    b = bias / (1.0 - gamma)
+    return scale + bias - b, b  # units: Q' = A Q + B
+
+
+Q_VALUED = re.compile(r"(rand_)?q\d+_(min|max|mean)|target_(min|max)")
+"""Metric names whose values are Q values (harness/train/metrics.py), mapped back to the task's."""
 
 
 def sac_actor_loss(q_pi, log_pi, alpha, reduce: str = "min"):
@@ -269,7 +335,13 @@ class SAC:
         self.log_alpha = torch.zeros((), device=self.device, requires_grad=True)
         self.target_entropy = config.target_entropy_per_dim * act_dim
         self.demo_fraction = config.demo_fraction
-        self.target_bounds = config.target_bounds  # in the critic's units (calql maps its own)
+        scale, bias = config.reward_units or TASK_UNITS
+        self.reward_units = (float(scale), float(bias))
+        self.q_affine = value_units(scale, bias, config.gamma)
+        self.target_bounds = config.target_bounds  # given in the task's units, used in the critic's
+        if config.target_bounds is not None and self.reward_units != TASK_UNITS:
+            a, b = self.q_affine
+            self.target_bounds = (a * config.target_bounds[0] + b, a * config.target_bounds[1] + b)
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
         self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, fused=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.pi_lr, fused=True)
@@ -329,9 +401,25 @@ class SAC:
 
     @torch.no_grad()
     def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
-        return self.critic.q1(self.normalize(self._tensor(obs)), self._tensor(act)).cpu().numpy()
+        q = self.critic.q1(self.normalize(self._tensor(obs)), self._tensor(act)).cpu().numpy()
+        return q if self.reward_units == TASK_UNITS else (q - self.q_affine[1]) / self.q_affine[0]
+
+    def _in_task_units(self, metrics: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        a, b = self.q_affine
+        return {k: (v - b) / a if Q_VALUED.fullmatch(k) else v for k, v in metrics.items()}
 
     def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:
+        """One update on the batch in the learner's reward units; its Q metrics back in the
+        task's. critic_loss, actor_loss (and cql_loss) stay in the critic's units."""
+        if self.reward_units == TASK_UNITS:
+            return self._update(batch, want_metrics)
+        (scale, bias), (a, b) = self.reward_units, self.q_affine
+        mc = None if batch.mc_return is None else a * batch.mc_return + b
+        batch = batch._replace(rew=scale * batch.rew + bias, mc_return=mc)  # units: r', G'
+        metrics = self._update(batch, want_metrics)
+        return None if metrics is None else self._in_task_units(metrics)
+
+    def _update(self, batch: Batch, want_metrics: bool) -> dict[str, torch.Tensor] | None:
         """SB3's order: temperature, critics, actor (on the stepped critics), then targets; the
         temperature and actor steps only every policy_delay-th update."""
         cfg = self.cfg
@@ -390,7 +478,8 @@ class SAC:
     def diagnostics(self) -> dict[str, torch.Tensor]:
         """rand_q* on fresh pairs from the K = 1 box, exactly as TD3's; its own RNG."""
         n = self.cfg.diag_pairs
-        return random_pair_q(self.critic, self.box_obs, self.box_act, n, self.diag_gen)
+        rand_q = random_pair_q(self.critic, self.box_obs, self.box_act, n, self.diag_gen)
+        return rand_q if self.reward_units == TASK_UNITS else self._in_task_units(rand_q)
 
     _NETS = ("actor", "critic", "critic_targ")
     _OPTIMISERS = ("pi_opt", "q_opt", "alpha_opt")

@@ -65,3 +65,20 @@ def tiny_config(tmp_path):
         return path
 
     return make
+
+
+@pytest.fixture
+def critics_in_units():
+    """f(agent) -> agent whose critics and targets output A Q + B, agent.q_affine's (A, B): the
+    last layer's weights x A, its bias x A + B; a learner in other reward units then starts from
+    the same values as one in the task's."""
+
+    def scale(agent):
+        a, b = agent.q_affine
+        with torch.no_grad():
+            for net in (agent.critic, agent.critic_targ):
+                net.weights[-1].mul_(a)
+                net.biases[-1].mul_(a).add_(b)
+        return agent
+
+    return scale

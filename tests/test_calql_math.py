@@ -20,10 +20,9 @@ from algorithms.calql import (
     cql_penalty,
     max_backup_value,
     preset,
-    value_units,
 )
 from algorithms.returns import discounted_returns
-from algorithms.sac import SAC, SACConfig
+from algorithms.sac import SAC, SACConfig, value_units
 
 T = lambda *x: torch.tensor(x, dtype=torch.float32)  # noqa: E731
 
@@ -230,17 +229,9 @@ def test_value_units_on_hand_numbers():
     torch.testing.assert_close(y_units, a * y + b)
 
 
-def _in_units(agent: CQL) -> CQL:
-    """The same critics with outputs A Q + B: the last layer's weights x A, its bias x A + B."""
-    a, b = agent.q_affine
-    with torch.no_grad():
-        for net in (agent.critic, agent.critic_targ):
-            net.weights[-1].mul_(a)
-            net.biases[-1].mul_(a).add_(b)
-    return agent
-
-
-def test_the_authors_reward_units_learn_the_same_values_and_report_the_tasks(monkeypatch):
+def test_the_authors_reward_units_learn_the_same_values_and_report_the_tasks(
+    monkeypatch, critics_in_units
+):
     """Two calql learners whose critics agree up to Q' = 505 Q - 500, one learning from r, one
     from 10 r - 5 (on the 0/1 reward, terminal on success): their bounded targets, floors and
     reported Q agree in the task's units; the CQL term (in units of Q) does not."""
@@ -256,7 +247,7 @@ def test_the_authors_reward_units_learn_the_same_values_and_report_the_tasks(mon
     b = _batch(mc=mc)._replace(rew=done, done=done)
     kw = {"target_bounds": (0.0, 1.0)}
     plain = _cql("calql", **kw)
-    units = _in_units(_cql("calql", reward_units=(10.0, -5.0), **kw))
+    units = critics_in_units(_cql("calql", reward_units=(10.0, -5.0), **kw))
     a, bias = units.q_affine
     obs, act = b.obs.numpy(), b.act.numpy()
     np.testing.assert_allclose(units.q_value(obs, act), plain.q_value(obs, act), atol=1e-5)

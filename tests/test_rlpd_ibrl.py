@@ -127,6 +127,42 @@ def test_rlpd_actor_maximises_the_ensemble_mean_and_steps_every_policy_delay_upd
     assert agent.target_entropy == -0.5 * ACT and agent.demo_fraction == 0.5
 
 
+def test_rlpd_learns_on_its_authors_shifted_reward_and_reports_the_tasks_values(
+    monkeypatch, critics_in_units
+):
+    """RLPD's code learns on r - 1 (train_finetuning.py's rewards -= 1 on AntMaze's 0/1 reward):
+    on lift's 0/1 reward, terminal on success, Q' = 100 Q - 100. Two learners whose critics agree
+    up to that map see the same targets and report the same Q; a fresh one starts optimistic."""
+    rlpd, sac = sac_preset("rlpd"), sac_preset("sac")
+    assert rlpd.reward_units is None and rlpd.for_task((0.0, 1.0, True)).reward_units == (1, -1)
+    assert rlpd.for_task(None).reward_units == (1.0, 0.0)  # another reward: the task's own
+    assert sac.for_task((0.0, 1.0, True)).reward_units == (1.0, 0.0)  # SAC: as the task gives it
+    assert sac_module.value_units(1.0, -1.0, 0.99) == pytest.approx((100.0, -100.0))
+    with pytest.raises(ValueError, match="backup_entropy"):
+        sac_preset("sac", binary_reward_units=(1.0, -1.0))  # a soft value is not Q' = A Q + B
+    seen, real = [], sac_module.soft_td_target
+    spy = lambda *x, **k: seen.append(real(*x, **k)) or seen[-1]  # noqa: E731
+    monkeypatch.setattr(sac_module, "soft_td_target", spy)
+    done = (torch.rand(16, generator=torch.Generator().manual_seed(3)) > 0.6).float()
+    b = batch(0, rew=done)._replace(done=done)  # the reward is 1 exactly where the episode ends
+    plain = small_rlpd(target_bounds=(0.0, 1.0))
+    shifted = critics_in_units(small_rlpd(target_bounds=(0.0, 1.0), reward_units=(1.0, -1.0)))
+    a, bias = shifted.q_affine
+    assert shifted.target_bounds == pytest.approx((-100.0, 0.0))  # [0, 1] in the critic's units
+    obs, act = b.obs.numpy(), b.act.numpy()
+    np.testing.assert_allclose(shifted.q_value(obs, act), plain.q_value(obs, act), atol=1e-5)
+    rand = plain.diagnostics(), shifted.diagnostics()
+    torch.testing.assert_close(rand[1]["rand_q1_max"], rand[0]["rand_q1_max"], atol=1e-5, rtol=0)
+    m_plain, m_shifted = plain.update(b, True), shifted.update(b, True)
+    (y, y_raw), (y_s, y_raw_s) = seen
+    torch.testing.assert_close(y_raw_s, a * y_raw + bias, atol=1e-4, rtol=1e-5)
+    torch.testing.assert_close(y_s, a * y + bias, atol=1e-4, rtol=1e-5)
+    for k in ("q1_min", "q2_max", "target_min", "target_max"):
+        torch.testing.assert_close(m_shifted[k], m_plain[k], atol=1e-5, rtol=1e-5)
+    fresh = small_rlpd(reward_units=(1.0, -1.0)).q_value(obs, act)  # Q' near 0 at the start
+    assert np.abs(fresh - 1.0).max() < 0.05, fresh  # is Q near 1 in the task's: optimistic
+
+
 # -- IBRL -----------------------------------------------------------------------------------------
 def test_the_critics_pick_on_hand_numbers():
     q_rl, q_bc = T(1.0, 2.0, 3.0), T(2.0, 2.0, 1.0)

@@ -267,19 +267,37 @@ def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_p
     assert old.start_steps == 10_000  # what a new run of the same config gets
 
 
-def test_a_calql_run_folder_from_before_its_reward_units_resumes_in_the_tasks_units(tmp_path):
+@pytest.mark.parametrize("algorithm,units", [("calql", [10.0, -5.0]), ("rlpd", [1.0, -1.0])])
+def test_a_run_folder_from_before_its_reward_units_resumes_in_the_tasks_units(
+    tmp_path, algorithm, units
+):
     from harness.config import read_yaml
     from harness.train.training import TrainConfig, read_run_config, resolve
 
     run = tmp_path / "old"
     run.mkdir()
-    new = resolve(TrainConfig(dataset="lift-ph", algorithm="calql"))
-    assert list(new.learner["reward_units"]) == [10.0, -5.0]  # the authors' on the 0/1 reward
+    new = resolve(TrainConfig(dataset="lift-ph", algorithm=algorithm))
+    assert list(new.learner["reward_units"]) == units  # the authors' on the 0/1 reward
     raw = yaml.safe_load(yaml.safe_dump(to_mapping(new)))
+    raw["learner"].pop("binary_reward_units")  # a folder from before either field
     raw["learner"].pop("reward_units")
     (run / store.CONFIG).write_text(yaml.safe_dump(raw))
-    assert list(read_run_config(None, run).learner["reward_units"]) == [1.0, 0.0]
+    old = read_run_config(None, run)
+    assert list(old.learner["reward_units"]) == [1.0, 0.0]  # as it ran
+    assert list(old.learner["binary_reward_units"]) == units  # the preset's: it changes nothing
     assert "reward_units" not in read_yaml(run / store.CONFIG)["learner"]  # read, not rewritten
+
+
+def test_a_calql_folder_from_before_binary_reward_units_reads_as_todays_config(tmp_path):
+    """A calql cell written with reward_units [10, -5] before binary_reward_units existed (the
+    peers' long run) reads back equal to today's resolve, so the runner resumes it unchanged."""
+    from harness.train.training import TrainConfig, read_run_config, resolve
+
+    new = resolve(TrainConfig(dataset="lift-ph", algorithm="calql"))
+    raw = yaml.safe_load(yaml.safe_dump(to_mapping(new)))
+    raw["learner"].pop("binary_reward_units")
+    (tmp_path / store.CONFIG).write_text(yaml.safe_dump(raw))
+    assert to_mapping(read_run_config(None, tmp_path)) == to_mapping(new)
 
 
 def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit():
@@ -294,6 +312,10 @@ def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit():
     with pytest.raises(HarnessError, match=r"learner.reward_units .* set reward_units: \[1, 0\]"):
         resolve(mine)
     assert "reward_units" not in resolve(TrainConfig(dataset="lift-ph")).learner  # td3 has none
+    rlpd = resolve(TrainConfig(dataset="lift-ph", algorithm="rlpd")).learner
+    assert list(rlpd["reward_units"]) == [1.0, -1.0]  # rlpd's code: rewards -= 1
+    sac = resolve(TrainConfig(dataset="lift-ph", algorithm="sac")).learner
+    assert list(sac["reward_units"]) == [1.0, 0.0]
 
 
 def test_train_prints_progress_lines_into_its_log(tmp_path, tiny_config):

@@ -48,8 +48,9 @@ METRICS: dict[str, str] = {
     # actor_loss (mean of alpha log pi(a|s) - min_i Q_i(s, a)) and target_* are as above, the
     # target being r + gamma (1 - d) V(s') with V SAC's soft value (cql, calql: the max over
     # n_actions a' ~ pi(s') of min_i Q'_i, no entropy term); their critic_loss includes the CQL
-    # term. cql and calql learn in the authors' reward units (learner.reward_units: Q' = A Q + B,
-    # A = 505 on lift and can): their Q metrics are mapped back to the task's units, while
+    # term. They learn in their authors' reward units (learner.reward_units: Q' = A Q + B; on
+    # lift and can A = 505 for cql and calql, 100 for rlpd, 1 for sac): their Q metrics are
+    # mapped back to the task's units, while
     # critic_loss and cql_loss stay in the critic's own (the TD part A^2 times the task's),
     # actor_loss too (-Q' + alpha log pi), and alpha weighs the entropy against Q' (alpha / A
     # against Q in the task's units).

@@ -722,13 +722,18 @@ def write_episode_mc_returns(buffer: ReplayBuffer, ep_len: int, gamma: float) ->
 
 def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
     """A run folder written before a setting existed ran as the code did then: robosuite's own
-    step, no warm-up, cql and calql in the task's reward units. Its resume keeps that, rather
-    than taking today's defaults."""
+    step, no warm-up, the critics in the task's reward units (reward_units; its preset's
+    binary_reward_units then change nothing). Its resume keeps that, rather than taking today's
+    defaults."""
     if "engine" not in (raw.get("task") or {}):
         cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
     learner = raw.get("learner") or {}
-    if "reward_units" in learner_keys()[cfg.algorithm] and "reward_units" not in learner:
+    keys = learner_keys()[cfg.algorithm]
+    if "reward_units" in keys and "reward_units" not in learner:
         cfg = replace(cfg, learner={**cfg.learner, "reward_units": (1.0, 0.0)})  # the task's own
+    if "binary_reward_units" in keys and "binary_reward_units" not in learner:
+        preset = to_mapping(cfg.learner_config())["binary_reward_units"]
+        cfg = replace(cfg, learner={**cfg.learner, "binary_reward_units": preset})
     return replace(
         cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0)
     )
