@@ -375,6 +375,37 @@ def test_progress_names_the_phase_a_cell_is_in(tmp_path):
     assert cell_progress(cell) == ("env 200/400", 0.75)
 
 
+def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_seen_in_this_process(tmp_path):
+    from harness.run.runner import ProgressView, _duration
+
+    cell = tmp_path / "c"
+    cell.mkdir()
+    budget = {"pretrain_steps": 100, "env_steps": 400}
+    (cell / store.CONFIG).write_text(json.dumps({"dataset": "lift-mg", "budget": budget}))
+    view = ProgressView(tmp_path, ["c"], 1, 0)
+    store.write_status(cell, status="running", grad_step=40, env_step=0)
+    assert view._phase_eta("c", 1000.0) == ""  # no rate yet (a resumed cell's 40 do not count)
+    store.write_status(cell, status="running", grad_step=70, env_step=0)
+    assert view._phase_eta("c", 1060.0) == ", pretraining done in ~1.0 min"  # 30 steps a minute
+    store.write_status(cell, status="running", grad_step=100, env_step=100)
+    assert view._phase_eta("c", 1200.0) == ""  # a new phase: its rate starts again
+    store.write_status(cell, status="running", grad_step=100, env_step=130)
+    assert view._phase_eta("c", 1230.0) == ", env steps done in ~4.5 min"  # 1 a second, 270 left
+    assert "env steps done in" in _ticked(view)
+    assert (_duration(5399), _duration(3.5 * 3600)) == ("90.0 min", "3.5 h")
+
+
+def _ticked(view) -> str:
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    view.running["c"] = 0.0
+    with contextlib.redirect_stderr(err):
+        view.tick(workers=1)
+    return err.getvalue()
+
+
 def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):
     """A resubmitted cell still held by its old process stays resumable (not failed); a kill by
     a signal without a name (a real-time one) is still a resumable interruption."""

@@ -20,7 +20,7 @@ from harness import store
 from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
-from harness.run.status import cell_progress
+from harness.run.status import cell_phase, cell_progress
 from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.version import git_commit
 
@@ -182,6 +182,11 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
     store.write_json(path, manifest)
 
 
+def _duration(secs: float) -> str:
+    """'42 min' or '3.5 h'."""
+    return f"{secs / 3600:.1f} h" if secs >= 5400 else f"{secs / 60:.1f} min"
+
+
 class ProgressView:
     """A live view on a TTY, a plain line every 30 s elsewhere."""
 
@@ -194,6 +199,26 @@ class ProgressView:
         self._last = 0.0
         self._lines = 0
         self.t0 = time.monotonic()
+        self._phase_start: dict[str, tuple[float, str, int]] = {}
+
+    def _phase_eta(self, cell: str, now: float) -> str:
+        """', env steps done in ~40 min': the current phase's end at the rate this process has
+        seen it run (a resumed cell's earlier steps do not count); '' until it has a rate."""
+        phase = cell_phase(self.dir / cell)
+        if phase is None:
+            return ""
+        name, done, total = phase
+        if total is None:
+            return ""
+        t0, name0, done0 = self._phase_start.setdefault(cell, (now, name, done))
+        if name0 != name:
+            self._phase_start[cell] = (now, name, done)
+            return ""
+        if done <= done0 or now <= t0:
+            return ""
+        left = (total - done) * (now - t0) / (done - done0)
+        what = {"pretrain": "pretraining", "env": "env steps", "grad": "grad steps"}[name]
+        return f", {what} done in ~{_duration(left)}"
 
     def start(self, cell: str) -> None:
         self.running[cell] = time.monotonic()
@@ -214,7 +239,7 @@ class ProgressView:
         if not self.durations or left <= 0:
             return "?"
         secs = sum(self.durations) / len(self.durations) * left / max(1, min(workers, left))
-        return f"{secs / 60:.1f} min"
+        return _duration(secs)
 
     def tick(self, workers: int) -> None:
         now = time.monotonic()
@@ -229,7 +254,7 @@ class ProgressView:
             f"running {len(self.running)}; ETA {self._eta(workers)}"
         )
         rows = [
-            f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s"
+            f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s{self._phase_eta(c, now)}"
             for c, t in self.running.items()
         ]
         if self.tty:

@@ -10,25 +10,50 @@ from harness.config import read_yaml
 from harness.errors import HarnessError
 
 
-def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
-    """'env 1200/5000' style progress of a cell and its fraction done."""
-    st = store.read_status(cell_dir)
+def _read(cell_dir: Path) -> tuple[dict, dict, int] | None:
+    """(status, budget, pretraining steps planned) of a cell; None: its config is unreadable."""
     try:
         config = read_yaml(cell_dir / store.CONFIG)
         b = config["budget"]
-    except (HarnessError, KeyError, TypeError):
-        return st.get("status", "pending"), None
+        pre = (b.get("pretrain_steps") or 0) if config.get("dataset") else 0  # no demos: none
+    except (HarnessError, KeyError, TypeError, AttributeError):
+        return None
+    return store.read_status(cell_dir), b, pre
+
+
+def cell_phase(cell_dir: Path) -> tuple[str, int, int | None] | None:
+    """(phase, steps done, steps planned) of a cell's current phase ('pretrain', 'env' or
+    'grad'); None where its config is unreadable."""
+    return _phase(_read(cell_dir))
+
+
+def _phase(read: tuple[dict, dict, int] | None) -> tuple[str, int, int | None] | None:
+    if read is None:
+        return None
+    st, b, pre = read
     g, e = st.get("grad_step", 0), st.get("env_step", 0)
-    pre = (b.get("pretrain_steps") or 0) if config.get("dataset") else 0  # no demos, no pretraining
     if g < pre and not e:
-        return f"pretrain {g}/{pre}", 0.5 * g / pre if b.get("env_steps") else g / pre
+        return "pretrain", g, pre
     if b.get("env_steps"):
-        return f"env {e}/{b['env_steps']}", (0.5 if pre else 0.0) + (0.5 if pre else 1.0) * e / b[
-            "env_steps"
-        ]
+        return "env", e, b["env_steps"]
     if b.get("grad_steps"):
-        return f"grad {g}/{b['grad_steps']}", g / b["grad_steps"]
-    return f"env {e}", None
+        return "grad", g, b["grad_steps"]
+    return "env", e, None
+
+
+def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
+    """'env 1200/5000' style progress of a cell and its fraction done (pretraining, where there
+    is one before env steps, counts as the first half)."""
+    read = _read(cell_dir)
+    phase = _phase(read)
+    if phase is None or read is None:
+        return store.read_status(cell_dir).get("status", "pending"), None
+    (name, done, total), (_, b, pre) = phase, read
+    if total is None:
+        return f"{name} {done}", None
+    share = 0.5 if pre and b.get("env_steps") else 1.0  # of the whole, this phase's
+    start = 0.5 if name == "env" and share == 0.5 else 0.0
+    return f"{name} {done}/{total}", start + share * done / total
 
 
 def status_cli(args) -> int:
