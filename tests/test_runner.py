@@ -395,6 +395,18 @@ def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_seen_in_this_proce
     assert (_duration(5399), _duration(3.5 * 3600)) == ("90.0 min", "3.5 h")
 
 
+def test_the_suite_eta_counts_a_resumed_cells_whole_wall_time(tmp_path):
+    from harness.run.runner import ProgressView
+
+    for c in ("a", "b", "c"):
+        (tmp_path / c).mkdir()
+    store.write_status(tmp_path / "a", status="done", wall_seconds=7200.0)  # 2 h over 3 resumes
+    view = ProgressView(tmp_path, ["a", "b", "c"], 3, 0)
+    view.start("a")
+    view.done("a", "done")  # ended seconds after this process resumed it
+    assert view._eta(workers=1) == "4.0 h"  # two cells left at its 2 h each
+
+
 def _ticked(view) -> str:
     import contextlib
     import io

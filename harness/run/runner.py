@@ -224,7 +224,10 @@ class ProgressView:
         self.running[cell] = time.monotonic()
 
     def done(self, cell: str, status: str, reason: str | None = None) -> None:
-        self.durations.append(time.monotonic() - self.running.pop(cell, time.monotonic()))
+        """The cell's whole wall time (over every resume, its status' wall_seconds) feeds the ETA,
+        not only this process' share of it."""
+        here = time.monotonic() - self.running.pop(cell, time.monotonic())
+        self.durations.append(store.read_status(self.dir / cell).get("wall_seconds", here))
         self.counts[status] = self.counts.get(status, 0) + 1
         why = f" ({reason})" if reason else ""
         print(f"[{self.finished}/{self.total}] {cell}: {status}{why}", file=sys.stderr, flush=True)
