@@ -12,15 +12,18 @@ The thesis' bound is a switch here as on TD3: `target_bounds` clips the TD targe
 over critics and the entropy term, before the loss, with BTD3's own clamp (td3.td_target);
 `grep -n "bound[:]" algorithms/sac.py` prints where.
 
-Reward units (`reward_units`, `grep -n "units[:]"`): a method's authors may learn from an affine
-image of the binary reward: RLPD's code learns on r - 1 (ikostrikov/rlpd train_finetuning.py,
-`batch["rewards"] -= 1` on AntMaze's 0/1 reward, terminal at the goal, lift's; Adroit's sparse
-reward is {-1, 0} already), Cal-QL's on 10 r - 5 (calql.py). On the 0/1 reward, terminal on
-success, r' = scale r + bias makes every value Q' = A Q + B exactly (value_units; no entropy in
-the target): the same Bellman equation, but the critics start near Q' = 0, which is 1 in the
-task's units under RLPD's shift (optimistic), and a loss term in units of Q (CQL's) weighs
-differently. The critics learn in those units; every Q that leaves the learner (metrics,
-q_value, diagnostics), target_bounds and the mc_return floor are in the task's.
+Reward units (`reward_units`; `grep -n "units[:]"` prints every line that maps them): a
+method's authors may learn from an affine image of the binary reward. RLPD's code learns on
+r - 1 (ikostrikov/rlpd train_finetuning.py: `batch["rewards"] -= 1` on AntMaze, whose 0/1 reward
+is terminal at the goal as lift's is on success; Adroit's sparse reward is {-1, 0} already),
+Cal-QL's on 10 r - 5 (calql.py). On the 0/1 reward, terminal on success, r' = scale r + bias
+makes every value Q' = A Q + B exactly (value_units; no entropy in the target): the same Bellman
+equation, learned differently. The critics start near Q' = 0, which under RLPD's shift is Q = 1
+in the task's units (optimistic); Adam's steps have the same size in either units, so read in
+the task's the critic moves about 1/A as fast; the actor's entropy term weighs alpha / A
+against Q; a loss term in units of Q (CQL's) weighs differently. The critics learn in those
+units; every Q that leaves the learner (metrics, q_value, diagnostics), target_bounds and the
+mc_return floor are in the task's.
 
 Maths in pure functions (`tanh_log_det`, `squashed_gaussian`, `temperature_loss`,
 `soft_value`, `soft_td_target`, `sac_actor_loss`) tested on hand numbers in
@@ -138,20 +141,33 @@ class SACConfig:
                 continue
             if len(units) != 2:
                 raise ValueError(f"{name} is [scale, bias], got {list(units)}")
-            if self.backup_entropy and tuple(units) != TASK_UNITS:
-                raise ValueError(f"{name} other than [1, 0] need backup_entropy false")
+            if name == "reward_units" and self.backup_entropy and tuple(units) != TASK_UNITS:
+                raise ValueError("reward_units other than [1, 0] need backup_entropy false")
             if value_units(units[0], units[1], self.gamma)[0] <= 0:
                 raise ValueError(
                     f"{name} {list(units)} make a success worth less than never succeeding "
                     f"on the 0/1 reward (need scale > bias gamma / (1 - gamma))"
                 )
 
+    @property
+    def needs_task_reward(self) -> bool:
+        """for_task reads the task's reward only where the units may differ from the task's (a
+        Gymnasium env is built to tell it)."""
+        units = self.binary_reward_units if self.reward_units is None else self.reward_units
+        return tuple(units) != TASK_UNITS
+
     def for_task(self, rewards: tuple[float, float, bool] | None) -> SACConfig:
         """reward_units filled for the task's reward (r_min, r_max, every positive reward
         terminal; None: unknown), as the harness resolves a cell."""
         binary = rewards == (0.0, 1.0, True)
         if self.reward_units is None:
-            return replace(self, reward_units=self.binary_reward_units if binary else TASK_UNITS)
+            units = self.binary_reward_units if binary else TASK_UNITS
+            if self.backup_entropy and tuple(units) != TASK_UNITS:  # a soft value: not A Q + B
+                raise ValueError(
+                    f"binary_reward_units {list(units)} need backup_entropy false; set it, or "
+                    f"binary_reward_units: [1, 0]"
+                )
+            return replace(self, reward_units=units)
         if not binary and tuple(self.reward_units) != TASK_UNITS:
             known = "unknown" if rewards is None else f"[{rewards[0]:g}, {rewards[1]:g}]"
             raise ValueError(
@@ -341,7 +357,9 @@ class SAC:
         self.target_bounds = config.target_bounds  # given in the task's units, used in the critic's
         if config.target_bounds is not None and self.reward_units != TASK_UNITS:
             a, b = self.q_affine
-            self.target_bounds = (a * config.target_bounds[0] + b, a * config.target_bounds[1] + b)
+            low, high = config.target_bounds
+            self.target_bounds = (a * low + b, a * high + b)  # units: the bounds in Q'
+
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=config.pi_lr, fused=True)
         self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=config.q_lr, fused=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.pi_lr, fused=True)
@@ -402,10 +420,11 @@ class SAC:
     @torch.no_grad()
     def q_value(self, obs: np.ndarray, act: np.ndarray) -> np.ndarray:
         q = self.critic.q1(self.normalize(self._tensor(obs)), self._tensor(act)).cpu().numpy()
-        return q if self.reward_units == TASK_UNITS else (q - self.q_affine[1]) / self.q_affine[0]
+        a, b = self.q_affine
+        return q if self.reward_units == TASK_UNITS else (q - b) / a  # units: back to Q
 
     def _in_task_units(self, metrics: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        a, b = self.q_affine
+        a, b = self.q_affine  # units: Q metrics back to the task's
         return {k: (v - b) / a if Q_VALUED.fullmatch(k) else v for k, v in metrics.items()}
 
     def update(self, batch: Batch, want_metrics: bool = False) -> dict[str, torch.Tensor] | None:

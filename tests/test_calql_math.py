@@ -82,8 +82,12 @@ def test_presets_and_their_sources():
     with pytest.raises(ValueError, match="worth less"):
         CQLConfig(reward_units=(10.0, 5.0))  # Adroit's units on a 0/1 reward: success < failure
     assert preset("cql") == CQLConfig() and not preset("cql").calibrated
-    with pytest.raises(ValueError, match="backup_entropy"):
+    with pytest.raises(ValueError, match="max_target_backup takes no entropy"):
         CQLConfig(backup_entropy=True)
+    soft = CQLConfig(max_target_backup=False, backup_entropy=True)  # allowed in the task's units
+    assert soft.for_task(None).reward_units == (1.0, 0.0)
+    with pytest.raises(ValueError, match="need backup_entropy false"):
+        soft.for_task((0.0, 1.0, True))
     with pytest.raises(ValueError, match="demo_fraction"):
         CQLConfig(demo_fraction=1.5)
 

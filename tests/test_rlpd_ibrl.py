@@ -138,11 +138,17 @@ def test_rlpd_learns_on_its_authors_shifted_reward_and_reports_the_tasks_values(
     assert rlpd.for_task(None).reward_units == (1.0, 0.0)  # another reward: the task's own
     assert sac.for_task((0.0, 1.0, True)).reward_units == (1.0, 0.0)  # SAC: as the task gives it
     assert sac_module.value_units(1.0, -1.0, 0.99) == pytest.approx((100.0, -100.0))
-    with pytest.raises(ValueError, match="backup_entropy"):
-        sac_preset("sac", binary_reward_units=(1.0, -1.0))  # a soft value is not Q' = A Q + B
+    soft = sac_preset("rlpd", backup_entropy=True)  # a soft value is not Q' = A Q + B
+    assert soft.for_task(None).reward_units == (1.0, 0.0)  # fine where the units are the task's
+    with pytest.raises(ValueError, match=r"binary_reward_units \[1.0, -1.0\] need backup_entropy"):
+        soft.for_task((0.0, 1.0, True))
     seen, real = [], sac_module.soft_td_target
-    spy = lambda *x, **k: seen.append(real(*x, **k)) or seen[-1]  # noqa: E731
-    monkeypatch.setattr(sac_module, "soft_td_target", spy)
+
+    def keep_targets(*args, **kw):  # (y, y before clipping) of each update
+        seen.append(real(*args, **kw))
+        return seen[-1]
+
+    monkeypatch.setattr(sac_module, "soft_td_target", keep_targets)
     done = (torch.rand(16, generator=torch.Generator().manual_seed(3)) > 0.6).float()
     b = batch(0, rew=done)._replace(done=done)  # the reward is 1 exactly where the episode ends
     plain = small_rlpd(target_bounds=(0.0, 1.0))
@@ -152,12 +158,13 @@ def test_rlpd_learns_on_its_authors_shifted_reward_and_reports_the_tasks_values(
     obs, act = b.obs.numpy(), b.act.numpy()
     np.testing.assert_allclose(shifted.q_value(obs, act), plain.q_value(obs, act), atol=1e-5)
     rand = plain.diagnostics(), shifted.diagnostics()
-    torch.testing.assert_close(rand[1]["rand_q1_max"], rand[0]["rand_q1_max"], atol=1e-5, rtol=0)
+    for k in ("rand_q1_max", "rand_q2_min", "rand_q2_mean"):
+        torch.testing.assert_close(rand[1][k], rand[0][k], atol=1e-5, rtol=0)
     m_plain, m_shifted = plain.update(b, True), shifted.update(b, True)
     (y, y_raw), (y_s, y_raw_s) = seen
     torch.testing.assert_close(y_raw_s, a * y_raw + bias, atol=1e-4, rtol=1e-5)
     torch.testing.assert_close(y_s, a * y + bias, atol=1e-4, rtol=1e-5)
-    for k in ("q1_min", "q2_max", "target_min", "target_max"):
+    for k in ("q1_min", "q1_mean", "q2_max", "target_min", "target_max", "target_clip_frac"):
         torch.testing.assert_close(m_shifted[k], m_plain[k], atol=1e-5, rtol=1e-5)
     fresh = small_rlpd(reward_units=(1.0, -1.0)).q_value(obs, act)  # Q' near 0 at the start
     assert np.abs(fresh - 1.0).max() < 0.05, fresh  # is Q near 1 in the task's: optimistic

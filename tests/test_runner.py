@@ -1,5 +1,7 @@
 """The matrix runner: isolation of failures, budgets from outside, resume, locking."""
 
+import contextlib
+import io
 import json
 import os
 import signal
@@ -375,7 +377,9 @@ def test_progress_names_the_phase_a_cell_is_in(tmp_path):
     assert cell_progress(cell) == ("env 200/400", 0.75)
 
 
-def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_seen_in_this_process(tmp_path):
+def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_it_runs(tmp_path):
+    """The rate is steps over the cell's own wall clock (status wall_seconds) since the view
+    first saw it in its phase: a resume's earlier steps and a queue wait do not count."""
     from harness.run.runner import ProgressView, _duration
 
     cell = tmp_path / "c"
@@ -383,39 +387,48 @@ def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_seen_in_this_proce
     budget = {"pretrain_steps": 100, "env_steps": 400}
     (cell / store.CONFIG).write_text(json.dumps({"dataset": "lift-mg", "budget": budget}))
     view = ProgressView(tmp_path, ["c"], 1, 0)
-    store.write_status(cell, status="running", grad_step=40, env_step=0)
-    assert view._phase_eta("c", 1000.0) == ""  # no rate yet (a resumed cell's 40 do not count)
-    store.write_status(cell, status="running", grad_step=70, env_step=0)
-    assert view._phase_eta("c", 1060.0) == ", pretraining done in ~1.0 min"  # 30 steps a minute
-    store.write_status(cell, status="running", grad_step=100, env_step=100)
-    assert view._phase_eta("c", 1200.0) == ""  # a new phase: its rate starts again
-    store.write_status(cell, status="running", grad_step=100, env_step=130)
-    assert view._phase_eta("c", 1230.0) == ", env steps done in ~4.5 min"  # 1 a second, 270 left
+    status = lambda **kw: store.write_status(cell, status="running", **kw)  # noqa: E731
+    status(grad_step=40, env_step=0, wall_seconds=500.0)
+    assert view._phase_eta("c") == ""  # no rate yet (a resumed cell's 40 steps do not count)
+    status(grad_step=70, env_step=0, wall_seconds=560.0)
+    assert view._phase_eta("c") == ", pretraining done in ~1.0 min"  # 30 steps a minute
+    status(grad_step=100, env_step=100, wall_seconds=700.0)
+    assert view._phase_eta("c") == ""  # a new phase: its rate starts again
+    status(grad_step=100, env_step=130, wall_seconds=730.0)
+    assert view._phase_eta("c") == ", env steps done in ~4.5 min"  # 1 a second, 270 left
+    status(grad_step=100, env_step=110, wall_seconds=710.0)  # back to a checkpoint (a lost node)
+    assert view._phase_eta("c") == ""
+    status(grad_step=100, env_step=210, wall_seconds=760.0)
+    assert view._phase_eta("c") == ", env steps done in ~1.6 min"  # 2 a second since 110
+    view.running["c"] = 0.0
     assert "env steps done in" in _ticked(view)
+    (cell / store.STATUS).write_text("[]")  # damaged from outside: the view goes on
+    assert view._phase_eta("c") == "" and "status unreadable" in _ticked(view)
     assert (_duration(5399), _duration(3.5 * 3600)) == ("90.0 min", "3.5 h")
+
+
+def _ticked(view) -> str:
+    err = io.StringIO()
+    view._last = float("-inf")
+    with contextlib.redirect_stderr(err):
+        view.tick(workers=1)
+    return err.getvalue()
 
 
 def test_the_suite_eta_counts_a_resumed_cells_whole_wall_time(tmp_path):
     from harness.run.runner import ProgressView
 
-    for c in ("a", "b", "c"):
+    for c in ("a", "b", "c", "d"):
         (tmp_path / c).mkdir()
+        (tmp_path / c / store.CONFIG).write_text(json.dumps({"budget": {"env_steps": 10}}))
     store.write_status(tmp_path / "a", status="done", wall_seconds=7200.0)  # 2 h over 3 resumes
-    view = ProgressView(tmp_path, ["a", "b", "c"], 3, 0)
-    view.start("a")
-    view.done("a", "done")  # ended seconds after this process resumed it
-    assert view._eta(workers=1) == "4.0 h"  # two cells left at its 2 h each
-
-
-def _ticked(view) -> str:
-    import contextlib
-    import io
-
-    err = io.StringIO()
-    view.running["c"] = 0.0
-    with contextlib.redirect_stderr(err):
-        view.tick(workers=1)
-    return err.getvalue()
+    store.write_status(tmp_path / "b", status="failed", wall_seconds=9e9)  # an old run's wall
+    (tmp_path / "c" / store.STATUS).write_text("[]")  # damaged: this process' share
+    view = ProgressView(tmp_path, ["a", "b", "c", "d"], 4, 0)
+    for c, how in (("a", "done"), ("b", "failed"), ("c", "done")):
+        view.start(c)
+        view.done(c, how)  # each ended seconds after this process started it
+    assert view.durations[0] == 7200.0 and max(view.durations[1:]) < 60
 
 
 def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):

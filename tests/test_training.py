@@ -300,7 +300,8 @@ def test_a_calql_folder_from_before_binary_reward_units_reads_as_todays_config(t
     assert to_mapping(read_run_config(None, tmp_path)) == to_mapping(new)
 
 
-def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit():
+def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit(monkeypatch):
+    import harness.train.training as training
     from harness.train.training import TrainConfig, resolve
 
     pendulum = TaskConfig(name="Pendulum-v1")
@@ -316,6 +317,9 @@ def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit():
     assert list(rlpd["reward_units"]) == [1.0, -1.0]  # rlpd's code: rewards -= 1
     sac = resolve(TrainConfig(dataset="lift-ph", algorithm="sac")).learner
     assert list(sac["reward_units"]) == [1.0, 0.0]
+    monkeypatch.setattr(training, "reward_range", lambda task: pytest.fail("built the env"))
+    soft = resolve(TrainConfig(dataset=None, algorithm="sac", task=pendulum))  # a soft value
+    assert list(soft.learner["reward_units"]) == [1.0, 0.0]  # sac's units are the task's anyway
 
 
 def test_train_prints_progress_lines_into_its_log(tmp_path, tiny_config):

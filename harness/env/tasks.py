@@ -483,7 +483,10 @@ def make_task(config: TaskConfig, env_args: dict | None = None) -> RobosuiteTask
 def reward_range(config: TaskConfig) -> tuple[float, float, bool] | None:
     """(r_min, r_max, every positive reward terminal) for the task, or None where unknown: the
     robosuite tasks' 0/1 success reward is terminal on success; a Gymnasium env tells a finite
-    `reward_range` if it has one (Gymnasium 1.x dropped the attribute; most envs have none)."""
+    `reward_range` if it has one (Gymnasium 1.x dropped the attribute; most envs have none).
+    (0, 1, True) is a promise the learners' reward units rely on (Q' = A Q + B, sac.py's
+    value_units): the reward is 0 or 1, every success ends the episode and every other end is a
+    time limit. A task added here must keep it or return something else."""
     if config.name in ROBOSUITE_TASKS:
         return 0.0, 1.0, True
     env = GymTask(config).env

@@ -20,7 +20,7 @@ from harness import store
 from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
-from harness.run.status import cell_phase, cell_progress
+from harness.run.status import CellPhase, cell_phase, cell_progress
 from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.version import git_commit
 
@@ -199,35 +199,42 @@ class ProgressView:
         self._last = 0.0
         self._lines = 0
         self.t0 = time.monotonic()
-        self._phase_start: dict[str, tuple[float, str, int]] = {}
+        self._phase_start: dict[str, tuple[CellPhase, CellPhase]] = {}  # (first, last seen)
 
-    def _phase_eta(self, cell: str, now: float) -> str:
-        """', env steps done in ~40 min': the current phase's end at the rate this process has
-        seen it run (a resumed cell's earlier steps do not count); '' until it has a rate."""
+    def _phase_eta(self, cell: str) -> str:
+        """', env steps done in ~40 min': the current phase's end at the rate the cell has run
+        since this view first saw it in that phase, on the cell's own wall clock (a queue wait
+        does not count; a rewind to a checkpoint starts the rate again); '' until it has one."""
         phase = cell_phase(self.dir / cell)
-        if phase is None:
+        if phase is None or phase.total is None or phase.wall_seconds is None:
             return ""
-        name, done, total = phase
-        if total is None:
+        seen = self._phase_start.get(cell)
+        if seen is None or seen[1].name != phase.name or phase.done < seen[1].done:
+            self._phase_start[cell] = (phase, phase)
             return ""
-        t0, name0, done0 = self._phase_start.setdefault(cell, (now, name, done))
-        if name0 != name:
-            self._phase_start[cell] = (now, name, done)
+        first = seen[0]
+        self._phase_start[cell] = (first, phase)
+        steps, secs = phase.done - first.done, phase.wall_seconds - (first.wall_seconds or 0.0)
+        if steps <= 0 or secs <= 0:
             return ""
-        if done <= done0 or now <= t0:
-            return ""
-        left = (total - done) * (now - t0) / (done - done0)
-        what = {"pretrain": "pretraining", "env": "env steps", "grad": "grad steps"}[name]
+        left = max(0, phase.total - phase.done) * secs / steps
+        what = {"pretrain": "pretraining", "env": "env steps", "grad": "grad steps"}[phase.name]
         return f", {what} done in ~{_duration(left)}"
 
     def start(self, cell: str) -> None:
         self.running[cell] = time.monotonic()
+        self._phase_start.pop(cell, None)
 
     def done(self, cell: str, status: str, reason: str | None = None) -> None:
-        """The cell's whole wall time (over every resume, its status' wall_seconds) feeds the ETA,
-        not only this process' share of it."""
+        """A finished cell's whole wall time (over every resume: its status' wall_seconds) feeds
+        the ETA, not only this process' share of it; any other ending, this process' share."""
         here = time.monotonic() - self.running.pop(cell, time.monotonic())
-        self.durations.append(store.read_status(self.dir / cell).get("wall_seconds", here))
+        self._phase_start.pop(cell, None)
+        wall = None
+        if status in ("done", "budget_exceeded"):
+            phase = cell_phase(self.dir / cell)  # never raises: an unreadable status is None
+            wall = None if phase is None else phase.wall_seconds
+        self.durations.append(wall if wall is not None else here)
         self.counts[status] = self.counts.get(status, 0) + 1
         why = f" ({reason})" if reason else ""
         print(f"[{self.finished}/{self.total}] {cell}: {status}{why}", file=sys.stderr, flush=True)
@@ -257,7 +264,7 @@ class ProgressView:
             f"running {len(self.running)}; ETA {self._eta(workers)}"
         )
         rows = [
-            f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s{self._phase_eta(c, now)}"
+            f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s{self._phase_eta(c)}"
             for c, t in self.running.items()
         ]
         if self.tty:

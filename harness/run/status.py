@@ -4,6 +4,7 @@ run store alone (no torch, robosuite or suite loading: it answers in well under 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 from harness import store
 from harness.config import read_yaml
@@ -11,34 +12,46 @@ from harness.errors import HarnessError
 
 
 def _read(cell_dir: Path) -> tuple[dict, dict, int] | None:
-    """(status, budget, pretraining steps planned) of a cell; None: its config is unreadable."""
+    """(status, budget, pretraining steps planned) of a cell; None where its config or status
+    is unreadable (a live view never stops on one cell's damaged file)."""
     try:
         config = read_yaml(cell_dir / store.CONFIG)
         b = config["budget"]
         pre = (b.get("pretrain_steps") or 0) if config.get("dataset") else 0  # no demos: none
+        return store.read_status(cell_dir), b, pre
     except (HarnessError, KeyError, TypeError, AttributeError):
         return None
-    return store.read_status(cell_dir), b, pre
 
 
-def cell_phase(cell_dir: Path) -> tuple[str, int, int | None] | None:
-    """(phase, steps done, steps planned) of a cell's current phase ('pretrain', 'env' or
-    'grad'); None where its config is unreadable."""
+class CellPhase(NamedTuple):
+    name: str
+    """'pretrain', 'env' or 'grad'."""
+    done: int
+    total: int | None
+    """Steps planned in this phase; None where the budget names none."""
+    wall_seconds: float | None
+    """The cell's wall time over every resume, written with the step counters."""
+
+
+def cell_phase(cell_dir: Path) -> CellPhase | None:
+    """The cell's current phase and its steps; None where its config is unreadable."""
     return _phase(_read(cell_dir))
 
 
-def _phase(read: tuple[dict, dict, int] | None) -> tuple[str, int, int | None] | None:
+def _phase(read: tuple[dict, dict, int] | None) -> CellPhase | None:
     if read is None:
         return None
     st, b, pre = read
     g, e = st.get("grad_step", 0), st.get("env_step", 0)
+    wall = st.get("wall_seconds")
+    wall = float(wall) if isinstance(wall, (int, float)) else None
     if g < pre and not e:
-        return "pretrain", g, pre
+        return CellPhase("pretrain", g, pre, wall)
     if b.get("env_steps"):
-        return "env", e, b["env_steps"]
+        return CellPhase("env", e, b["env_steps"], wall)
     if b.get("grad_steps"):
-        return "grad", g, b["grad_steps"]
-    return "env", e, None
+        return CellPhase("grad", g, b["grad_steps"], wall)
+    return CellPhase("env", e, None, wall)
 
 
 def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
@@ -47,8 +60,11 @@ def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
     read = _read(cell_dir)
     phase = _phase(read)
     if phase is None or read is None:
-        return store.read_status(cell_dir).get("status", "pending"), None
-    (name, done, total), (_, b, pre) = phase, read
+        try:
+            return store.read_status(cell_dir).get("status", "pending"), None
+        except HarnessError:
+            return "status unreadable", None
+    (name, done, total, _), (_, b, pre) = phase, read
     if total is None:
         return f"{name} {done}", None
     share = 0.5 if pre and b.get("env_steps") else 1.0  # of the whole, this phase's

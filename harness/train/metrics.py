@@ -44,7 +44,7 @@ METRICS: dict[str, str] = {
     "target_max": "max of the TD target before clipping",
     "target_clip_frac": "fraction of the batch's TD targets changed by BTD3's clipping (0 for td3)",
     "random_loss": "UBTD3 only: sum over critics of MSE(y^, Q_i(s^, a^)) on the random pairs",
-    # SAC and its presets (sac, cql, calql: algorithms/sac.py, calql.py). Their critic_loss,
+    # SAC and its presets (sac, rlpd, cql, calql: algorithms/sac.py, calql.py). Their critic_loss,
     # actor_loss (mean of alpha log pi(a|s) - min_i Q_i(s, a)) and target_* are as above, the
     # target being r + gamma (1 - d) V(s') with V SAC's soft value (cql, calql: the max over
     # n_actions a' ~ pi(s') of min_i Q'_i, no entropy term); their critic_loss includes the CQL

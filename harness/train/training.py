@@ -253,7 +253,8 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
     q_range = cfg.q_range
     soft = getattr(lc, "soft_value", False)  # a soft value's range is not the return's
     fills = hasattr(lc, "for_task")  # a learner setting that follows the task's reward
-    rewards = reward_range(task) if fills or (q_range is None and not soft) else None
+    reads = fills and getattr(lc, "needs_task_reward", True)
+    rewards = reward_range(task) if reads or (q_range is None and not soft) else None
     if q_range is None and not soft and rewards is not None:
         q_range = q_interval(*rewards[:2], lc.gamma, terminal_on_reward=rewards[2])
     if fills:
