@@ -32,11 +32,13 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
     """The two rules of harness/value_range.py on one cell's logged batch Q: 'could not be
     pretrained' (the last PRETRAIN_TAIL of pretraining's updates, or diverged there) and
     'unstable online' (any online log interval, or diverged online). '' where a rule cannot be
-    read: no q_range (reward range unknown, or a soft value: SAC's entropy backup), no critic,
-    or the phase has not run; pretraining's rule only once pretraining is over (the online
-    phase begun, or the cell finished), so a partial report judges no tail before it exists."""
+    read: no q_range (reward range unknown, or a soft value: SAC's entropy backup), no critic
+    in that phase (IBRL pretrains none), or the phase has not run; pretraining's rule only once
+    pretraining is over (the online phase begun, or the cell finished), so a partial report
+    judges no tail before it exists."""
     pre, onl = m[m["phase"] == "pretrain"], m[m["phase"] == "online"]
     has_q = m["metric"].isin(["q1_min"]).any()
+    pretrains_critic = pre["metric"].isin(["q1_min"]).any()  # IBRL pretrains its BC actor alone
     diverged = cell["status"] == "diverged"
     diverged_online = diverged and (onl["metric"] == "q1_min").any()
     # None reads back as NaN
@@ -47,7 +49,7 @@ def critic_rules(cell: pd.Series, m: pd.DataFrame) -> dict:
         lo, hi = _batch_q_range(pre[pre["grad_step"] > tail_from])
         out.update(pretrain_tail_q_min=lo, pretrain_tail_q_max=hi)
         pretrain_over = len(onl) > 0 or cell["status"] in FINISHED
-        if q_range is not None and has_q and pretrain_over:
+        if q_range is not None and pretrains_critic and pretrain_over:
             bad = (diverged and not diverged_online) or outside(lo, hi, q_range, PRETRAIN_MARGIN)
             out["not_pretrained"] = "yes" if bad else "no"
     if len(onl):

@@ -181,3 +181,8 @@ def test_critic_rules_on_hand_made_traces():
     for status, verdict in [("running", ""), ("interrupted", ""), ("budget_exceeded", "yes")]:
         r = critic_rules(_cell(status), _cell_metrics(late_bad, []))
         assert r["not_pretrained"] == verdict and r["pretrain_tail_q_min"] == -0.6
+    # a learner that pretrains no critic (IBRL: its BC actor alone): no pretraining verdict.
+    bc_only = _cell_metrics([], [(10, (0.0, 2.1))])
+    bc_only.loc[len(bc_only)] = ("pretrain", 1000, 0, "bc_loss", 0.5)
+    r = critic_rules(_cell(), bc_only)
+    assert r["not_pretrained"] == "" and r["unstable_online"] == "yes"
