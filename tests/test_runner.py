@@ -381,6 +381,7 @@ def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_it_runs(tmp_path):
     """The rate is steps over the cell's own wall clock (status wall_seconds) since the view
     first saw it in its phase: a resume's earlier steps and a queue wait do not count."""
     from harness.run.runner import ProgressView, _duration
+    from harness.run.status import cell_phase
 
     cell = tmp_path / "c"
     cell.mkdir()
@@ -388,22 +389,23 @@ def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_it_runs(tmp_path):
     (cell / store.CONFIG).write_text(json.dumps({"dataset": "lift-mg", "budget": budget}))
     view = ProgressView(tmp_path, ["c"], 1, 0)
     status = lambda **kw: store.write_status(cell, status="running", **kw)  # noqa: E731
+    eta = lambda: view._phase_eta("c", cell_phase(cell))  # noqa: E731
     status(grad_step=40, env_step=0, wall_seconds=500.0)
-    assert view._phase_eta("c") == ""  # no rate yet (a resumed cell's 40 steps do not count)
+    assert eta() == ""  # no rate yet (a resumed cell's 40 steps do not count)
     status(grad_step=70, env_step=0, wall_seconds=560.0)
-    assert view._phase_eta("c") == ", pretraining done in ~1.0 min"  # 30 steps a minute
+    assert eta() == ", pretraining done in ~1.0 min"  # 30 steps a minute
     status(grad_step=100, env_step=100, wall_seconds=700.0)
-    assert view._phase_eta("c") == ""  # a new phase: its rate starts again
+    assert eta() == ""  # a new phase: its rate starts again
     status(grad_step=100, env_step=130, wall_seconds=730.0)
-    assert view._phase_eta("c") == ", env steps done in ~4.5 min"  # 1 a second, 270 left
+    assert eta() == ", env steps done in ~4.5 min"  # 1 a second, 270 left
     status(grad_step=100, env_step=110, wall_seconds=710.0)  # back to a checkpoint (a lost node)
-    assert view._phase_eta("c") == ""
+    assert eta() == ""
     status(grad_step=100, env_step=210, wall_seconds=760.0)
-    assert view._phase_eta("c") == ", env steps done in ~1.6 min"  # 2 a second since 110
+    assert eta() == ", env steps done in ~1.6 min"  # 2 a second since 110
     view.running["c"] = 0.0
     assert "env steps done in" in _ticked(view)
     (cell / store.STATUS).write_text("[]")  # damaged from outside: the view goes on
-    assert view._phase_eta("c") == "" and "status unreadable" in _ticked(view)
+    assert eta() == "" and "status unreadable" in _ticked(view)
     assert (_duration(5399), _duration(3.5 * 3600)) == ("90.0 min", "3.5 h")
 
 

@@ -20,7 +20,7 @@ from harness import store
 from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
-from harness.run.status import CellPhase, cell_phase, cell_progress
+from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase
 from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.version import git_commit
 
@@ -199,21 +199,20 @@ class ProgressView:
         self._last = 0.0
         self._lines = 0
         self.t0 = time.monotonic()
-        self._phase_start: dict[str, tuple[CellPhase, CellPhase]] = {}  # (first, last seen)
+        self._phase_seen: dict[str, tuple[CellPhase, CellPhase]] = {}  # (first, last seen)
 
-    def _phase_eta(self, cell: str) -> str:
+    def _phase_eta(self, cell: str, phase: CellPhase | None) -> str:
         """', env steps done in ~40 min': the current phase's end at the rate the cell has run
         since this view first saw it in that phase, on the cell's own wall clock (a queue wait
         does not count; a rewind to a checkpoint starts the rate again); '' until it has one."""
-        phase = cell_phase(self.dir / cell)
         if phase is None or phase.total is None or phase.wall_seconds is None:
             return ""
-        seen = self._phase_start.get(cell)
+        seen = self._phase_seen.get(cell)
         if seen is None or seen[1].name != phase.name or phase.done < seen[1].done:
-            self._phase_start[cell] = (phase, phase)
+            self._phase_seen[cell] = (phase, phase)
             return ""
         first = seen[0]
-        self._phase_start[cell] = (first, phase)
+        self._phase_seen[cell] = (first, phase)
         steps, secs = phase.done - first.done, phase.wall_seconds - (first.wall_seconds or 0.0)
         if steps <= 0 or secs <= 0:
             return ""
@@ -223,13 +222,13 @@ class ProgressView:
 
     def start(self, cell: str) -> None:
         self.running[cell] = time.monotonic()
-        self._phase_start.pop(cell, None)
+        self._phase_seen.pop(cell, None)
 
     def done(self, cell: str, status: str, reason: str | None = None) -> None:
         """A finished cell's whole wall time (over every resume: its status' wall_seconds) feeds
         the ETA, not only this process' share of it; any other ending, this process' share."""
         here = time.monotonic() - self.running.pop(cell, time.monotonic())
-        self._phase_start.pop(cell, None)
+        self._phase_seen.pop(cell, None)
         wall = None
         if status in ("done", "budget_exceeded"):
             phase = cell_phase(self.dir / cell)  # never raises: an unreadable status is None
@@ -263,10 +262,10 @@ class ProgressView:
             f"{self.finished}/{self.total} cells finished ({counts}); "
             f"running {len(self.running)}; ETA {self._eta(workers)}"
         )
-        rows = [
-            f"  {c}: {cell_progress(self.dir / c)[0]}, {now - t:.0f}s{self._phase_eta(c)}"
-            for c, t in self.running.items()
-        ]
+        rows = []
+        for c, t in self.running.items():
+            progress, phase = cell_progress_and_phase(self.dir / c)
+            rows.append(f"  {c}: {progress}, {now - t:.0f}s{self._phase_eta(c, phase)}")
         if self.tty:
             sys.stderr.write("\x1b[F\x1b[K" * self._lines + "\n".join([head, *rows]) + "\n")
             self._lines = 1 + len(rows)

@@ -57,7 +57,16 @@ def _phase(read: tuple[dict, dict, int] | None) -> CellPhase | None:
 def cell_progress(cell_dir: Path) -> tuple[str, float | None]:
     """'env 1200/5000' style progress of a cell and its fraction done (pretraining, where there
     is one before env steps, counts as the first half)."""
+    return _progress(cell_dir, _read(cell_dir))
+
+
+def cell_progress_and_phase(cell_dir: Path) -> tuple[str, CellPhase | None]:
+    """cell_progress's text and cell_phase from one read of the cell's files (the live view)."""
     read = _read(cell_dir)
+    return _progress(cell_dir, read)[0], _phase(read)
+
+
+def _progress(cell_dir: Path, read: tuple[dict, dict, int] | None) -> tuple[str, float | None]:
     phase = _phase(read)
     if phase is None or read is None:
         try:
