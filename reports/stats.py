@@ -101,7 +101,8 @@ def probability_of_improvement(
 ) -> tuple[float, float, float]:
     """P(X > Y): per task, the chance a random run of X beats a random run of Y (ties count
     half: the Mann-Whitney U statistic over n*m), averaged over the tasks both ran; with a
-    stratified-bootstrap CI resampling each algorithm's runs within each task."""
+    stratified-bootstrap CI resampling each algorithm's runs within each task. With one run of
+    each on every task every resample is the point itself: the CI is NaN (n/a), not [p, p]."""
     pairs = [(_scored(x_by_task[k]), _scored(y_by_task[k])) for k in x_by_task if k in y_by_task]
     pairs = [(a, b) for a, b in pairs if a.size and b.size]
     if not pairs:
@@ -117,6 +118,8 @@ def probability_of_improvement(
             )
         )
 
+    if all(a.size == 1 and b.size == 1 for a, b in pairs):
+        return stat(pairs), float("nan"), float("nan")
     rng = np.random.default_rng(seed)
     boot = [
         stat(

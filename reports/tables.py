@@ -275,7 +275,9 @@ def across_datasets(cells: pd.DataFrame, seed: int = 0) -> tuple[pd.DataFrame, p
                         "p_improvement": p,
                         "ci_low": lo,
                         "ci_high": hi,
-                        "P(X > Y) [95% CI]": f"{p:.2f} [{lo:.2f}, {hi:.2f}]",
+                        "P(X > Y) [95% CI]": f"{p:.2f}, CI n/a (1 run each)"
+                        if np.isnan(lo)
+                        else f"{p:.2f} [{lo:.2f}, {hi:.2f}]",
                     }
                 )
     return pd.DataFrame(rows), pd.DataFrame(pairs)

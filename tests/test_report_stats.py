@@ -79,6 +79,29 @@ def test_probability_of_improvement_hand_computed():
     )
     assert p == (0.5 + 0.75) / 2 and lo <= p <= hi
     assert np.isnan(probability_of_improvement({"t": [1.0]}, {"u": [0.0]})[0])  # no task in common
+    # one run of each: every resample is the point, so no interval is claimed
+    p, lo, hi = probability_of_improvement({"t": [1.0]}, {"t": [0.0]})
+    assert p == 1.0 and np.isnan(lo) and np.isnan(hi)
+    p, lo, hi = probability_of_improvement({"t": [1.0]}, {"t": [0.0, 1.0]})  # y resamples
+    assert p == 0.75 and lo < hi
+
+
+def test_across_datasets_names_a_one_run_comparison_without_an_interval():
+    import pandas as pd
+
+    from reports.tables import across_datasets
+
+    cells = pd.DataFrame(
+        {
+            "label": ["a", "b", "c", "c"],
+            "dataset": ["d"] * 4,
+            "final_success": [1.0, 0.0, 0.0, 1.0],
+        }
+    )
+    _, pairs = across_datasets(cells)
+    text = dict(zip(zip(pairs["X"], pairs["Y"]), pairs["P(X > Y) [95% CI]"]))
+    assert text[("a", "b")] == "1.00, CI n/a (1 run each)"
+    assert text[("a", "c")].startswith("0.75 [")  # c's two runs resample
 
 
 def test_fisher_exact_hand_computed():
