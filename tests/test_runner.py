@@ -380,8 +380,8 @@ def test_progress_names_the_phase_a_cell_is_in(tmp_path):
 def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_it_runs(tmp_path):
     """The rate is steps over the cell's own wall clock (status wall_seconds) since the view
     first saw it in its phase: a resume's earlier steps and a queue wait do not count."""
-    from harness.run.runner import ProgressView, _duration
-    from harness.run.status import cell_phase
+    from harness.run.runner import ProgressView
+    from harness.run.status import cell_phase, duration_text
 
     cell = tmp_path / "c"
     cell.mkdir()
@@ -406,7 +406,7 @@ def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_it_runs(tmp_path):
     assert "env steps done in" in _ticked(view)
     (cell / store.STATUS).write_text("[]")  # damaged from outside: the view goes on
     assert eta() == "" and "status unreadable" in _ticked(view)
-    assert (_duration(5399), _duration(3.5 * 3600)) == ("90.0 min", "3.5 h")
+    assert (duration_text(5399), duration_text(3.5 * 3600)) == ("90.0 min", "3.5 h")
 
 
 def _ticked(view) -> str:
@@ -449,3 +449,46 @@ def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):
     store.write_status(cell, status="running")
     st = settle_status(CellResult(str(cell), -40, None, 1.0), None)
     assert (st["status"], st["stop_reason"]) == ("interrupted", "killed by signal 40")
+
+
+def test_time_left_is_each_unfinished_cells_variant_mean_less_what_it_has_run():
+    from harness.run.status import time_left
+
+    rows = [
+        ("algorithm=a", "done", 3600.0),
+        ("algorithm=a", "done", 5400.0),  # a: 4500 s a cell
+        ("algorithm=b", "done", 1800.0),  # b: 1800 s; every done cell: 3600 s
+        ("algorithm=a", "running", 1500.0),  # 4500 - 1500
+        ("algorithm=b", "interrupted", 2000.0),  # past its variant's mean: 0, never negative
+        ("algorithm=c", "pending", None),  # no done cell of c: the mean of all, 3600
+        ("algorithm=a", "failed", 100.0),  # not rerun by itself: nothing
+        ("algorithm=b", "diverged", 10.0),  # finished
+    ]
+    assert time_left(rows) == 3000.0 + 0.0 + 3600.0
+    assert time_left([("a", "running", 10.0), ("a", "pending", None)]) is None  # none done yet
+
+
+def test_status_ends_with_the_counts_and_the_cell_time_left(tmp_path, capsys):
+    from harness.run.status import status_cli
+
+    cells = {"a__seed0": "done", "a__seed1": "running", "b__seed0": "pending"}
+    walls = {"a__seed0": 7200.0, "a__seed1": 1800.0}
+    store.write_json(
+        tmp_path / store.MANIFEST,
+        {
+            "cells": {c: {"keys": {"algorithm": c[0], "seed": int(c[-1])}} for c in cells},
+            "cell_order": list(cells),
+        },
+    )
+    for c, st in cells.items():
+        (tmp_path / c).mkdir()
+        (tmp_path / c / store.CONFIG).write_text(json.dumps({"budget": {"env_steps": 10}}))
+        extra = {"wall_seconds": walls[c]} if c in walls else {}
+        store.write_status(tmp_path / c, status=st, env_step=5, **extra)
+    assert status_cli(type("Args", (), {"suite_dir": str(tmp_path)})()) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    # a__seed1: 2 h - 0.5 h; b__seed0: no done b cell, the mean of the done ones, 2 h
+    assert last == (
+        "3 cells: 1 done, 1 running, 1 pending; about 3.5 h of cell time left at the done "
+        "cells' wall times (per variant; divide by the workers)"
+    ), last

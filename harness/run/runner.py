@@ -20,7 +20,7 @@ from harness import store
 from harness.config import to_mapping, write_yaml
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
-from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase
+from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase, duration_text
 from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.version import git_commit
 
@@ -182,11 +182,6 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
     store.write_json(path, manifest)
 
 
-def _duration(secs: float) -> str:
-    """'42 min' or '3.5 h'."""
-    return f"{secs / 3600:.1f} h" if secs >= 5400 else f"{secs / 60:.1f} min"
-
-
 class ProgressView:
     """A live view on a TTY, a plain line every 30 s elsewhere."""
 
@@ -218,7 +213,7 @@ class ProgressView:
             return ""
         left = max(0, phase.total - phase.done) * secs / steps
         what = {"pretrain": "pretraining", "env": "env steps", "grad": "grad steps"}[phase.name]
-        return f", {what} done in ~{_duration(left)}"
+        return f", {what} done in ~{duration_text(left)}"
 
     def start(self, cell: str) -> None:
         self.running[cell] = time.monotonic()
@@ -248,7 +243,7 @@ class ProgressView:
         if not self.durations or left <= 0:
             return "?"
         secs = sum(self.durations) / len(self.durations) * left / max(1, min(workers, left))
-        return _duration(secs)
+        return duration_text(secs)
 
     def tick(self, workers: int) -> None:
         now = time.monotonic()

@@ -81,12 +81,40 @@ def _progress(cell_dir: Path, read: tuple[dict, dict, int] | None) -> tuple[str,
     return f"{name} {done}/{total}", start + share * done / total
 
 
+def duration_text(secs: float) -> str:
+    """'42.0 min' or '3.5 h'."""
+    return f"{secs / 3600:.1f} h" if secs >= 5400 else f"{secs / 60:.1f} min"
+
+
+def time_left(cells: list[tuple[str, str, float | None]]) -> float | None:
+    """Cell time (seconds of one worker) the unfinished cells still need, from (variant, status,
+    wall seconds) rows: each needs the mean wall time of its variant's done cells (all done
+    cells' where its variant has none), less the wall time it has already run. None before any
+    cell is done. A crude figure (a cell's cost varies with how often it succeeds), but the one
+    a researcher planning the next sitting needs."""
+    done = [(v, float(w)) for v, st, w in cells if st == "done" and w]
+    if not done:
+        return None
+    overall = sum(w for _, w in done) / len(done)
+    by_variant: dict[str, list[float]] = {}
+    for v, w in done:
+        by_variant.setdefault(v, []).append(w)
+    left = 0.0
+    for v, st, ran in cells:
+        if st in store.FINISHED or st == "failed":
+            continue
+        ws = by_variant.get(v)
+        left += max(0.0, (sum(ws) / len(ws) if ws else overall) - (ran or 0.0))
+    return left
+
+
 def status_cli(args) -> int:
     suite_dir = Path(args.suite_dir)
     if not (suite_dir / store.MANIFEST).exists():
         if (suite_dir / store.CONFIG).exists():  # one cell
             cells = [suite_dir.name]
             suite_dir = suite_dir.parent
+            manifest = None
         else:
             raise HarnessError(
                 f"{suite_dir}: not a suite run folder (no {store.MANIFEST}); give RUNS/<suite>"
@@ -94,7 +122,10 @@ def status_cli(args) -> int:
     else:
         manifest = store.read_manifest(suite_dir)
         cells = manifest.get("cell_order") or list(manifest["cells"])
+    listed = (manifest or {}).get("cells") or {}
+    keys = {c: (listed.get(c) or {}).get("keys") or {} for c in cells}
     width = max(len(c) for c in cells)
+    rows: list[tuple[str, str, float | None]] = []
     print(f"{'cell':<{width}}  {'status':<15} {'progress':<20} {'wall':>8}  last evaluation")
     for c in cells:
         d = suite_dir / c
@@ -113,4 +144,18 @@ def status_cli(args) -> int:
         )
         if st.get("status") == "failed" and st.get("error"):
             print(f"{'':<{width}}  error: {str(st['error']).splitlines()[-1][:300]}")
+        variant = ",".join(f"{k}={v}" for k, v in sorted(keys.get(c, {}).items()) if k != "seed")
+        rows.append((variant, st.get("status", "pending"), st.get("wall_seconds")))
+    if len(rows) > 1:
+        counts: dict[str, int] = {}
+        for _, st_, _ in rows:
+            counts[st_] = counts.get(st_, 0) + 1
+        line = f"{len(rows)} cells: " + ", ".join(f"{v} {k}" for k, v in counts.items())
+        left = time_left(rows)
+        if left is not None:
+            line += (
+                f"; about {duration_text(left)} of cell time left at the done cells' wall times "
+                "(per variant; divide by the workers)"
+            )
+        print(line)
     return 0
