@@ -166,6 +166,31 @@ CELL_VIEW = [
 ]
 
 
+CELL_COLUMNS = {
+    "final_success / best_success / last10_success": (
+        "test success at the last evaluation / the best one / the mean over the last 10 "
+        "(the 'learned' rule's window)"
+    ),
+    "env_steps_to_50 / 80 / 100": "the first online env step with test success >= 50/80/100%",
+    "env_steps / evaluations": "online env steps run / evaluations logged",
+    "train_episodes / train_successes": (
+        "online training episodes / those that held success for hold_steps"
+    ),
+    "learned / not_pretrained / unstable_online": "the rules above, per cell ('' where not read)",
+    "pretrain_tail_q_min / max": "batch Q (both critics) over the last 10% of pretraining",
+    "online_q_min / max": "batch Q (both critics) over every online update",
+    "random_q1_max_pretrain_end / online / last": (
+        "critic 1's max Q on random box pairs at the last pretraining log / over the online "
+        "logs / at the last log"
+    ),
+    "bias_first / bias_last": (
+        "estimation bias (Q1 - discounted return, mean over test-episode steps) at the first / "
+        "last evaluation"
+    ),
+}
+"""The per-cell columns of cells.csv beyond the summary's (the figures a results page quotes)."""
+
+
 def _code_line(m: dict) -> str:
     """'git C' for a store one commit ran; every commit with the time it took over otherwise
     (the manifest's git_history), so a reader sees which cells may have run which code."""
@@ -239,22 +264,24 @@ def _html_table(df: pd.DataFrame, columns: list[str] | None = None) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _glossary_md(terms: dict[str, str]) -> list[str]:
+    return [f"- **{k}**: {v}" for k, v in terms.items()]
+
+
+def _glossary_html(summary: str, terms: dict[str, str]) -> str:
+    items = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in terms.items())
+    return f"<details><summary>{html.escape(summary)}</summary><dl>{items}</dl></details>"
+
+
 def _tables_md(summ: pd.DataFrame) -> list[str]:
     views = [_view(summ, v) for v in SUMMARY_VIEWS]
-    return (
-        [markdown_table(v) + "\n" for v in views]
-        + ["Columns:", ""]
-        + [f"- **{k}**: {v}" for k, v in GLOSSARY.items()]
-    )
+    return [markdown_table(v) + "\n" for v in views] + ["Columns:", ""] + _glossary_md(GLOSSARY)
 
 
 def _tables_html(summ: pd.DataFrame) -> list[str]:
-    glossary = "".join(
-        f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in GLOSSARY.items()
-    )
     return [
         *(_html_table(_view(summ, v)) for v in SUMMARY_VIEWS),
-        f"<details><summary>Columns</summary><dl>{glossary}</dl></details>",
+        _glossary_html("Columns", GLOSSARY),
     ]
 
 
@@ -466,6 +493,10 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         "",
         markdown_table(cells, CELL_VIEW),
         "",
+        "cells.csv has every cell's figures; beyond the columns above:",
+        "",
+        *_glossary_md(CELL_COLUMNS),
+        "",
     ]
     md += pre_md if online else []
     if not data.empty:
@@ -483,6 +514,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         *tests_html,
         "<h2>Cells</h2>",
         _html_table(cells, CELL_VIEW),
+        _glossary_html("cells.csv's other columns", CELL_COLUMNS),
     ]
     parts += pre_html if online else []
     if not data.empty:

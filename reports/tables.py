@@ -68,8 +68,35 @@ def _count_yes(col: pd.Series) -> str:
     return f"{int((read == 'yes').sum())}/{len(read)}" if len(read) else "–"
 
 
+def _first_last(rows: pd.DataFrame) -> tuple[float, float]:
+    rows = rows.sort_values(["grad_step", "env_step"])
+    return (
+        (float(rows["value"].iloc[0]), float(rows["value"].iloc[-1]))
+        if len(rows)
+        else (np.nan,) * 2
+    )
+
+
+def _random_pair_q(mc: pd.DataFrame) -> dict:
+    """Critic 1's max Q on random box pairs: at the last pretraining log, over the online logs
+    and at the cell's last log (UBTD3's claim: near 0 outside the data; TD3's: far above 1)."""
+    r = mc[mc["metric"] == "rand_q1_max"]
+    pre, onl = r[r["phase"] == "pretrain"], r[r["phase"] == "online"]
+    return {
+        "random_q1_max_pretrain_end": _first_last(pre)[1],
+        "random_q1_max_online": float(onl["value"].max()) if len(onl) else np.nan,
+        "random_q1_max_last": _first_last(r)[1],
+    }
+
+
+def _training_episodes(mc: pd.DataFrame) -> dict:
+    ep = mc[(mc["phase"] == "online") & (mc["metric"] == "train_success")]
+    return {"train_episodes": len(ep), "train_successes": int((ep["value"] > 0).sum())}
+
+
 def per_cell(run) -> pd.DataFrame:
-    """One row per cell: final and best success/return, env steps to 50% / 80% / 100% success."""
+    """One row per cell: final and best success/return, env steps to 50% / 80% / 100% success,
+    the critic rules and the figures a results page quotes per cell (report.CELL_COLUMNS)."""
     m = run.metrics
     rows = []
     for _, cell in run.cells.iterrows():
@@ -100,7 +127,13 @@ def per_cell(run) -> pd.DataFrame:
                 else "yes"
                 if succ["value"].iloc[-LEARNED_EVALS:].mean() >= LEARNED_LEVEL - 1e-9
                 else "no",
+                "evaluations": len(succ),
+                **_training_episodes(mc),
                 **critic_rules(cell, mc),
+                **_random_pair_q(mc),
+                **dict(
+                    zip(("bias_first", "bias_last"), _first_last(ev[ev["metric"] == "bias_mean"]))
+                ),
             }
         )
     return pd.DataFrame(rows)

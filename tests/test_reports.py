@@ -328,6 +328,53 @@ def test_per_cell_steps_to_success():
     )
 
 
+def test_per_cell_counts_episodes_and_reads_random_pair_q_and_bias():
+    from reports.tables import per_cell
+
+    cells = pd.DataFrame(
+        [
+            {
+                "cell": "c",
+                "algorithm": "ubtd3",
+                "variant": "",
+                "label": "ubtd3",
+                "dataset": "lift-mh",
+                "seed": 0,
+                "status": "running",
+                "env_step": 600,
+            }
+        ]
+    )
+    rows = [  # (phase, grad_step, env_step, metric, value), logged out of order on purpose
+        ("pretrain", 100, 0, "rand_q1_max", 0.4),
+        ("pretrain", 200, 0, "rand_q1_max", 0.3),  # the last pretraining log
+        ("pretrain", 200, 0, "rand_q2_max", 9.0),  # critic 2: not read
+        ("online", 400, 200, "rand_q1_max", 1.7),  # the online max
+        ("online", 600, 400, "rand_q1_max", 0.05),  # the last log
+        ("online", 300, 100, "train_success", 0.0),
+        ("online", 400, 200, "train_success", 1.0),
+        ("online", 500, 300, "train_success", 1.0),
+        ("eval", 600, 400, "bias_mean", -0.2),  # the last evaluation
+        ("eval", 200, 0, "bias_mean", 0.9),  # the first
+        ("eval", 200, 0, "eval_success", 0.0),
+        ("eval", 600, 400, "eval_success", 0.2),
+    ]
+    metrics = pd.DataFrame(
+        [
+            {"cell": "c", "phase": p, "grad_step": g, "env_step": e, "metric": k, "value": v}
+            for p, g, e, k, v in rows
+        ]
+    )
+    row = per_cell(type("R", (), {"cells": cells, "metrics": metrics})).iloc[0]
+    assert (row["evaluations"], row["train_episodes"], row["train_successes"]) == (2, 3, 2)
+    assert (
+        row["random_q1_max_pretrain_end"],
+        row["random_q1_max_online"],
+        row["random_q1_max_last"],
+    ) == (0.3, 1.7, 0.05)
+    assert (row["bias_first"], row["bias_last"]) == (0.9, -0.2)
+
+
 @pytest.mark.parametrize("where", ["suite", "cell", "parent", "cwd", "foreign"])
 def test_report_never_writes_over_what_it_did_not_make(suite_run, tmp_path, where, monkeypatch):
     from harness.cli import main
