@@ -36,8 +36,10 @@ def flatten(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def _value_text(value: Any) -> str:
-    if isinstance(value, list):
-        return "x".join(str(v) for v in value)
+    """A value as a suite writes it: lists in brackets (`target_bounds=[0.0, 1.0]`, not a
+    product-like 0.0x1.0)."""
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_value_text(v) for v in value) + "]"
     return str(value)
 
 

@@ -126,6 +126,14 @@ def test_variant_labels_name_what_differs_and_nothing_else():
         "b0": "pretrain_steps=0",
         "u0": "",
     }
+    bounds = {  # lists as a suite writes them
+        "c0": {**base, "algorithm": "calql", "learner": {"target_bounds": None}},
+        "c1": {**base, "algorithm": "calql", "learner": {"target_bounds": [0.0, 1.0]}},
+    }
+    assert variant_labels(bounds, dataset_labels(bounds)) == {
+        "c0": "target_bounds=None",
+        "c1": "target_bounds=[0.0, 1.0]",
+    }
     same_text = {
         "n": {**base, "x": None},
         "s": {**base, "x": "None"},
