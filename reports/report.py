@@ -109,7 +109,7 @@ GLOSSARY = {
     ),
     "learned": (
         "cells whose mean test success over their last 10 evaluations is >= 0.8, "
-        "of the cells with an evaluation"
+        "of the finished cells with an online evaluation (a running cell's is not its result)"
     ),
     "could not be pretrained": (
         "cells whose batch Q (both critics, min/max over every update) left the true interval "

@@ -122,8 +122,9 @@ def per_cell(run) -> pd.DataFrame:
                 "last10_success": float(succ["value"].iloc[-LEARNED_EVALS:].mean())
                 if len(succ)
                 else np.nan,
+                # a running cell's last 10 evaluations are not its result (rule_tests alike)
                 "learned": ""
-                if not len(succ) or not online
+                if not len(succ) or not online or cell["status"] not in FINISHED
                 else "yes"
                 if succ["value"].iloc[-LEARNED_EVALS:].mean() >= LEARNED_LEVEL - 1e-9
                 else "no",

@@ -320,6 +320,8 @@ def test_per_cell_steps_to_success():
     )
     went_online = type("R", (), {"cells": Run.cells, "metrics": online})
     assert per_cell(went_online).iloc[0]["learned"] == "no"  # mean of the 5 evaluations: 0.68
+    running = type("R", (), {"cells": Run.cells.assign(status="running"), "metrics": online})
+    assert per_cell(running).iloc[0]["learned"] == ""  # not its result yet
     assert (row["final_success"], row["best_success"], row["final_return"]) == (1.0, 1.0, 5.0)
     assert np.isnan(
         per_cell(
