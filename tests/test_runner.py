@@ -492,3 +492,7 @@ def test_status_ends_with_the_counts_and_the_cell_time_left(tmp_path, capsys):
         "3 cells: 1 done, 1 running, 1 pending; about 3.5 h of cell time left at the done "
         "cells' wall times (per variant; divide by the workers)"
     ), last
+    for c in cells:
+        store.write_status(tmp_path / c, status="done", env_step=10, wall_seconds=60.0)
+    assert status_cli(type("Args", (), {"suite_dir": str(tmp_path)})()) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "3 cells: 3 done"  # none left

@@ -152,7 +152,8 @@ def status_cli(args) -> int:
             counts[st_] = counts.get(st_, 0) + 1
         line = f"{len(rows)} cells: " + ", ".join(f"{v} {k}" for k, v in counts.items())
         left = time_left(rows)
-        if left is not None:
+        unfinished = any(st_ not in store.FINISHED and st_ != "failed" for _, st_, _ in rows)
+        if left is not None and unfinished:
             line += (
                 f"; about {duration_text(left)} of cell time left at the done cells' wall times "
                 "(per variant; divide by the workers)"
