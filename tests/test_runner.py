@@ -466,6 +466,7 @@ def test_time_left_is_each_unfinished_cells_variant_mean_less_what_it_has_run():
     ]
     assert time_left(rows) == 3000.0 + 0.0 + 3600.0
     assert time_left([("a", "running", 10.0), ("a", "pending", None)]) is None  # none done yet
+    assert time_left([("a", "done", 10.0), ("a", "failed", 5.0)]) is None  # none left to run
 
 
 def test_status_ends_with_the_counts_and_the_cell_time_left(tmp_path, capsys):

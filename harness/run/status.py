@@ -3,6 +3,7 @@ run store alone (no torch, robosuite or suite loading: it answers in well under 
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 from typing import NamedTuple
 
@@ -90,19 +91,19 @@ def time_left(cells: list[tuple[str, str, float | None]]) -> float | None:
     """Cell time (seconds of one worker) the unfinished cells still need, from (variant, status,
     wall seconds) rows: each needs the mean wall time of its variant's done cells (all done
     cells' where its variant has none), less the wall time it has already run. None before any
-    cell is done. A crude figure (a cell's cost varies with how often it succeeds), but the one
-    a researcher planning the next sitting needs."""
+    cell is done or once none is left to run (finished, or failed: a rerun does not retry it).
+    A crude figure (a cell's cost varies with how often it succeeds), but the one a researcher
+    planning the next sitting needs."""
     done = [(v, float(w)) for v, st, w in cells if st == "done" and w]
-    if not done:
+    todo = [(v, ran) for v, st, ran in cells if st not in store.FINISHED and st != "failed"]
+    if not done or not todo:
         return None
     overall = sum(w for _, w in done) / len(done)
     by_variant: dict[str, list[float]] = {}
     for v, w in done:
         by_variant.setdefault(v, []).append(w)
     left = 0.0
-    for v, st, ran in cells:
-        if st in store.FINISHED or st == "failed":
-            continue
+    for v, ran in todo:
         ws = by_variant.get(v)
         left += max(0.0, (sum(ws) / len(ws) if ws else overall) - (ran or 0.0))
     return left
@@ -147,13 +148,10 @@ def status_cli(args) -> int:
         variant = ",".join(f"{k}={v}" for k, v in sorted(keys.get(c, {}).items()) if k != "seed")
         rows.append((variant, st.get("status", "pending"), st.get("wall_seconds")))
     if len(rows) > 1:
-        counts: dict[str, int] = {}
-        for _, st_, _ in rows:
-            counts[st_] = counts.get(st_, 0) + 1
+        counts = Counter(st_ for _, st_, _ in rows)
         line = f"{len(rows)} cells: " + ", ".join(f"{v} {k}" for k, v in counts.items())
         left = time_left(rows)
-        unfinished = any(st_ not in store.FINISHED and st_ != "failed" for _, st_, _ in rows)
-        if left is not None and unfinished:
+        if left is not None:
             line += (
                 f"; about {duration_text(left)} of cell time left at the done cells' wall times "
                 "(per variant; divide by the workers)"
