@@ -93,6 +93,24 @@ def wait_for_release(cell_dir: Path, seconds: float) -> str | None:
     return holder
 
 
+def process_gone(status: dict) -> bool:
+    """True where a "running" cell's process is known dead: it recorded its pid on this host and
+    no such process exists (a SIGKILL, the OOM killer, a reboot: no chance to say so). Read-only,
+    never the cell's lock, so asking cannot race a cell that is starting."""
+    pid = status.get("pid")
+    if status.get("status") != "running" or not isinstance(pid, int):
+        return False
+    if status.get("host") != socket.gethostname():  # another node's, or a file from before host
+        return False
+    try:
+        os.kill(pid, 0)  # signal 0: only asks whether it exists
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, another user's
+        pass
+    return False
+
+
 def write_json(path: Path, data: dict) -> None:
     """Atomic JSON write: readers never see half a file."""
     tmp = path.with_name(path.name + ".tmp")

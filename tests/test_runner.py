@@ -497,3 +497,60 @@ def test_status_ends_with_the_counts_and_the_cell_time_left(tmp_path, capsys):
         store.write_status(tmp_path / c, status="done", env_step=10, wall_seconds=60.0)
     assert status_cli(type("Args", (), {"suite_dir": str(tmp_path)})()) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1] == "3 cells: 3 done"  # none left
+
+
+def test_status_tells_a_running_cell_whose_process_died_unannounced(tmp_path, capsys):
+    """A reboot or a SIGKILL of runner and cell together leaves status "running": `harness
+    status` says the recorded process is gone (a rerun resumes it), and a restart by the runner
+    drops the last run's reason and pid before the cell writes its own."""
+    import socket
+    import threading
+
+    from harness.run.executors import Job
+    from harness.run.runner import _execute
+    from harness.run.status import status_cli
+
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    here = socket.gethostname()
+    cases = {
+        "dead": {"pid": dead.pid, "host": here},
+        "alive": {"pid": os.getpid(), "host": here},
+        "elsewhere": {"pid": dead.pid, "host": here + "-other"},  # another node's: unknown
+        "old": {"pid": dead.pid},  # a status file from before `host`
+    }
+    store.write_json(tmp_path / store.MANIFEST, {"cells": {c: {} for c in cases}})
+    for c, extra in cases.items():
+        (tmp_path / c).mkdir()
+        (tmp_path / c / store.CONFIG).write_text(json.dumps({"budget": {"env_steps": 10}}))
+        store.write_status(tmp_path / c, status="running", stop_reason="SIGTERM", **extra)
+    assert status_cli(type("Args", (), {"suite_dir": str(tmp_path)})()) == 0
+    out = capsys.readouterr().out
+    assert f"stopped (pid {dead.pid} gone)" in out, out
+    assert sum(f"pid {dead.pid} gone" in ln for ln in out.splitlines()) == 1, out
+    assert "4 cells: 3 running, 1 stopped" in out.splitlines()[-1], out
+
+    class Starts:
+        stop = threading.Event()
+
+        def map(self, jobs, on_start, on_done, tick):
+            for job in jobs:
+                on_start(job)
+
+    view = type("View", (), {"start": lambda self, name: None})()
+    _execute(Starts(), [Job(str(tmp_path / "dead"), None, None)], view, 1)
+    st = store.read_status(tmp_path / "dead")
+    assert (st["status"], st["stop_reason"], st["pid"]) == ("running", None, None)
+    assert status_cli(type("Args", (), {"suite_dir": str(tmp_path)})()) == 0
+    assert "gone" not in capsys.readouterr().out
+
+
+def test_a_cell_records_its_pid_and_host(tmp_path):
+    import socket
+
+    suite = suite_file(tmp_path, env_steps=100)
+    code, out = harness("run", str(suite), "--runs-dir", str(tmp_path / "runs"))
+    assert code == 0, out
+    st = store.read_status(tmp_path / "runs" / "p" / "seed0")
+    assert st["host"] == socket.gethostname() and isinstance(st["pid"], int), st
+    assert not store.process_gone(st)  # done: never "gone", whatever its pid

@@ -490,7 +490,8 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> Non
     def on_start(job: Job) -> None:
         view.start(Path(job.cell_dir).name)
         try:
-            store.write_status(job.cell_dir, status="running")
+            # the last run's reason and process no longer apply; the cell writes its own
+            store.write_status(job.cell_dir, status="running", stop_reason=None, pid=None)
         except OSError as err:  # the cell itself will fail on it; the other cells go on
             print(
                 f"harness: {job.cell_dir}: cannot write its status ({err.strerror})",

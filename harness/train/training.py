@@ -20,6 +20,7 @@ import math
 import os
 import re
 import signal
+import socket
 import sys
 import time
 import traceback
@@ -656,7 +657,12 @@ class Trainer:
         try:
             resumed = self._restore()
             self._status(
-                "running", phase="pretrain", resumed=resumed, stop_reason=None, pid=os.getpid()
+                "running",
+                phase="pretrain",
+                resumed=resumed,
+                stop_reason=None,
+                pid=os.getpid(),
+                host=socket.gethostname(),
             )
             result = None if self.c.pretrain_done else self._pretrain()
             if result is None:
