@@ -48,6 +48,11 @@ def fisher_line(tests: pd.DataFrame) -> str:
     return "; ".join(pairs) + f" (the smallest p these cell counts allow: {floor})"
 
 
+def _seeds(scored: str) -> int:
+    """Seeds with a score, from the summary's "k/n"."""
+    return int(str(scored).split("/")[0])
+
+
 def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     """One line per dataset (the best final test success by IQM, and whether its 95% CI stands
     clear of every other variant's), its rule counts and their Fisher tests, then divergences
@@ -82,16 +87,22 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
             )
         elif rest.empty:
             text += " (the only variant)"
-        elif min(int(str(s).split("/")[0]) for s in scored["scored"]) < 2:
+        elif _seeds(best["scored"]) < 2:
             text += "; too few seeds for a CI"
-        else:
-            clear = rest[rest["final_success_iqm_ci_high"] < best["final_success_iqm_ci_low"]]
-            ties = [r["label"] for _, r in rest.iterrows() if r["label"] not in set(clear["label"])]
-            text += (
-                "; its 95% CI is clear of every other variant's"
-                if not ties
-                else f"; its 95% CI overlaps {', '.join(ties)}'s"
-            )
+        else:  # against the variants with a CI; a one-seed variant is named, not compared
+            with_ci = rest[rest["scored"].map(_seeds) >= 2]
+            one_seed = [r["label"] for _, r in rest.iterrows() if _seeds(r["scored"]) < 2]
+            low = best["final_success_iqm_ci_low"]
+            clear = with_ci["final_success_iqm_ci_high"] < low
+            ties = list(with_ci.loc[~clear, "label"])
+            if with_ci.empty:
+                text += "; no other variant has the seeds for a CI"
+            elif not ties:
+                text += "; its 95% CI is clear of every other variant's"
+            else:
+                text += f"; its 95% CI overlaps {', '.join(ties)}'s"
+            if one_seed and not with_ci.empty:
+                text += f" (one seed, no CI: {', '.join(one_seed)})"
         reached = g[g["env_steps_to_50_median"].notna()]  # a median exists once one cell got there
         text += "."
         if not reached.empty:

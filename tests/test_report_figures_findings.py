@@ -158,3 +158,26 @@ def test_findings_test_the_rule_counts_of_finished_cells_only():
         "lift-mh, Fisher's exact test on those counts (two-sided): no pair of variants differs "
         "at p < 0.05 on any rule (the smallest p their finished cell counts allow: 0.067)."
     )
+
+
+def test_a_one_seed_variant_is_named_not_compared_and_does_not_hide_the_others_cis():
+    cells = _cells(
+        [
+            ("ubtd3", "lift-mh", [0.8, 0.6, 0.8, 0.6]),
+            ("td3", "lift-mh", [0.0, 0.0, 0.0, 0.0]),
+            ("plain", "lift-mh", [0.0]),  # one seed: no CI of its own
+        ]
+    )
+    line = findings(summary(cells), cells)[0]
+    assert line.startswith(
+        "lift-mh: highest final test success (IQM over seeds) is ubtd3 at 0.70; "
+        "its 95% CI is clear of every other variant's (one seed, no CI: plain)."
+    ), line
+    alone = cells[cells["label"] != "td3"]
+    line = findings(summary(alone), alone)[0]
+    assert "; no other variant has the seeds for a CI." in line, line
+    best_alone = cells[cells["label"] != "ubtd3"].assign(
+        final_success=lambda c: np.where(c["label"] == "plain", 1.0, c["final_success"])
+    )
+    line = findings(summary(best_alone), best_alone)[0]
+    assert "is plain at 1.00; too few seeds for a CI." in line, line
