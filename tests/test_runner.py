@@ -419,6 +419,7 @@ def _ticked(view) -> str:
 
 def test_the_suite_eta_counts_a_resumed_cells_whole_wall_time(tmp_path):
     from harness.run.runner import ProgressView
+    from harness.run.status import duration_text
 
     for c in ("a", "b", "c", "d"):
         (tmp_path / c).mkdir()
@@ -426,11 +427,14 @@ def test_the_suite_eta_counts_a_resumed_cells_whole_wall_time(tmp_path):
     store.write_status(tmp_path / "a", status="done", wall_seconds=7200.0)  # 2 h over 3 resumes
     store.write_status(tmp_path / "b", status="failed", wall_seconds=9e9)  # an old run's wall
     (tmp_path / "c" / store.STATUS).write_text("[]")  # damaged: this process' share
-    view = ProgressView(tmp_path, ["a", "b", "c", "d"], 4, 0)
-    for c, how in (("a", "done"), ("b", "failed"), ("c", "done")):
+    store.write_status(tmp_path / "d", status="diverged", wall_seconds=716.0)  # ended early
+    view = ProgressView(tmp_path, ["a", "b", "c", "d"], 5, 0)
+    for c, how in (("a", "done"), ("b", "failed"), ("c", "done"), ("d", "diverged")):
         view.start(c)
         view.done(c, how)  # each ended seconds after this process started it
-    assert view.durations[0] == 7200.0 and max(view.durations[1:]) < 60
+    # a: its whole 2 h; c: this process' share; b and d ended early and say nothing of a cell's cost
+    assert len(view.durations) == 2 and view.durations[0] == 7200.0 and view.durations[1] < 60
+    assert view._eta(workers=1) == duration_text(sum(view.durations) / 2)  # the one cell left
 
 
 def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):

@@ -220,15 +220,16 @@ class ProgressView:
         self._phase_seen.pop(cell, None)
 
     def done(self, cell: str, status: str, reason: str | None = None) -> None:
-        """A finished cell's whole wall time (over every resume: its status' wall_seconds) feeds
-        the ETA, not only this process' share of it; any other ending, this process' share."""
+        """A cell that ran its whole budget (done, budget_exceeded) feeds the ETA with its whole
+        wall time (over every resume: its status' wall_seconds; this process' share where that
+        is unreadable). One that ended early (diverged, failed, interrupted) feeds nothing: a
+        critic that diverged 18k steps into 500k says nothing of what the next cell costs."""
         here = time.monotonic() - self.running.pop(cell, time.monotonic())
         self._phase_seen.pop(cell, None)
-        wall = None
         if status in ("done", "budget_exceeded"):
             phase = cell_phase(self.dir / cell)  # never raises: an unreadable status is None
             wall = None if phase is None else phase.wall_seconds
-        self.durations.append(wall if wall is not None else here)
+            self.durations.append(wall if wall is not None else here)
         self.counts[status] = self.counts.get(status, 0) + 1
         why = f" ({reason})" if reason else ""
         print(f"[{self.finished}/{self.total}] {cell}: {status}{why}", file=sys.stderr, flush=True)
