@@ -90,8 +90,8 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         elif _seeds(best["scored"]) < 2:
             text += "; too few seeds for a CI"
         else:  # against the variants with a CI; a one-seed variant is named, not compared
-            with_ci = rest[rest["scored"].map(_seeds) >= 2]
-            one_seed = [r["label"] for _, r in rest.iterrows() if _seeds(r["scored"]) < 2]
+            has_ci = rest["scored"].map(_seeds) >= 2
+            with_ci, one_seed = rest[has_ci], list(rest.loc[~has_ci, "label"])
             low = best["final_success_iqm_ci_low"]
             clear = with_ci["final_success_iqm_ci_high"] < low
             ties = list(with_ci.loc[~clear, "label"])
