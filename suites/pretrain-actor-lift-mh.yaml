@@ -1,11 +1,11 @@
 # Why no TD3-family actor pretrained on C4's lift-mh succeeds where behaviour cloning on the same
 # data reaches test success 0.27 (suites/bc-reference.yaml): is it the actor's objective? The
 # TD3 actor climbs the critic alone; TD3+BC (Fujimoto & Gu 2021) adds (pi(s) - a)^2 with
-# lambda = alpha / mean|Q| (alpha 2.5, the paper's). td3bc, and UBTD3 with the same term, on
-# exactly C4's data and settings (full-size generated lift-mh, the thesis' observation set, batch
+# lambda = alpha / mean|Q| (alpha 2.5, the paper's). td3bc, and UBTD3 with the same term (BTD3
+# with it and plain UBTD3 as references, below), on exactly C4's data and settings (full-size generated lift-mh, the thesis' observation set, batch
 # 100, 20k pretraining updates), then one evaluation of 50 fresh test episodes (horizon 200,
 # success held 20 steps). The C3 cells (suites/thesis-pretrain.yaml) give td3 / btd3 / ubtd3 at
-# the same point: 0 in every cell's evaluation. ~5-8 min of one core a cell.
+# the same point: 0 in every cell's evaluation. ~7 min of one core a cell, up to 17 beside other jobs.
 name: pretrain-actor-lift-mh
 description: td3bc and ubtd3 with the TD3+BC actor term, pretrained on C4's lift-mh (20k updates), 50 test episodes, 4 seeds.
 base:

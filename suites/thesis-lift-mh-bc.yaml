@@ -5,8 +5,9 @@
 # does it then learn lift-mh online, where C4's UBTD3 seeds never succeed? Everything else is
 # suites/thesis-lift-mh.yaml's (20k pretraining, 500k env steps, 5 fresh test episodes after
 # every 5th training episode, the thesis' observation set, full-size generated lift-mh) and its
-# rules ("learned": last 10 evaluations' mean >= 0.8). Not part of the thesis: a variant, labelled
-# ubtd3[bc_alpha=2.5] beside C4's cells in a joint report. 3-6 h a cell on one core.
+# rules ("learned": last 10 evaluations' mean >= 0.8). Not part of the thesis: a variant with its
+# own report, compared with C4's cells seed by seed (same data, settings and seeds). 3-6 h a cell
+# on one core.
 name: thesis-lift-mh-bc
 description: UBTD3 with TD3+BC's actor term (alpha 2.5) on full-size lift-mh, C4's settings, 4 seeds.
 base:
