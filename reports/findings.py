@@ -53,6 +53,13 @@ def _seeds(scored: str) -> int:
     return int(str(scored).split("/")[0])
 
 
+def _when(median_env_steps: float) -> str:
+    """A median first crossing in words; 0 env steps is the evaluation after pretraining."""
+    if median_env_steps == 0:
+        return "median at the end of pretraining, 0 env steps"
+    return f"median {median_env_steps:.0f} env steps"
+
+
 def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
     """One line per dataset (the best final test success by IQM, and whether its 95% CI stands
     clear of every other variant's), its rule counts and their Fisher tests, then divergences
@@ -107,8 +114,7 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         text += "."
         if not reached.empty:
             firsts = ", ".join(
-                f"{r['label']} {r['reached_50']} cells "
-                f"(median {r['env_steps_to_50_median']:.0f} env steps)"
+                f"{r['label']} {r['reached_50']} cells ({_when(r['env_steps_to_50_median'])})"
                 for _, r in reached.iterrows()
             )
             text += f" Reached 50% test success at some evaluation: {firsts}."

@@ -105,6 +105,17 @@ def test_findings_name_the_best_variant_and_whether_its_ci_is_clear():
     assert any(ln.startswith("Not finished: 1 of 16 cells (1 failed)") for ln in lines)
 
 
+def test_findings_say_a_first_crossing_at_env_step_0_is_the_end_of_pretraining():
+    cells = _cells([("ubtd3", "lift-mh", [0.8, 0.6]), ("td3", "lift-mh", [0.0, 0.0])])
+    cells["env_steps_to_50"] = [0.0, 0.0, np.nan, np.nan]  # a pretraining-only suite
+    lines = findings(summary(cells), cells)
+    assert "ubtd3 2/2 cells (median at the end of pretraining, 0 env steps)" in lines[0]
+    assert lines[0].endswith(
+        "Reached 50% test success at some evaluation: "
+        "ubtd3 2/2 cells (median at the end of pretraining, 0 env steps)."
+    )
+
+
 def test_findings_do_not_call_a_suite_with_some_success_a_suite_with_none():
     cells = _cells(
         [
