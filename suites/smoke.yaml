@@ -1,7 +1,7 @@
-# Every algorithm (bc included: a learner that is not a TD3 preset) x three small generated datasets x 1 seed, tiny budgets: the whole suite,
+# Every TD3 preset and bc (a learner that is not a TD3 preset) x three small generated datasets x 1 seed, tiny budgets: the whole suite,
 # report included, in a few minutes on 2 cores. `make demo` and CI use it.
 name: smoke
-description: Smoke test of every algorithm on small lift-ph, lift-mh and can-mg datasets, and one cell that learns.
+description: Smoke test of every TD3 preset and bc on small lift-ph, lift-mh and can-mg datasets, and one cell that learns.
 base:
   dataset_demos: 6
   task: {horizon: 80, hold_steps: 10}
