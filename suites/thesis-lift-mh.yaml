@@ -11,7 +11,8 @@
 # 4/4 vs 1/4 gives 0.14), and with TD3's 2 seeds no split reaches p < 0.05 (2/2 vs 0/4: 0.067).
 # Cost: planned at ~12 ms per training env step on one core (env ~3.8, update ~5.3, evaluations
 # ~3), ~100 min per 500k-step cell, 10 cells ~17 core-hours; in this run, sharing 2 cores with
-# other work, the first cell took 5.8 h (41 ms per env step): budget ~2-4x the plan on a busy host. Longer than one
+# other work, the first cell took 5.8 h (41 ms per env step): budget ~2-4x the plan on a busy host
+# (on a Zen 5 host, 2026-12-19, two cells side by side: btd3 6,211 s, ubtd3 7,650 s). Longer than one
 # sitting: run it from its own clone with --runs-dir outside any work tree and restart the same
 # command to resume exactly. checkpoint_every 50 episodes: a stop costs at most ~2-3 min of work.
 name: thesis-lift-mh
