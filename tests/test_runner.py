@@ -503,6 +503,26 @@ def test_status_ends_with_the_counts_and_the_cell_time_left(tmp_path, capsys):
     assert capsys.readouterr().out.strip().splitlines()[-1] == "3 cells: 3 done"  # none left
 
 
+def test_status_columns_line_up_past_a_long_stop_reason(tmp_path, capsys):
+    """A diverged cell's reason is wider than the status column: the columns after it move
+    out for every row, so progress and wall still read as columns."""
+    from harness.run.status import status_cli
+
+    reasons = {"a__seed0": "q1_max = 105.9, beyond q_bound 100", "a__seed1": None}
+    store.write_json(tmp_path / store.MANIFEST, {"cells": {c: {} for c in reasons}})
+    for c, reason in reasons.items():
+        (tmp_path / c).mkdir()
+        (tmp_path / c / store.CONFIG).write_text(json.dumps({"budget": {"env_steps": 10}}))
+        extra = {"stop_reason": reason} if reason else {}
+        status = "diverged" if reason else "done"
+        store.write_status(tmp_path / c, status=status, env_step=5, wall_seconds=60.0, **extra)
+    assert status_cli(type("Args", (), {"suite_dir": str(tmp_path)})()) == 0
+    header, *rows = capsys.readouterr().out.splitlines()[:3]
+    assert "diverged (q1_max = 105.9, beyond q_bound 100)" in rows[0], rows
+    starts = {line.index("env 5/10") for line in rows}
+    assert starts == {header.index("progress")}, (header, rows)
+
+
 def test_status_tells_a_running_cell_whose_process_died_unannounced(tmp_path, capsys):
     """A reboot or a SIGKILL of runner and cell together leaves status "running": `harness
     status` says the recorded process is gone (a rerun resumes it), and a restart by the runner

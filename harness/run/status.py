@@ -127,7 +127,7 @@ def status_cli(args) -> int:
     keys = {c: (listed.get(c) or {}).get("keys") or {} for c in cells}
     width = max(len(c) for c in cells)
     rows: list[tuple[str, str, float | None]] = []
-    print(f"{'cell':<{width}}  {'status':<15} {'progress':<20} {'wall':>8}  last evaluation")
+    lines: list[tuple[str, str, str, str, str, str | None]] = []
     for c in cells:
         d = suite_dir / c
         st = store.read_status(d)
@@ -142,13 +142,20 @@ def status_cli(args) -> int:
             else ""
         )
         wall = f"{st['wall_seconds']:.0f}s" if "wall_seconds" in st else "-"
-        print(
-            f"{c:<{width}}  {st.get('status', 'pending') + reason:<15} {prog:<20} {wall:>8}  {last}"
-        )
+        error = None
         if st.get("status") == "failed" and st.get("error"):
-            print(f"{'':<{width}}  error: {str(st['error']).splitlines()[-1][:300]}")
+            error = str(st["error"]).splitlines()[-1][:300]
+        lines.append((c, st.get("status", "pending") + reason, prog, wall, last, error))
         variant = ",".join(f"{k}={v}" for k, v in sorted(keys.get(c, {}).items()) if k != "seed")
         rows.append((variant, st.get("status", "pending"), st.get("wall_seconds")))
+    # a stop reason ("diverged (q1_max = 105.9, beyond q_bound 100)") widens its column, so
+    # the columns after it still line up
+    sw = max([15] + [len(line[1]) for line in lines])
+    print(f"{'cell':<{width}}  {'status':<{sw}} {'progress':<20} {'wall':>8}  last evaluation")
+    for c, status, prog, wall, last, error in lines:
+        print(f"{c:<{width}}  {status:<{sw}} {prog:<20} {wall:>8}  {last}")
+        if error:
+            print(f"{'':<{width}}  error: {error}")
     if len(rows) > 1:
         counts = Counter(st_ for _, st_, _ in rows)
         line = f"{len(rows)} cells: " + ", ".join(f"{v} {k}" for k, v in counts.items())
