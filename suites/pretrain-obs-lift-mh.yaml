@@ -4,8 +4,8 @@
 # the arm stands still, which the thesis' set cannot see. Plain UBTD3 pretrained on exactly C4's
 # data and settings (full-size generated lift-mh, batch 100, 20k pretraining updates), then one
 # evaluation of 50 fresh test episodes (horizon 200, success held 20 steps): its actor succeeds
-# in 0 of 50 on seed 0 with the thesis' set (suites/pretrain-actor-lift-mh.yaml). ~7 min of one
-# core a cell, up to 17 beside other jobs.
+# in 0 of 50 on seed 0 with the thesis' set (suites/pretrain-actor-lift-mh.yaml). ~4 min a cell
+# (249-265 s beside C4's two cells).
 name: pretrain-obs-lift-mh
 description: ubtd3 pretrained on C4's lift-mh (20k updates) with the thesis' and robomimic's observation sets, 50 test episodes.
 base:

@@ -4,9 +4,9 @@
 # 10 0.22: not learned by the rule) when its 500k env steps end. Does it go on to learn? The same
 # cell with 1M env steps, everything else C4's (20k pretraining, 5 fresh test episodes after every
 # 5th training episode, the thesis' observation set, full-size generated lift-mh). The budget
-# decides only where a cell stops, so its first 500k env steps are C4's cell again, figure for
-# figure: run it from C4's clone (`ec1569e`, with this file copied into its suites/) to compare.
-# ~3.6 h on one core of the 2026-12-19 host (Zen 5).
+# decides only where a cell stops, so its first 500k env steps should be C4's cell again, figure
+# for figure: run it from C4's clone (`ec1569e`, with this file copied into its suites/) to compare.
+# ~4 h on one core of the 2026-12-19 host (Zen 5: 13.8-15.2 ms per env step in C4's UBTD3 cells).
 name: thesis-lift-mh-long
 description: C4's UBTD3 seed 96 with 1M env steps (C4's 500k, then 500k more), C4's settings otherwise.
 base:
