@@ -76,9 +76,12 @@ def findings(summary: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
         best = scored.iloc[0]
         rest = scored.iloc[1:]
         in_ds = cells[cells["dataset"] == ds]
+        level = ["final_success_iqm", "final_success_mean"]  # the sort's keys: equal is a tie
+        tied = list(rest.loc[(rest[level] == best[level]).all(axis=1), "label"])
         text = (
             f"{ds}: highest final test success (IQM over seeds) is {best['label']} "
             f"at {best['final_success_iqm']:.2f}"
+            + (f", tied with {', '.join(tied)}" if tied else "")
         )
         if not (in_ds["final_success"] > 0).any():
             text = (

@@ -192,3 +192,14 @@ def test_a_one_seed_variant_is_named_not_compared_and_does_not_hide_the_others_c
     )
     line = findings(summary(best_alone), best_alone)[0]
     assert "is plain at 1.00; too few seeds for a CI." in line, line
+
+
+def test_findings_name_every_variant_tied_for_the_best():
+    cells = _cells(
+        [("td3", "lift-mg", [0.6]), ("btd3", "lift-mg", [0.6]), ("ubtd3", "lift-mg", [0.0])]
+    )
+    lines = findings(summary(cells), cells)
+    assert lines[0].startswith(
+        "lift-mg: highest final test success (IQM over seeds) is td3 at 0.60, tied with btd3; "
+        "too few seeds for a CI."
+    )
