@@ -177,6 +177,9 @@ def _put(d, dotted, value):
 )
 @given(edits=st.lists(st.tuples(keys, values), min_size=1, max_size=3))
 @example(edits=[("matrix", {"\n": None})])  # found by hypothesis: a matrix key with a newline
+@example(edits=[("matrix.seed", ["\n"])])  # and values: a seed, a dataset, an algorithm
+@example(edits=[("matrix.dataset", ["\n"])])
+@example(edits=[("matrix.algorithm", ["\n"])])
 def test_malformed_suites_always_get_a_clean_error(tmp_path, edits):
     data = yaml.safe_load(yaml.safe_dump(GOOD))
     for k, v in edits:
