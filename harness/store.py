@@ -24,6 +24,7 @@ from harness.errors import HarnessError
 
 STATUSES = ("pending", "running", "done", "failed", "diverged", "budget_exceeded", "interrupted")
 FINISHED = ("done", "diverged", "budget_exceeded")  # a rerun of the suite skips these
+NO_SPACE = "no space left on device"  # an interrupted cell's stop_reason when the disk filled
 
 MANIFEST = "manifest.json"
 CONFIG = "config.yaml"

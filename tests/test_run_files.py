@@ -329,6 +329,35 @@ def test_disk_full_mid_suite_is_one_line_and_a_rerun_after_freeing_space_is_exac
     assert metrics(cell) == metrics(straight)
 
 
+@pytest.mark.slow
+def test_a_full_disk_starts_no_further_cell_and_a_rerun_finishes_them_all(
+    cells, small_disk, tmp_path
+):
+    straight, _ = cells
+    (tmp_path / "rf.yaml").write_text(SUITE.replace("seed: [0]", "seed: [0, 1, 2]"))
+    runs = small_disk / "runs"
+    proc = harness(
+        "run", str(tmp_path / "rf.yaml"), "--runs-dir", str(runs), "--workers", "1", wait=False
+    )
+    t0 = time.time()
+    first = runs / "rf" / "seed0"
+    while not (first / store.CHECKPOINT).exists():
+        assert time.time() - t0 < 120 and proc.poll() is None
+        time.sleep(0.02)
+    ballast = _fill(small_disk, leave=0)
+    out = proc.communicate(timeout=120)[0].decode()
+    assert proc.returncode == 2 and "Traceback" not in out, out
+    assert out.count("starting no more cells") == 1, out
+    for later in ("seed1", "seed2"):  # never started: no process wrote its log
+        assert not (runs / "rf" / later / store.LOG).exists(), out
+        assert store.read_status(runs / "rf" / later)["status"] == "pending"
+    ballast.unlink()
+    code, out = harness("run", str(tmp_path / "rf.yaml"), "--runs-dir", str(runs))
+    assert code == 0, out
+    assert [store.read_status(runs / "rf" / f"seed{i}")["status"] for i in range(3)] == ["done"] * 3
+    assert metrics(first) == metrics(straight)
+
+
 def _all_arrays(path: Path) -> dict[str, bytes]:
     """Every dataset's bytes and every attribute's repr, by name."""
     out: dict[str, bytes] = {}

@@ -4,6 +4,7 @@ isolate failures, resume what was interrupted; and `harness status`."""
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import platform
 import shutil
@@ -11,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from datetime import datetime, timezone
 from importlib import metadata
@@ -403,10 +405,12 @@ def run_suite(args) -> int:
         view = ProgressView(suite_dir, [c.id for c in cells], len(cells), skipped)
         if todo and kind == "local":
             prepare_datasets(cells, suite_dir, workers)
-        _execute(executor, todo, view, workers)
+        disk_full = _execute(executor, todo, view, workers)
         _write_manifest(
             suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3)
         )
+    if disk_full:  # the CLI's one line for it; the statuses could not all be written
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
     statuses = [store.read_status(suite_dir / c.id).get("status") for c in cells]
     summary = ", ".join(f"{s} {statuses.count(s)}" for s in store.STATUSES if statuses.count(s))
     print(f"{suite_dir}: {summary}")
@@ -484,9 +488,22 @@ def _cells_to_run(
     return todo, skipped
 
 
-def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> None:
+def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> bool:
     """Run the jobs; each settles its status as it ends. SIGINT, SIGTERM and SIGHUP (a closed
-    terminal) stop the executor: cells checkpoint and a later `harness run` continues them."""
+    terminal) stop the executor: cells checkpoint and a later `harness run` continues them.
+    So does a full disk (True): a cell started on it would only fail, so none is."""
+    disk_full = threading.Event()
+
+    def on_disk_full(cell_dir: str) -> None:
+        if not disk_full.is_set():
+            print(
+                f"harness: no space left on device ({Path(cell_dir).name}); starting no more "
+                "cells: free space and rerun `harness run`, every cell resumes from its last "
+                "checkpoint",
+                file=sys.stderr,
+            )
+        disk_full.set()
+        executor.stop.set()
 
     def on_start(job: Job) -> None:
         view.start(Path(job.cell_dir).name)
@@ -498,6 +515,8 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> Non
                 f"harness: {job.cell_dir}: cannot write its status ({err.strerror})",
                 file=sys.stderr,
             )
+            if err.errno == errno.ENOSPC:
+                on_disk_full(job.cell_dir)
 
     def on_done(job: Job, result) -> None:
         reason = None
@@ -506,8 +525,12 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> Non
             status = settled["status"]
             if status == "failed" and settled.get("error"):  # the reason's one line
                 reason = str(settled["error"]).splitlines()[0][:300]
+            if settled.get("stop_reason") == store.NO_SPACE:  # the cell's own word for it
+                on_disk_full(job.cell_dir)
         except OSError as err:
-            status = f"unrecorded ({err.strerror}: {err.filename})"
+            status = f"unrecorded ({err.strerror}{f': {err.filename}' if err.filename else ''})"
+            if err.errno == errno.ENOSPC:
+                on_disk_full(job.cell_dir)
         except HarnessError as err:  # a status file damaged from outside
             status = f"unrecorded ({err})"
         view.done(Path(job.cell_dir).name, status, reason)
@@ -527,3 +550,4 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> Non
     finally:
         for s, old in handlers.items():
             signal.signal(s, old)
+    return disk_full.is_set()

@@ -827,9 +827,7 @@ def train_cli(args) -> int:
         if isinstance(err, OSError) and err.errno == errno.ENOSPC:
             # Not a failure of the cell: it stops at its last checkpoint and a rerun resumes it.
             with contextlib.suppress(OSError):
-                store.write_status(
-                    run_dir, status="interrupted", stop_reason="no space left on device"
-                )
+                store.write_status(run_dir, status="interrupted", stop_reason=store.NO_SPACE)
             print(
                 "harness: no space left on device; the cell stops at its last checkpoint: "
                 "free space and rerun to resume it",
