@@ -93,8 +93,8 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             if not math.isfinite(
-                value
-            ):  # .nan would switch a bound off silently (nan > x is False)
+                float(value) if abs(value) < 1e308 else math.inf
+            ):  # .nan would switch a bound off silently (nan > x is False); a 400-digit int too
                 raise HarnessError(
                     f"{where}: expected a finite number, got {value!r} "
                     "(use null where the key allows no bound)"

@@ -125,19 +125,51 @@ def read_status(cell_dir: str | Path) -> dict:
     the runner, `harness status` or a report as a traceback)."""
     path = Path(cell_dir) / STATUS
     try:
-        text = path.read_text()
+        text = path.read_bytes()
     except FileNotFoundError:
         return {"status": "pending"}
     try:
         status = json.loads(text)
-    except ValueError:
+    except ValueError:  # UnicodeDecodeError too
         return {"status": "pending"}  # a half-written file of an older version: as if none
-    if not isinstance(status, dict) or status.get("status", "pending") not in STATUSES:
+    wrong = _status_shape_error(status)
+    if wrong:
         raise HarnessError(
-            f"{path}: not a cell status (a JSON object with a status of {', '.join(STATUSES)} "
-            "expected); delete it and rerun `harness run`: the cell resumes from its checkpoint"
+            f"{path}: not a cell status ({wrong}); delete it and rerun `harness run`: the cell "
+            "resumes from its checkpoint"
         )
     return status
+
+
+_STATUS_NUMBERS = ("env_step", "episode", "grad_step", "wall_seconds", "exit_code", "run_seconds")
+_STATUS_NUMBER_MAPS = ("last_eval", "time_s")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _status_shape_error(status) -> str | None:
+    """What makes `status` not one the runner wrote, in words; None where nothing does."""
+    if not isinstance(status, dict):
+        return "a JSON object expected"
+    if status.get("status", "pending") not in STATUSES:
+        return f"status {status.get('status')!r} is not one of {', '.join(STATUSES)}"
+    for key in _STATUS_NUMBERS:
+        if status.get(key) is not None and not _is_number(status[key]):
+            return f"{key} {status[key]!r} is not a number"
+    pid = status.get("pid")
+    if pid is not None and not (isinstance(pid, int) and 0 < pid < 2**31):
+        return f"pid {pid!r} is not a process id"
+    for key in _STATUS_NUMBER_MAPS:
+        value = status.get(key)
+        if value is None:
+            continue
+        if not isinstance(value, dict) or not all(_is_number(v) for v in value.values()):
+            return f"{key} is not a mapping of numbers"
+    if status.get("last_eval") and not {"eval_return", "eval_success"} <= set(status["last_eval"]):
+        return "last_eval lacks eval_return or eval_success"
+    return None
 
 
 def read_manifest(suite_dir: str | Path) -> dict:
@@ -152,12 +184,32 @@ def read_manifest(suite_dir: str | Path) -> dict:
         ) from None
     except (ValueError, UnicodeDecodeError):
         manifest = None
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("cells", {}), dict):
+    wrong = _manifest_shape_error(manifest)
+    if wrong:
         raise HarnessError(
-            f"{path}: not a suite manifest (damaged or cut short); delete it and rerun "
+            f"{path}: not a suite manifest ({wrong}); delete it and rerun "
             "`harness run SUITE.yaml` to write it again (the cells' folders are kept and resume)"
         )
     return manifest
+
+
+def _manifest_shape_error(manifest) -> str | None:
+    """What makes `manifest` not one the runner wrote, in words; None where nothing does."""
+    if not isinstance(manifest, dict):
+        return "damaged or cut short"
+    cells = manifest.get("cells")
+    if not isinstance(cells, dict) or not cells:
+        return "no mapping of cells"
+    if not all(isinstance(c, dict) for c in cells.values()):
+        return "a cell's entry is not a mapping"
+    order = manifest.get("cell_order", list(cells))
+    if not isinstance(order, list) or not all(isinstance(c, str) and c in cells for c in order):
+        return "cell_order is not a list of its cells"
+    if not all(c and "/" not in c and c not in (".", "..") for c in cells):
+        return "a cell's name is not a folder name"
+    if not isinstance(manifest.get("git_history", []), list):
+        return "git_history is not a list"
+    return None
 
 
 def write_status(cell_dir: str | Path, **fields) -> dict:

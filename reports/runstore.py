@@ -64,7 +64,17 @@ def read_metrics(path: Path) -> pd.DataFrame:
     header = ",".join(METRIC_COLUMNS)
     if not text.startswith(header + "\n"):
         raise HarnessError(f"{path}: line 1 is not the header {header}")
-    m = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    try:
+        m = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    except pd.errors.ParserError:  # too many fields, an unclosed quote: find the first such line
+        lines = text.splitlines()
+        bad = next(
+            (i for i, ln in enumerate(lines[1:], start=2) if ln.count(",") != 5 or '"' in ln),
+            len(lines),
+        )
+        raise HarnessError(
+            f"{path}: line {bad} is not a metrics row ({lines[bad - 1][:120]!r})"
+        ) from None
     ok = (
         m["phase"].isin(PHASES)
         & m["metric"].str.fullmatch(_NAME)
@@ -90,10 +100,30 @@ def cell_configs(suite_dir: Path, manifest: dict, order: list[str]) -> dict[str,
     has started."""
     configs = {}
     for cell in order:
+        path = suite_dir / cell / store.CONFIG
         try:
-            configs[cell] = yaml.safe_load((suite_dir / cell / store.CONFIG).read_text())
+            config = yaml.safe_load(path.read_bytes())
         except FileNotFoundError:
-            configs[cell] = manifest["cells"][cell]["config"]
+            config, path = manifest["cells"][cell].get("config"), suite_dir / store.MANIFEST
+        except yaml.YAMLError:  # a reader error too: bytes that are not UTF-8
+            config = None
+        whole = (
+            isinstance(config, dict)
+            and isinstance(config.get("algorithm"), str)
+            and isinstance(config.get("seed"), int)
+        )
+        if not whole and path.name == store.MANIFEST:
+            raise HarnessError(
+                f"{path}: cell {cell}'s config is damaged; delete {store.MANIFEST} and rerun "
+                "`harness run SUITE.yaml` to write it again (the cells' folders are kept)"
+            )
+        if not whole:
+            raise HarnessError(
+                f"{path}: cell {cell}'s config is damaged (a mapping with its algorithm and seed "
+                f"expected); delete {store.CONFIG} and rerun `harness run`, which writes the "
+                "suite's copy again (until then a report reads the manifest's)"
+            )
+        configs[cell] = config
     return configs
 
 

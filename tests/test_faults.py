@@ -54,8 +54,11 @@ def one_line_error(code: int, out: str, *needles: str) -> None:
         ("budget: {wall_seconds: .nan}", "finite number"),
         ("budget: {wall_seconds: .inf}", "finite number"),
         ("base: {q_bound: .nan}", "finite number"),
-        ("matrix: {seed: [-1]}", "seed must be in [0, 2^32)"),
-        ("matrix: {seed: [1099511627776]}", "seed must be in [0, 2^32)"),
+        ("matrix: {seed: [-1]}", "seed must be in [0, 4293967293)"),
+        ("matrix: {seed: [1099511627776]}", "seed must be in [0, 4293967293)"),
+        # found by a fault sweep: passed, then failed at the first evaluation (seed + its offset)
+        ("matrix: {seed: [4294967295]}", "seed must be in [0, 4293967293)"),
+        ("budget: {wall_seconds: " + "9" * 400 + "}", "finite number"),  # was an OverflowError
         ("base: {learner: {pi_lr: -0.001}}", "pi_lr and q_lr must be > 0"),
         ("base: {learner: {q_lr: .nan}}", "finite number"),
         ("base: {learner: {hidden: [0]}}", "hidden must list layer widths >= 1"),

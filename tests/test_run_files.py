@@ -3,6 +3,7 @@ manifest.json is one line and a defined repair (an earlier checkpoint, or starti
 a silent resume, a traceback or NUL padding; a dataset value beyond float32 is a data error."""
 
 import errno
+import json
 import os
 import shutil
 import signal
@@ -167,7 +168,20 @@ def test_byte_flip_sweep_over_a_checkpoint_never_resumes_silently(cells):
     assert refused > 0
 
 
-@pytest.mark.parametrize("damage", ["[1, 2]", '{"status": "exploded"}'])
+@pytest.mark.parametrize(
+    "damage",
+    [
+        "[1, 2]",
+        '{"status": "exploded"}',
+        # found by a fault sweep: fields of the wrong type reached `harness status` as tracebacks
+        '{"status": "done", "wall_seconds": "12"}',
+        '{"status": "done", "grad_step": "x"}',
+        '{"status": "running", "pid": 1000000000000000000000000000000}',
+        '{"status": "done", "last_eval": "x"}',
+        '{"status": "done", "last_eval": {"eval_length": 3.0}}',
+        '{"status": "done", "time_s": {"env": "slow"}}',
+    ],
+)
 def test_a_status_of_the_wrong_shape_is_one_line_everywhere(cells, tmp_path, damage, capsys):
     straight, _ = cells
     suite = tmp_path / "store"
@@ -175,6 +189,55 @@ def test_a_status_of_the_wrong_shape_is_one_line_everywhere(cells, tmp_path, dam
     (suite / "seed0" / store.STATUS).write_text(damage)
     for argv in (["status", str(suite)], ["report", str(suite), "--out", str(tmp_path / "r")]):
         one_line_error(main(argv), capsys.readouterr().err, "status.json", "delete it")
+
+
+def test_a_status_that_is_not_utf8_reads_as_none_yet(cells, tmp_path):
+    straight, _ = cells
+    cell = tmp_path / "seed0"
+    shutil.copytree(straight, cell)
+    (cell / store.STATUS).write_bytes(b"\xff\xfe{")
+    assert store.read_status(cell) == {"status": "pending"}  # as a half-written one: resumes
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda m: m.pop("cells"),
+        lambda m: m.update(cells={}, cell_order=[]),
+        lambda m: m.update(cell_order=5),
+        lambda m: m.update(cell_order=[1, 2]),
+        lambda m: m.update(cell_order=["seed0", "seed9"]),
+        lambda m: m.update(cells={"seed0": [1]}),
+        lambda m: m.update(cells={"../../x": {}}, cell_order=["../../x"]),
+        lambda m: m.update(git_history=5),
+    ],
+)
+def test_a_manifest_of_the_wrong_shape_is_one_line_everywhere(cells, tmp_path, edit, capsys):
+    straight, _ = cells
+    suite = tmp_path / "rf"
+    shutil.copytree(straight.parent, suite)
+    manifest = json.loads((suite / store.MANIFEST).read_text())
+    edit(manifest)
+    (suite / store.MANIFEST).write_text(json.dumps(manifest))
+    (tmp_path / "rf.yaml").write_text(SUITE)
+    for argv in (
+        ["status", str(suite)],
+        ["report", str(suite), "--out", str(tmp_path / "r")],
+        ["run", str(tmp_path / "rf.yaml"), "--runs-dir", str(tmp_path)],
+    ):
+        one_line_error(main(argv), capsys.readouterr().err, "manifest.json", "delete it")
+
+
+@pytest.mark.parametrize(
+    "damage", [b"algorithm: [btd3", b"\xff\xfe", b"", b"- 1\n", b"seed: 0\n", b"algorithm: x\n"]
+)
+def test_a_damaged_cell_config_is_one_line_in_a_report(cells, tmp_path, damage, capsys):
+    straight, _ = cells
+    suite = tmp_path / "rf"
+    shutil.copytree(straight.parent, suite)
+    (suite / "seed0" / store.CONFIG).write_bytes(damage)
+    argv = ["report", str(suite), "--out", str(tmp_path / "r")]
+    one_line_error(main(argv), capsys.readouterr().err, "seed0/config.yaml", "delete config.yaml")
 
 
 def test_a_truncated_manifest_is_one_line_everywhere(cells, tmp_path, capsys):
@@ -204,6 +267,10 @@ def test_a_report_refuses_a_metrics_row_that_does_not_parse(cells, tmp_path):
         read_metrics(path)
     path.write_text("".join(lines) + "online,12,3")  # a row being written: left out
     assert len(read_metrics(path)) == len(lines) - 1
+    for row in ("eval,1,2,3,x,4,5,6", 'eval,1,2,3,"x'):  # two rows run together; a lone quote
+        path.write_text("".join(lines[:5]) + row + "\n" + "".join(lines[5:]))
+        with pytest.raises(HarnessError, match=r"metrics.csv: line 6 is not a metrics row"):
+            read_metrics(path)
 
 
 def test_a_complete_cached_dataset_reads_from_a_read_only_cache(tmp_path, monkeypatch):

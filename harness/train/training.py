@@ -179,9 +179,9 @@ class TrainConfig:
         for name in ("start_steps", "update_after"):
             if getattr(self, name) is not None and getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("seed", "dataset_seed"):
-            if not 0 <= getattr(self, name) < 2**32:
-                raise ValueError(f"{name} must be in [0, 2^32), got {getattr(self, name)}")
+        for name, top in (("seed", 2**32 - EVAL_SEED_OFFSET), ("dataset_seed", 2**32)):
+            if not 0 <= getattr(self, name) < top:  # numpy's seeds; evaluation adds its offset
+                raise ValueError(f"{name} must be in [0, {top}), got {getattr(self, name)}")
         if self.dataset_demos is not None and self.dataset_demos < 1:
             raise ValueError(
                 f"dataset_demos must be >= 1 (or null for the full size), got {self.dataset_demos}"
