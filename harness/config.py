@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -187,17 +188,58 @@ def _expanded_size(node: yaml.Node, memo: dict[int, int]) -> int:
     return size
 
 
+class Loader(yaml.SafeLoader):
+    """PyYAML's safe loader (YAML 1.1) with YAML 1.2's floats: `3e-4` and `1e4` are numbers, where
+    YAML 1.1 reads them as text and a learning rate so written would be refused."""
+
+
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def _duplicate_key(node: yaml.Node, seen: set[int]) -> yaml.Node | None:
+    """The first key given twice in one mapping (YAML keeps the last silently), or None."""
+    if id(node) in seen:
+        return None
+    seen.add(id(node))
+    children: list = []
+    if isinstance(node, yaml.MappingNode):
+        keys = [k.value for k, _ in node.value if isinstance(k, yaml.ScalarNode)]
+        for k, _ in node.value:
+            if isinstance(k, yaml.ScalarNode) and k.value != "<<" and keys.count(k.value) > 1:
+                return [kk for kk, _ in node.value if kk.value == k.value][1]
+        children = [n for pair in node.value for n in pair]
+    elif isinstance(node, yaml.SequenceNode):
+        children = node.value
+    for child in children:
+        found = _duplicate_key(child, seen)
+        if found is not None:
+            return found
+    return None
+
+
 def parse_yaml(text: str, path: str | Path) -> Any:
-    """Parse YAML safely (no tags, no code, no alias bombs); an error is one line with its
-    line number."""
+    """Parse YAML safely (no tags, no code, no alias bombs, no key given twice); an error is one
+    line with its line number."""
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=Loader)
         if node is not None and _expanded_size(node, {}) > MAX_YAML_NODES:
             raise HarnessError(
                 f"{path}: more than {MAX_YAML_NODES:,} values once its aliases (*name) are "
                 "expanded; write the values out"
             )
-        return yaml.safe_load(text)
+        twice = _duplicate_key(node, set()) if node is not None else None
+        if twice is not None:
+            raise HarnessError(
+                f"{path}:{twice.start_mark.line + 1}: key {twice.value!r} is given twice in one "
+                "mapping; keep one"
+            )
+        return yaml.load(text, Loader=Loader)
+    except RecursionError:
+        raise HarnessError(f"{path}: nested too deeply to read; flatten it") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         line = f":{mark.line + 1}" if mark is not None else ""

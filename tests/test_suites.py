@@ -215,3 +215,24 @@ def test_seeds_first_puts_include_cells_with_their_seed(tmp_path):
     algo_first = {**seeds_first, "matrix": {"algorithm": ["td3"], "seed": [0, 15]}}
     ids = [c.id for c in load_suite(write(tmp_path, algo_first, "b.yaml")).cells]
     assert ids == ["td3__seed0", "td3__seed15", "btd3__seed15", "btd3__seed0"]
+
+
+def test_numbers_in_exponent_form_read_as_numbers(tmp_path):
+    # YAML 1.1 (PyYAML) reads 3e-4 and 1e4 as text: a learning rate so written was refused
+    text = "name: t\nbase:\n  learner: {pi_lr: 3e-4}\n  budget: {env_steps: 1e4}\nmatrix:\n"
+    suite = load_suite(write(tmp_path, text + "  seed: [0]\n"))
+    cfg = suite.cells[0].config
+    assert cfg.learner["pi_lr"] == 3e-4 and cfg.budget.env_steps == 10_000
+
+
+def test_a_key_given_twice_is_refused_with_its_line(tmp_path):
+    path = write(tmp_path, "name: t\nmatrix:\n  seed: [0]\n  seed: [1]\n")
+    with pytest.raises(HarnessError, match=r"suite.yaml:4: key 'seed' is given twice"):
+        load_suite(path)
+
+
+def test_a_suite_nested_too_deeply_is_one_line(tmp_path):
+    path = write(tmp_path, "base: " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(HarnessError, match="nested too deeply") as err:
+        load_suite(path)
+    assert "\n" not in str(err.value)

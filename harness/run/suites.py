@@ -34,6 +34,7 @@ import yaml
 
 from algorithms.registry import LEARNERS, learner_keys
 from harness.config import (
+    Loader,
     from_mapping,
     nearest,
     parse_yaml,
@@ -240,7 +241,7 @@ def load_suite(path: str | Path) -> Suite:
     path = Path(path)
     text = read_text(path, what="suite file")
     data = parse_yaml(text, path)
-    node = yaml.compose(text, Loader=yaml.SafeLoader)
+    node = yaml.compose(text, Loader=Loader)
     loc = _Located(path, _line_map(node) if node is not None else {})
     if not isinstance(data, dict):
         raise loc.error(
