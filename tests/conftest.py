@@ -61,7 +61,15 @@ def tiny_config(tmp_path):
     def make(algorithm="ubtd3", dataset="lift-ph", seed=0, extra="", learner="{hidden: [32, 32]}"):
         path = tmp_path / f"{algorithm}-{seed}.yaml"
         text = TINY.format(algorithm=algorithm, dataset=dataset, seed=seed, learner=learner)
-        path.write_text(text + extra)
+        if extra:  # extra's top-level keys replace TINY's (a key given twice is refused)
+            import yaml
+
+            from harness.config import Loader
+
+            data = yaml.load(text, Loader=Loader)
+            data.update(yaml.load(extra, Loader=Loader) or {})
+            text = yaml.safe_dump(data, sort_keys=False)
+        path.write_text(text)
         return path
 
     return make
