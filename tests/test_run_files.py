@@ -199,26 +199,37 @@ def test_a_status_that_is_not_utf8_reads_as_none_yet(cells, tmp_path):
     assert store.read_status(cell) == {"status": "pending"}  # as a half-written one: resumes
 
 
+def _json_edit(edit):
+    """text -> text with `edit` applied to the JSON object it holds."""
+
+    def apply(text: str) -> str:
+        data = json.loads(text)
+        edit(data)
+        return json.dumps(data)
+
+    return apply
+
+
 @pytest.mark.parametrize(
-    "edit",
+    "damage",
     [
-        lambda m: m.pop("cells"),
-        lambda m: m.update(cells={}, cell_order=[]),
-        lambda m: m.update(cell_order=5),
-        lambda m: m.update(cell_order=[1, 2]),
-        lambda m: m.update(cell_order=["seed0", "seed9"]),
-        lambda m: m.update(cells={"seed0": [1]}),
-        lambda m: m.update(cells={"../../x": {}}, cell_order=["../../x"]),
-        lambda m: m.update(git_history=5),
+        lambda text: text[: len(text) // 2],  # cut short
+        # found by a fault sweep: shapes that passed the check and failed later as tracebacks
+        _json_edit(lambda m: m.pop("cells")),
+        _json_edit(lambda m: m.update(cells={}, cell_order=[])),
+        _json_edit(lambda m: m.update(cell_order=5)),
+        _json_edit(lambda m: m.update(cell_order=[1, 2])),
+        _json_edit(lambda m: m.update(cell_order=["seed0", "seed9"])),
+        _json_edit(lambda m: m.update(cells={"seed0": [1]})),
+        _json_edit(lambda m: m.update(cells={"../../x": {}}, cell_order=["../../x"])),
+        _json_edit(lambda m: m.update(git_history=5)),
     ],
 )
-def test_a_manifest_of_the_wrong_shape_is_one_line_everywhere(cells, tmp_path, edit, capsys):
+def test_a_damaged_manifest_is_one_line_everywhere(cells, tmp_path, damage, capsys):
     straight, _ = cells
     suite = tmp_path / "rf"
     shutil.copytree(straight.parent, suite)
-    manifest = json.loads((suite / store.MANIFEST).read_text())
-    edit(manifest)
-    (suite / store.MANIFEST).write_text(json.dumps(manifest))
+    (suite / store.MANIFEST).write_text(damage((suite / store.MANIFEST).read_text()))
     (tmp_path / "rf.yaml").write_text(SUITE)
     for argv in (
         ["status", str(suite)],
@@ -238,21 +249,6 @@ def test_a_damaged_cell_config_is_one_line_in_a_report(cells, tmp_path, damage, 
     (suite / "seed0" / store.CONFIG).write_bytes(damage)
     argv = ["report", str(suite), "--out", str(tmp_path / "r")]
     one_line_error(main(argv), capsys.readouterr().err, "seed0/config.yaml", "delete config.yaml")
-
-
-def test_a_truncated_manifest_is_one_line_everywhere(cells, tmp_path, capsys):
-    straight, _ = cells
-    suite = tmp_path / "rf"
-    shutil.copytree(straight.parent, suite)
-    text = (suite / store.MANIFEST).read_text()
-    (suite / store.MANIFEST).write_text(text[: len(text) // 2])
-    (tmp_path / "rf.yaml").write_text(SUITE)
-    for argv in (
-        ["status", str(suite)],
-        ["report", str(suite), "--out", str(tmp_path / "r")],
-        ["run", str(tmp_path / "rf.yaml"), "--runs-dir", str(tmp_path)],
-    ):
-        one_line_error(main(argv), capsys.readouterr().err, "manifest.json", "delete it")
 
 
 def test_a_report_refuses_a_metrics_row_that_does_not_parse(cells, tmp_path):
@@ -364,40 +360,16 @@ def small_disk(tmp_path):
 def _fill(mnt: Path, leave: int) -> Path:
     ballast = mnt / "ballast"
     free = os.statvfs(mnt).f_bavail * os.statvfs(mnt).f_frsize
-    with open(ballast, "wb") as fh:
-        try:
+    try:  # the write or the close's flush meets the full disk, whichever the cells leave it to
+        with open(ballast, "wb") as fh:
             fh.write(b"\0" * max(0, free - leave))
-        except OSError as err:
-            assert err.errno == errno.ENOSPC
+    except OSError as err:
+        assert err.errno == errno.ENOSPC
     return ballast
 
 
 @pytest.mark.slow
-def test_disk_full_mid_suite_is_one_line_and_a_rerun_after_freeing_space_is_exact(
-    cells, small_disk, tmp_path
-):
-    straight, _ = cells
-    (tmp_path / "rf.yaml").write_text(SUITE)
-    runs = small_disk / "runs"
-    proc = harness("run", str(tmp_path / "rf.yaml"), "--runs-dir", str(runs), wait=False)
-    t0 = time.time()
-    cell = runs / "rf" / "seed0"
-    while not (cell / store.CHECKPOINT).exists():
-        assert time.time() - t0 < 120 and proc.poll() is None
-        time.sleep(0.02)
-    ballast = _fill(small_disk, leave=0)
-    out = proc.communicate(timeout=120)[0].decode()
-    assert proc.returncode != 0 and "Traceback" not in out, out
-    assert "no space left on device" in out.lower(), out
-    ballast.unlink()
-    code, out = harness("run", str(tmp_path / "rf.yaml"), "--runs-dir", str(runs))
-    assert code == 0, out
-    assert store.read_status(cell)["status"] == "done"
-    assert metrics(cell) == metrics(straight)
-
-
-@pytest.mark.slow
-def test_a_full_disk_starts_no_further_cell_and_a_rerun_finishes_them_all(
+def test_a_full_disk_mid_suite_is_one_line_starts_no_further_cell_and_a_rerun_is_exact(
     cells, small_disk, tmp_path
 ):
     straight, _ = cells
@@ -414,6 +386,7 @@ def test_a_full_disk_starts_no_further_cell_and_a_rerun_finishes_them_all(
     ballast = _fill(small_disk, leave=0)
     out = proc.communicate(timeout=120)[0].decode()
     assert proc.returncode == 2 and "Traceback" not in out, out
+    assert "harness: error: no space left on device" in out, out
     assert out.count("starting no more cells") == 1, out
     for later in ("seed1", "seed2"):  # never started: no process wrote its log
         assert not (runs / "rf" / later / store.LOG).exists(), out
