@@ -173,7 +173,7 @@ def _status_shape_error(status) -> str | None:
 
 
 def read_manifest(suite_dir: str | Path) -> dict:
-    """The suite's manifest.json, checked: a JSON object whose `cells` is a mapping. Missing is
+    """The suite's manifest.json, checked for the shape the runner writes. Missing is
     a HarnessError too; callers that accept a new suite check `exists()` first."""
     path = Path(suite_dir) / MANIFEST
     try:
