@@ -207,10 +207,12 @@ def _duplicate_key(node: yaml.Node, seen: set[int]) -> yaml.Node | None:
     seen.add(id(node))
     children: list = []
     if isinstance(node, yaml.MappingNode):
-        keys = [k.value for k, _ in node.value if isinstance(k, yaml.ScalarNode)]
+        keys: set[str] = set()
         for k, _ in node.value:
-            if isinstance(k, yaml.ScalarNode) and k.value != "<<" and keys.count(k.value) > 1:
-                return [kk for kk, _ in node.value if kk.value == k.value][1]
+            if isinstance(k, yaml.ScalarNode) and k.value != "<<":
+                if k.value in keys:
+                    return k
+                keys.add(k.value)
         children = [n for pair in node.value for n in pair]
     elif isinstance(node, yaml.SequenceNode):
         children = node.value

@@ -7,6 +7,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import pytest  # noqa: E402
 import torch  # noqa: E402
+import yaml  # noqa: E402
+
+from harness.config import Loader  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -62,10 +65,6 @@ def tiny_config(tmp_path):
         path = tmp_path / f"{algorithm}-{seed}.yaml"
         text = TINY.format(algorithm=algorithm, dataset=dataset, seed=seed, learner=learner)
         if extra:  # extra's top-level keys replace TINY's (a key given twice is refused)
-            import yaml
-
-            from harness.config import Loader
-
             data = yaml.load(text, Loader=Loader)
             data.update(yaml.load(extra, Loader=Loader) or {})
             text = yaml.safe_dump(data, sort_keys=False)
