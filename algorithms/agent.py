@@ -35,6 +35,27 @@ class Box(NamedTuple):
     act_max: np.ndarray
 
 
+MAX_WIDTH = 65_536
+"""Widest layer a config may ask for (a 65,536-wide pair of layers is 4.3e9 weights, 17 GB)."""
+MAX_COUNT = 2**24
+"""Most samples per batch or per set of random pairs a config may ask for (16,777,216)."""
+
+
+def check_sizes(cfg) -> None:
+    """The ceilings every learner config shares, so that a typo like `batch_size: 1e30` is
+    refused with its key when the config loads, not met as an allocator's error mid-run."""
+    for name in ("hidden", "bc_hidden"):
+        widths = getattr(cfg, name, None)
+        if widths is not None and (not widths or not 1 <= min(widths) <= max(widths) <= MAX_WIDTH):
+            raise ValueError(
+                f"{name} must list layer widths in [1, {MAX_WIDTH:,}], got {list(widths)}"
+            )
+    for name in ("batch_size", "n_random", "diag_pairs"):
+        value = getattr(cfg, name, None)
+        if value is not None and value > MAX_COUNT:
+            raise ValueError(f"{name} must be <= {MAX_COUNT:,}, got {value:,}")
+
+
 class Agent(Protocol):
     """What the training loop relies on, and all it relies on (harness/train/training.py types
     against this; algorithms/registry.py builds learners by name)."""

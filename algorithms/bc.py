@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from algorithms.agent import Batch, Box
+from algorithms.agent import Batch, Box, check_sizes
 from algorithms.host_forward import host_forward, policy_action
 from algorithms.td3 import eval_mode, mlp
 
@@ -35,14 +35,9 @@ class BCConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.dropout < 1.0:
             raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
-        if (
-            not self.hidden
-            or min(self.hidden) < 1
-            or self.lr <= 0
-            or self.batch_size < 1
-            or self.act_noise < 0
-        ):
-            raise ValueError("need hidden widths >= 1, lr > 0, batch_size >= 1 and act_noise >= 0")
+        if self.lr <= 0 or self.batch_size < 1 or self.act_noise < 0:
+            raise ValueError("need lr > 0, batch_size >= 1 and act_noise >= 0")
+        check_sizes(self)
 
 
 class BC:

@@ -31,7 +31,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from algorithms.adam_step import adam_step, clear_grads
-from algorithms.agent import Batch
+from algorithms.agent import Batch, check_sizes
 from algorithms.host_forward import host_forward, policy_action
 from algorithms.q_window import QWindow
 
@@ -129,8 +129,7 @@ def check_critic_settings(cfg) -> None:
         raise ValueError(
             f"target_bounds must be [low, high] with low <= high, got {cfg.target_bounds}"
         )
-    if not cfg.hidden or min(cfg.hidden) < 1:
-        raise ValueError(f"hidden must list layer widths >= 1, got {list(cfg.hidden)}")
+    check_sizes(cfg)
     if cfg.pi_lr <= 0 or cfg.q_lr <= 0:
         raise ValueError(f"pi_lr and q_lr must be > 0, got {cfg.pi_lr} and {cfg.q_lr}")
 

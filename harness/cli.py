@@ -43,6 +43,17 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _seed(text: str) -> int:
+    """A numpy seed: a whole number in [0, 2^32)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2^32), got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harness",
@@ -63,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="number of episodes (default: the public dataset's size)",
     )
-    make.add_argument("--seed", type=int, default=0, help="generator seed (same seed, same data)")
+    make.add_argument("--seed", type=_seed, default=0, help="generator seed (same seed, same data)")
     make.add_argument("--out", default=None, help="output file (default: the dataset cache)")
     make.set_defaults(handler=_lazy("harness.data.demos", "make_dataset_cli"))
     info = demos_sub.add_parser("info", help="summarise a robomimic HDF5 file")

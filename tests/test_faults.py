@@ -61,8 +61,14 @@ def one_line_error(code: int, out: str, *needles: str) -> None:
         ("budget: {wall_seconds: " + "9" * 400 + "}", "finite number"),  # was an OverflowError
         ("base: {learner: {pi_lr: -0.001}}", "pi_lr and q_lr must be > 0"),
         ("base: {learner: {q_lr: .nan}}", "finite number"),
-        ("base: {learner: {hidden: [0]}}", "hidden must list layer widths >= 1"),
-        ("base: {learner: {hidden: []}}", "hidden must list layer widths >= 1"),
+        ("base: {learner: {hidden: [0]}}", "hidden must list layer widths in [1, 65,536]"),
+        ("base: {learner: {hidden: []}}", "hidden must list layer widths in [1, 65,536]"),
+        # found by a fault sweep: each passed, then was a torch or numpy traceback mid-run
+        ("base: {learner: {hidden: [1e30]}}", "hidden must list layer widths in [1, 65,536]"),
+        ("base: {learner: {batch_size: 1e30}}", "batch_size must be <= 16,777,216"),
+        ("base: {learner: {n_random: 1e24}}", "n_random must be <= 16,777,216"),
+        ("base: {learner: {diag_pairs: 1e24}}", "diag_pairs must be <= 16,777,216"),
+        ("base: {threads: 1e30}", "threads must be <= 4096"),
         ("base: {device: tpu}", "device must be cpu, cuda or cuda:N"),
         ("name: '..'", "must start with a letter or digit"),
         ("name: .hidden", "must start with a letter or digit"),
@@ -90,6 +96,56 @@ def test_values_that_would_break_later_are_refused_up_front(tmp_path, capsys, ed
         ["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "runs"), "--dry-run"]
     )
     one_line_error(code, capsys.readouterr().err, needle, str(tmp_path / "s.yaml"))
+
+
+@pytest.mark.parametrize("algorithm", ["bc", "ibrl", "sac"])
+def test_every_learner_shares_the_size_ceilings(tmp_path, capsys, algorithm):
+    import yaml
+
+    doc = yaml.safe_load(BASE)
+    doc["base"].update(algorithm=algorithm, learner={"batch_size": 2**24 + 1})
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(doc))
+    code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "r"), "--dry-run"])
+    one_line_error(code, capsys.readouterr().err, "batch_size must be <= 16,777,216")
+
+
+def test_a_replay_buffer_too_large_to_allocate_is_one_line_naming_its_key(
+    tmp_path, capsys, tiny_config
+):
+    config = tiny_config(extra="replay_capacity: 100000000000000000000")  # 1e20 rows
+    code = main(["train", str(config), "--out", str(tmp_path / "cell")])
+    one_line_error(code, capsys.readouterr().err, "replay_capacity", "lower replay_capacity")
+
+
+@pytest.mark.parametrize(
+    ("env_kwargs", "needle"),
+    [
+        ("{control_freq: -1}", "Control frequency -1 is invalid"),
+        ("{controller_configs: {type: NOPE}}", "NOPE"),
+    ],
+)
+def test_env_kwargs_robosuite_refuses_are_one_line(
+    tmp_path, capsys, tiny_config, env_kwargs, needle
+):
+    config = tiny_config(extra=f"task: {{horizon: 40, env_kwargs: {env_kwargs}}}")
+    code = main(["train", str(config), "--out", str(tmp_path / "cell")])
+    one_line_error(code, capsys.readouterr().err, "task.env_kwargs", needle)
+
+
+def test_a_negative_dataset_seed_on_the_command_line(tmp_path):
+    code, out = harness(
+        "demos",
+        "make",
+        "lift-ph",
+        "--demos",
+        "1",
+        "--seed",
+        "-1",
+        "--out",
+        str(tmp_path / "d.hdf5"),
+    )
+    assert code == 2 and "--seed" in out and "[0, 2^32)" in out and "Traceback" not in out, out
+    assert not (tmp_path / "d.hdf5").exists()
 
 
 @pytest.mark.parametrize("workers", ["0", "-1", "two"])

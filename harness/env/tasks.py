@@ -216,6 +216,8 @@ class RobosuiteTask:
 
     def __init__(self, config: TaskConfig, env_args: dict | None = None):
         robosuite = import_robosuite()
+        from robosuite.utils.errors import robosuiteError as robosuite_error
+
         if env_args is None:
             env_args = default_env_args(env_name_for(config.name))
         self.env_name = env_args["env_name"]
@@ -234,6 +236,13 @@ class RobosuiteTask:
                     f"robosuite {self.env_name} cannot be built from the dataset's "
                     f"env_args.env_kwargs with task.env_kwargs over them ({err}); "
                     "remove the key with task.env_kwargs or use a matching robosuite"
+                ) from None
+            except (robosuite_error, ValueError, AssertionError) as err:
+                # a value robosuite refuses (control_freq -1, an unknown controller, ...)
+                raise HarnessError(
+                    f"robosuite {self.env_name} refused its kwargs (the dataset's "
+                    "env_args.env_kwargs with task.env_kwargs over them): "
+                    f"{err or type(err).__name__}; fix the value in task.env_kwargs"
                 ) from None
         self.env_kwargs = kwargs
         self.obs_keys = preset_keys(config.obs_keys, task_name_for_env(self.env_name))
@@ -417,6 +426,11 @@ class GymTask:
         except gym.error.Error as err:
             raise HarnessError(
                 f"task '{config.name}': not lift, can, or a registered Gymnasium id ({err})"
+            ) from None
+        except (TypeError, ValueError, AssertionError) as err:  # a keyword or value it refuses
+            raise HarnessError(
+                f"task '{config.name}': Gymnasium refused task.env_kwargs ({err}); "
+                "fix or remove them"
             ) from None
         space = self.env.action_space
         if not isinstance(space, gym.spaces.Box):

@@ -57,6 +57,7 @@ from harness.train.progress import PartTimes, Reporter
 from harness.value_range import default_q_bound, q_interval
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
+MAX_THREADS = 4096  # beyond any machine's cores; torch overflows far above it
 RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of their own
 SPINUP_START_STEPS, SPINUP_UPDATE_AFTER = 10_000, 1_000  # Spinning Up's TD3 defaults
 
@@ -167,6 +168,8 @@ class TrainConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.threads > MAX_THREADS:
+            raise ValueError(f"threads must be <= {MAX_THREADS}, got {self.threads:,}")
         if self.updates_per_step is not None and self.updates_per_step < 0:
             raise ValueError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
         if self.update_every < 1:
@@ -333,9 +336,15 @@ class Trainer:
         except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
             raise HarnessError(str(err)) from None
         n_demo = len(demos.transitions) if demos is not None else 0
-        self.buffer = ReplayBuffer(
-            obs_dim, act_dim, n_demo + cfg.replay_capacity, seed=cfg.seed, device=cfg.device
-        )
+        rows = n_demo + cfg.replay_capacity
+        try:
+            self.buffer = ReplayBuffer(obs_dim, act_dim, rows, seed=cfg.seed, device=cfg.device)
+        except (MemoryError, ValueError):  # numpy: "Unable to allocate", "dimension exceeded"
+            gb = rows * (2 * obs_dim + act_dim + 3) * 4 / 1e9
+            raise HarnessError(
+                f"replay_capacity: {cfg.replay_capacity:,} rows (with the {n_demo:,} demo rows, "
+                f"{gb:,.3g} GB) cannot be allocated on this machine; lower replay_capacity"
+            ) from None
         if demos is not None:
             t = demos.transitions
             mc = None
@@ -813,6 +822,15 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
         return Trainer(cfg, run_dir, demos).run()
 
 
+def _memory_limit(run_dir: Path) -> str:
+    """What a MemoryError met: the cell's memory_mb budget, else the machine's memory."""
+    with contextlib.suppress(HarnessError):
+        budget = read_run_config(None, run_dir).budget.memory_mb
+        if budget is not None:
+            return f"its memory_mb budget, {budget:,} MB"
+    return "this machine's memory: lower learner.hidden, batch_size or replay_capacity"
+
+
 def train_cli(args) -> int:
     run_dir = Path(args.out)
     try:
@@ -842,7 +860,7 @@ def train_cli(args) -> int:
                 stop_reason="memory_mb",
                 error=f"{err.__class__.__name__}: {str(err)[:300]}",
             )
-            print("harness: cell ran out of memory (memory_mb budget)", file=sys.stderr)
+            print(f"harness: cell ran out of memory ({_memory_limit(run_dir)})", file=sys.stderr)
             return 4
         store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
         traceback.print_exc()
