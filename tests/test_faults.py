@@ -381,3 +381,24 @@ def test_a_cell_folder_made_read_only_mid_run_fails_that_cell_and_the_queue_goes
     ), out
     assert "Operation not permitted" in (cells[0] / store.LOG).read_text().splitlines()[-1]
     assert store.read_status(cells[2])["status"] == "done"
+
+
+@pytest.mark.parametrize(
+    ("budget", "needle"),
+    [("", "this machine's memory"), ("memory_mb: 4000", "its memory_mb budget, 4,000 MB")],
+)
+def test_a_cell_out_of_memory_says_which_limit_it_met(
+    tmp_path, capsys, monkeypatch, tiny_config, budget, needle
+):
+    from harness.train import training
+
+    def out_of_memory(self):
+        raise MemoryError
+
+    monkeypatch.setattr(training.Trainer, "run", out_of_memory)
+    config = tiny_config(extra=f"budget: {{pretrain_steps: 200, env_steps: 200, {budget}}}")
+    code = main(["train", str(config), "--out", str(tmp_path / "cell")])
+    err = capsys.readouterr().err
+    assert code == 4 and needle in err and "Traceback" not in err, err
+    st = store.read_status(tmp_path / "cell")
+    assert st["status"] == "budget_exceeded" and st["stop_reason"] == "memory_mb"
