@@ -107,6 +107,29 @@ def test_a_flipped_checkpoint_goes_back_to_the_one_before(cells, tmp_path):
     assert metrics(cell) == metrics(straight)
 
 
+def test_a_foreign_torch_file_as_checkpoint_goes_back_to_the_one_before(cells, tmp_path):
+    """Found by a fault sweep: a dict saved by torch (no digest, as a pre-digest checkpoint) was
+    loaded unchecked and ended in a KeyError traceback."""
+    straight, cut = cells
+    foreign = lambda c: torch.save({"weights": torch.zeros(3)}, c / store.CHECKPOINT)  # noqa: E731
+    cell, out = resume(cut, tmp_path, "foreign", foreign)
+    assert "not a checkpoint of a cell" in out and "resuming from checkpoint.prev.pt" in out
+    assert metrics(cell) == metrics(straight)
+
+
+@pytest.mark.parametrize("name", [store.CHECKPOINT, "checkpoint.prev.pt"])
+def test_a_folder_where_a_checkpoint_belongs_is_one_line(cells, tmp_path, name):
+    """Found by a fault sweep: the run went on and a later checkpoint's rename failed."""
+    _, cut = cells
+    cell = tmp_path / "dir"
+    shutil.copytree(cut, cell)
+    (cell / name).unlink()
+    (cell / name).mkdir()
+    code, out = harness("train", "--out", str(cell))
+    assert code == 2 and "Traceback" not in out, out
+    assert f"{cell / name}: not a file where a checkpoint belongs" in out, out
+
+
 @pytest.mark.slow  # the flipped-checkpoint case covers the fallback in the default run
 def test_an_empty_checkpoint_is_one_line_and_the_one_before_serves(cells, tmp_path):
     straight, cut = cells

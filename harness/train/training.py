@@ -57,6 +57,15 @@ from harness.train.progress import PartTimes, Reporter
 from harness.value_range import default_q_bound, q_interval
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes start from their own fixed stream
+CHECKPOINT_KEYS = (
+    "counters",
+    "agent",
+    "buffer",
+    "task_rng",
+    "eval_task_rng",
+    "torch_rng",
+    "metrics_offset",
+)  # what Trainer._checkpoint writes; a file without them is not a cell's checkpoint
 MAX_THREADS = 4096  # beyond any machine's cores; torch overflows far above it
 RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of their own
 SPINUP_START_STEPS, SPINUP_UPDATE_AFTER = 10_000, 1_000  # Spinning Up's TD3 defaults
@@ -394,7 +403,7 @@ class Trainer:
     def _checkpoint(self) -> None:
         t0 = time.perf_counter()
         self.c.elapsed = self._elapsed()
-        state = {
+        state = {  # CHECKPOINT_KEYS
             "counters": dataclasses.asdict(self.c),
             "agent": self.agent.state_dict(),
             "buffer": self.buffer.state_dict(),
@@ -412,10 +421,15 @@ class Trainer:
         start over; each step back is one line in train.log, never a silent resume."""
         state = None
         for path in (self._ckpt_path, previous_path(self._ckpt_path)):
+            if path.exists() and not path.is_file():  # every later checkpoint would fail on it
+                raise HarnessError(f"{path}: not a file where a checkpoint belongs; move it away")
+        for path in (self._ckpt_path, previous_path(self._ckpt_path)):
             if not path.exists():
                 continue
             try:
                 candidate = load_checkpoint(path)
+                if not set(CHECKPOINT_KEYS) <= set(candidate):
+                    raise HarnessError(f"{path}: not a checkpoint of a cell (another torch file)")
                 self.metrics.check_covers(int(candidate["metrics_offset"]))
             except HarnessError as err:
                 print(f"harness: {err}; going back to an earlier checkpoint", flush=True)
