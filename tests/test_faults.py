@@ -402,3 +402,27 @@ def test_a_cell_out_of_memory_says_which_limit_it_met(
     assert code == 4 and needle in err and "Traceback" not in err, err
     st = store.read_status(tmp_path / "cell")
     assert st["status"] == "budget_exceeded" and st["stop_reason"] == "memory_mb"
+
+
+def test_train_out_a_file_is_one_line_and_the_file_is_kept(tmp_path, capsys, tiny_config):
+    """Found by a fault sweep: the error named status.json, not the --out given."""
+    out = tmp_path / "afile"
+    out.write_text("mine")
+    code = main(["train", str(tiny_config()), "--out", str(out)])
+    one_line_error(code, capsys.readouterr().err, f"--out {out}: a file, not a run folder")
+    assert out.read_text() == "mine"
+
+
+def test_a_dataset_under_an_unknown_users_home_is_one_line(tmp_path, capsys, tiny_config):
+    """Found by a fault sweep: a RuntimeError, reported as a status.json write that failed."""
+    config = tiny_config(dataset="'~no-such-user-o2o/x.hdf5'")
+    code = main(["train", str(config), "--out", str(tmp_path / "cell")])
+    one_line_error(
+        code, capsys.readouterr().err, "~no-such-user-o2o/x.hdf5", "give the path in full"
+    )
+    assert not (tmp_path / "cell").exists()
+    (tmp_path / "s.yaml").write_text(
+        BASE.replace("dataset: null", "dataset: '~no-such-user-o2o/x'")
+    )
+    code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "r"), "--dry-run"])
+    one_line_error(code, capsys.readouterr().err, str(tmp_path / "s.yaml"), "give the path in full")

@@ -516,10 +516,20 @@ def resolve_dataset(
                 f"dataset '{spec}' has not been generated yet: run `harness demos make {spec}`"
             )
         return path
-    path = Path(spec).expanduser()
+    path = dataset_file(spec)
     if path.suffix not in (".hdf5", ".h5") and not path.exists():
         _parse(spec)  # a mistyped generated name gets the nearest-name hint
     return path
+
+
+def dataset_file(spec: str) -> Path:
+    """A dataset given as a path, `~` and `~user` expanded; a user with no home is one line."""
+    try:
+        return Path(spec).expanduser()
+    except RuntimeError as err:  # "Could not determine home directory."
+        raise HarnessError(
+            f"dataset '{spec}': {str(err).rstrip('.')}; give the path in full"
+        ) from None
 
 
 def dataset_env_args(spec: str) -> dict:

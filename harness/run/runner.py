@@ -276,7 +276,7 @@ def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
     """Generate the cells' generated datasets up front, then recompute the obs of those whose
     files lack a cell's obs keys, `workers` at a time, so that no cell waits on another's work
     (cells would serialise on the cache locks otherwise)."""
-    from harness.data.demos import DATASET_NAMES, cache_path
+    from harness.data.demos import DATASET_NAMES, cache_path, dataset_file
 
     specs = {
         (c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
@@ -310,7 +310,7 @@ def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
         path = (
             cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
             if c.config.dataset in DATASET_NAMES
-            else Path(c.config.dataset).expanduser()
+            else dataset_file(c.config.dataset)
         )
         try:
             if path.exists() and needs_recompute(path, c.config.task.obs_keys):

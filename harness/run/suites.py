@@ -425,12 +425,15 @@ def _deep_copy(d: Any) -> Any:
 
 
 def _check_dataset(cfg: TrainConfig, loc: _Located, where: tuple) -> None:
-    from harness.data.demos import DATASET_NAMES
+    from harness.data.demos import DATASET_NAMES, dataset_file
 
     spec = cfg.dataset
     if spec is None or spec in DATASET_NAMES:
         return
-    p = Path(spec).expanduser()
+    try:
+        p = dataset_file(spec)
+    except HarnessError as err:
+        raise loc.error(where, str(err)) from None
     if not p.is_file():
         hint = nearest(spec, DATASET_NAMES)
         raise loc.error(

@@ -847,6 +847,8 @@ def _memory_limit(run_dir: Path) -> str:
 
 def train_cli(args) -> int:
     run_dir = Path(args.out)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise HarnessError(f"--out {run_dir}: a file, not a run folder; give a folder")
     try:
         status = train(run_dir, args.config, args.device)
     except store.FolderInUse:
@@ -876,7 +878,8 @@ def train_cli(args) -> int:
             )
             print(f"harness: cell ran out of memory ({_memory_limit(run_dir)})", file=sys.stderr)
             return 4
-        store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
+        if (run_dir / store.CONFIG).exists():  # else no run began: nothing to mark
+            store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
         traceback.print_exc()
         return 1
     print(f"{run_dir}: {status}")
