@@ -426,3 +426,18 @@ def test_a_dataset_under_an_unknown_users_home_is_one_line(tmp_path, capsys, tin
     )
     code = main(["run", str(tmp_path / "s.yaml"), "--runs-dir", str(tmp_path / "r"), "--dry-run"])
     one_line_error(code, capsys.readouterr().err, str(tmp_path / "s.yaml"), "give the path in full")
+
+
+def test_a_task_name_the_dataset_contradicts_is_one_line(tmp_path, capsys, tiny_config):
+    """Found by a fault sweep: task.name can with a lift dataset silently ran lift."""
+    config = tiny_config(extra="task: {name: can, horizon: 40}")
+    code = main(["train", str(config), "--out", str(tmp_path / "cell")])
+    one_line_error(code, capsys.readouterr().err, str(config), "task.name is 'can'", "Lift")
+    assert not (tmp_path / "cell").exists()
+
+
+def test_the_default_task_name_follows_the_dataset():
+    from harness.train.training import TrainConfig, resolve
+
+    cfg = resolve(TrainConfig(algorithm="td3", dataset="can-ph"))  # task.name left at lift
+    assert cfg.task.name == "can"

@@ -76,7 +76,8 @@ class TaskConfig:
 
     name: str = "lift"
     """`lift`, `can`, or any registered Gymnasium id (e.g. `Pendulum-v1`). With a dataset, the
-    robosuite env comes from the dataset's env_args and this must match it."""
+    robosuite env comes from the dataset's env_args: the default follows it, another name that
+    does not match it is refused."""
     obs_keys: tuple[str, ...] | str = DEFAULT_OBS_KEYS
     """Observation keys, concatenated in this order (robomimic names; `object` is robosuite's
     `object-state`), or a preset: `robomimic` (these defaults) or `thesis` (the thesis' set,

@@ -257,7 +257,13 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         from harness.data.demos import dataset_env_args
 
         env_args = dataset_env_args(cfg.dataset)
-        task = replace(task, name=task_name_for_env(env_args["env_name"]))
+        named = task_name_for_env(env_args["env_name"])
+        if task.name not in (named, TaskConfig.name):  # the default follows the dataset
+            raise HarnessError(
+                f"task.name is '{task.name}' but dataset '{cfg.dataset}' was recorded on "
+                f"{env_args['env_name']} ('{named}'); set task.name: {named} or leave it out"
+            )
+        task = replace(task, name=named)
     if (
         isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS
     ):  # a preset: its keys for this task
@@ -787,7 +793,13 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
         raise HarnessError(
             f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one"
         )
-    return resolve(load_config(config_path))
+    cfg = load_config(config_path)
+    try:
+        return resolve(cfg)
+    except HarnessError as err:  # a setting that conflicts with the dataset or task: name the file
+        raise HarnessError(
+            str(err) if str(err).startswith(str(config_path)) else f"{config_path}: {err}"
+        ) from None
 
 
 def train(run_dir: str | Path, config_path: str | None = None, device: str | None = None) -> str:
