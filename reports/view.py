@@ -40,6 +40,9 @@ def _rerun_cli() -> str:
 
 
 def recordings(target: Path) -> list[Path]:
+    if not target.is_dir():
+        what = "no such folder" if not target.exists() else "a file, not a folder"
+        raise HarnessError(f"{target}: {what}; give RUNS/<suite> or one cell's folder")
     if (target / store.RECORDING).is_file():
         return [target / store.RECORDING]
     found = sorted(target.glob(f"*/{store.RECORDING}"))
@@ -132,6 +135,10 @@ def view_cli(args) -> int:
     files = recordings(target)
     tabs = layout_tabs(target, files)
     if args.save:
+        if not Path(args.save).parent.is_dir():
+            raise HarnessError(
+                f"--save {args.save}: no folder {Path(args.save).parent}; create it or give another"
+            )
         out = merge(files, Path(args.save), tabs)
         print(f"merged {len(files)} recordings into {out}")
         return 0

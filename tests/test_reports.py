@@ -193,6 +193,26 @@ def test_view_save_merges_every_cell(suite_run, tmp_path):
     assert main(["view", str(tmp_path), "--save", str(out)]) == 2
 
 
+@pytest.mark.parametrize(
+    ("target", "save", "needle"),
+    [
+        ("nowhere", "m.rrd", "nowhere: no such folder; give RUNS/<suite>"),
+        ("afile", "m.rrd", "afile: a file, not a folder"),
+        (None, "no/such/m.rrd", "--save {tmp}/no/such/m.rrd: no folder {tmp}/no/such"),
+    ],
+)
+def test_view_errors_name_the_path(suite_run, tmp_path, capsys, target, save, needle):
+    """Found by a fault sweep: a missing folder said 'no Rerun recordings', a --save into a
+    missing folder was rerun's own message."""
+    from harness.cli import main
+
+    (tmp_path / "afile").write_text("x")
+    where = str(suite_run) if target is None else str(tmp_path / target)
+    code = main(["view", where, "--save", str(tmp_path / save)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and needle.format(tmp=tmp_path) in err, err
+
+
 def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
     import socket
     import urllib.parse

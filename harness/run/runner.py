@@ -89,16 +89,13 @@ def _wait_for_release(cell_dir: Path, seconds: float) -> str | None:
     return holder
 
 
-def _stored_config(cell_dir: Path) -> dict | None:
+def _stored_config(cell_dir: Path) -> dict:
     """A cell's stored config as today's code reads it: a key added since it was written takes
     the value that reproduces how it ran (training.read_run_config), so a new setting alone
     does not make an old suite 'changed'."""
     from harness.train.training import read_run_config
 
-    try:
-        return to_mapping(read_run_config(None, cell_dir))
-    except HarnessError:
-        return None
+    return to_mapping(read_run_config(None, cell_dir))
 
 
 def _never_started(cell_dir: Path) -> bool:
@@ -115,7 +112,18 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     replanned: list[Cell] = []
     for cell in suite.cells:
         d = suite_dir / cell.id
-        if (d / store.CONFIG).exists() and _stored_config(d) != to_mapping(cell.config):
+        if not (d / store.CONFIG).exists():
+            continue
+        try:
+            changed = _stored_config(d) != to_mapping(cell.config)
+        except HarnessError as err:  # damaged: a cell that ran has lost its only input
+            if not (force_new or _never_started(d)):
+                raise HarnessError(
+                    f"{err}; it is the only record of how cell {cell.id} ran: restore it, or "
+                    "use --force-new to keep the old runs aside and start anew"
+                ) from None
+            changed = True
+        if changed:
             (replanned if _never_started(d) else mismatched).append(cell)
     manifest = suite_dir / store.MANIFEST
     stale = []
