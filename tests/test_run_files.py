@@ -274,6 +274,22 @@ def test_a_damaged_cell_config_is_one_line_in_a_report(cells, tmp_path, damage, 
     one_line_error(main(argv), capsys.readouterr().err, "seed0/config.yaml", "delete config.yaml")
 
 
+@pytest.mark.parametrize("damage", [b"algorithm: [btd3", b"\xff\xfe", b"", b"- 1\n"])
+def test_a_damaged_cell_config_is_named_by_run_and_force_new_sets_it_aside(
+    cells, tmp_path, damage, capsys
+):
+    """Found by a fault sweep: `harness run` said 'the suite changed' of a damaged file."""
+    straight, _ = cells
+    shutil.copytree(straight.parent, tmp_path / "rf")
+    (tmp_path / "rf" / "seed0" / store.CONFIG).write_bytes(damage)
+    (tmp_path / "rf.yaml").write_text(SUITE.replace("env_steps: 600", "env_steps: 100"))
+    argv = ["run", str(tmp_path / "rf.yaml"), "--runs-dir", str(tmp_path)]
+    one_line_error(main(argv), capsys.readouterr().err, "seed0/config.yaml", "only record of how")
+    assert (tmp_path / "rf" / "seed0" / store.CONFIG).read_bytes() == damage
+    assert main([*argv, "--force-new"]) == 0
+    assert store.read_status(tmp_path / "rf" / "seed0")["status"] == "done"
+
+
 def test_a_report_refuses_a_metrics_row_that_does_not_parse(cells, tmp_path):
     straight, _ = cells
     path = tmp_path / "metrics.csv"

@@ -780,7 +780,10 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
     written yet, so a bad config, device or dataset leaves no half-made run folder)."""
     stored = run_dir / store.CONFIG
     if stored.exists():
-        cfg = _settings_of_older_runs(load_config(stored), read_yaml(stored))
+        raw = read_yaml(stored)
+        if not isinstance(raw, dict) or not raw:  # from_mapping would read empty as the defaults
+            raise HarnessError(f"{stored}: empty or not a mapping of settings (a damaged file)")
+        cfg = _settings_of_older_runs(load_config(stored), raw)
         if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(
             cfg
         ):
