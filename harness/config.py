@@ -226,8 +226,9 @@ def _duplicate_key(node: yaml.Node, seen: set[int]) -> yaml.Node | None:
 def parse_yaml(text: str, path: str | Path) -> Any:
     """Parse YAML safely (no tags, no code, no alias bombs, no key given twice); an error is one
     line with its line number."""
+    loader = Loader(text)
     try:
-        node = yaml.compose(text, Loader=Loader)
+        node = loader.get_single_node()  # parsed once: checked as a tree, then built from it
         if node is not None and _expanded_size(node, {}) > MAX_YAML_NODES:
             raise HarnessError(
                 f"{path}: more than {MAX_YAML_NODES:,} values once its aliases (*name) are "
@@ -239,7 +240,7 @@ def parse_yaml(text: str, path: str | Path) -> Any:
                 f"{path}:{twice.start_mark.line + 1}: key {twice.value!r} is given twice in one "
                 "mapping; keep one"
             )
-        return yaml.load(text, Loader=Loader)
+        return loader.construct_document(node) if node is not None else None
     except RecursionError:
         raise HarnessError(f"{path}: nested too deeply to read; flatten it") from None
     except yaml.YAMLError as err:
@@ -247,6 +248,8 @@ def parse_yaml(text: str, path: str | Path) -> Any:
         line = f":{mark.line + 1}" if mark is not None else ""
         problem = getattr(err, "problem", None) or "parse error"
         raise HarnessError(f"{path}{line}: not valid YAML ({problem})") from None
+    finally:
+        loader.dispose()
 
 
 def read_yaml(path: str | Path) -> Any:
