@@ -226,6 +226,12 @@ def _duplicate_key(node: yaml.Node, seen: set[int]) -> yaml.Node | None:
 def parse_yaml(text: str, path: str | Path) -> Any:
     """Parse YAML safely (no tags, no code, no alias bombs, no key given twice); an error is one
     line with its line number."""
+    return parse_yaml_tree(text, path)[0]
+
+
+def parse_yaml_tree(text: str, path: str | Path) -> tuple[Any, yaml.Node | None]:
+    """parse_yaml's data and the node tree it was built from (whose marks give each value's
+    line: a suite's errors name it)."""
     loader = Loader(text)
     try:
         node = loader.get_single_node()  # parsed once: checked as a tree, then built from it
@@ -240,7 +246,7 @@ def parse_yaml(text: str, path: str | Path) -> Any:
                 f"{path}:{twice.start_mark.line + 1}: key {twice.value!r} is given twice in one "
                 "mapping; keep one"
             )
-        return loader.construct_document(node) if node is not None else None
+        return (loader.construct_document(node) if node is not None else None), node
     except RecursionError:
         raise HarnessError(f"{path}: nested too deeply to read; flatten it") from None
     except yaml.YAMLError as err:

@@ -34,10 +34,9 @@ import yaml
 
 from algorithms.registry import LEARNERS, learner_keys
 from harness.config import (
-    Loader,
     from_mapping,
     nearest,
-    parse_yaml,
+    parse_yaml_tree,
     printable,
     read_text,
     to_mapping,
@@ -240,8 +239,7 @@ def load_suite(path: str | Path) -> Suite:
     error is one line naming the file, the line and the fix."""
     path = Path(path)
     text = read_text(path, what="suite file")
-    data = parse_yaml(text, path)
-    node = yaml.compose(text, Loader=Loader)
+    data, node = parse_yaml_tree(text, path)
     loc = _Located(path, _line_map(node) if node is not None else {})
     if not isinstance(data, dict):
         raise loc.error(
