@@ -578,3 +578,33 @@ def test_a_cell_records_its_pid_and_host(tmp_path):
     st = store.read_status(tmp_path / "runs" / "p" / "seed0")
     assert st["host"] == socket.gethostname() and isinstance(st["pid"], int), st
     assert not store.process_gone(st)  # done: never "gone", whatever its pid
+
+
+def test_a_stalled_cell_is_stopped_left_interrupted_and_a_rerun_resumes_it_exactly(tmp_path):
+    """A cell whose process uses no CPU time and writes no status (here SIGSTOPped, as the cell
+    that hung in a futex after a full disk) is stopped after executor.stall_seconds; the next
+    cell runs, and a rerun resumes the stalled one to the metrics of an uninterrupted run."""
+    text = suite_file(tmp_path, seeds="[0, 1]", env_steps=600).read_text()
+    stall = "executor: {grace_seconds: 2, stall_seconds: 4}"
+    (tmp_path / "p.yaml").write_text(text.replace("executor: {grace_seconds: 5}", stall))
+    suite = str(tmp_path / "p.yaml")
+    straight = tmp_path / "straight"
+    assert harness("run", suite, "--runs-dir", str(straight), "--cells", "seed0")[0] == 0
+    runs = tmp_path / "runs"
+    proc = harness("run", suite, "--runs-dir", str(runs), "--workers", "1", wait=False)
+    cell = runs / "p" / "seed0"
+    t0 = time.time()
+    while not (
+        (cell / store.CHECKPOINT).exists() and store.read_status(cell).get("episode", 0) >= 3
+    ):
+        assert time.time() - t0 < 120 and proc.poll() is None
+        time.sleep(0.05)
+    os.kill(store.read_status(cell)["pid"], signal.SIGSTOP)
+    out = proc.communicate(timeout=300)[0].decode()
+    st = store.read_status(cell)
+    assert st["status"] == "interrupted" and st["stop_reason"].startswith("stalled"), (st, out)
+    assert "seed0: interrupted" in out and "Traceback" not in out, out
+    assert store.read_status(runs / "p" / "seed1")["status"] == "done", out  # the queue went on
+    code, out = harness("run", suite, "--runs-dir", str(runs))
+    assert code == 0 and store.read_status(cell)["status"] == "done", out
+    assert metrics(cell) == metrics(straight / "p" / "seed0")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import math
 import os
 import signal
 import subprocess
@@ -29,6 +30,12 @@ WALL_SLACK_SECONDS = 15.0
 # torch, MuJoCo and numba reserve a few GB of address space they never touch (a Lift cell:
 # ~4.6 GB virtual, 0.9 GB RSS).
 VIRTUAL_HEADROOM_MB = 8192
+# A cell that has used no CPU time and written no status for this long is stalled (a process
+# that ended in a futex wait after a full disk did so, 2026-12-20): the runner stops it as for a
+# budget, SIGTERM then SIGKILL, and it ends interrupted, for a rerun to resume from its last
+# checkpoint, rather than holding a worker until its wall budget. A working cell burns CPU in
+# every phase and writes its status at every log.
+STALL_SECONDS = 1800.0
 _MEMORY_MARKERS = (
     "MemoryError",
     "Cannot allocate memory",
@@ -41,8 +48,8 @@ _MEMORY_MARKERS = (
 class CellResult:
     cell_dir: str
     returncode: int | None
-    # "wall_seconds" / "memory_mb" when the runner stopped it, "interrupted" on Ctrl-C,
-    # "lost_node" / "held" (Ray)
+    # "wall_seconds" / "memory_mb" / "stalled" when the runner stopped it, "interrupted" on
+    # Ctrl-C, "lost_node" / "held" (Ray)
     killed_for: str | None
     seconds: float
     error: str | None = None  # the cell could not be started at all (its folder unwritable, ...)
@@ -83,6 +90,47 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
+def _cpu_ticks(pid: int) -> int | None:
+    """utime + stime of a process (clock ticks), None where /proc does not say."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # fields 14 and 15 of proc(5)
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+class StallWatch:
+    """Tells when a cell's process has used no CPU time and its status has not changed for
+    `limit` seconds. Armed only once the trainer runs (its status names its pid): before that a
+    cell may rightly wait on a dataset another process is making. Where /proc cannot say (not
+    Linux), it never calls a stall."""
+
+    def __init__(self, pid: int, status_path: Path, limit: float):
+        self.pid, self.path, self.limit = pid, status_path, limit
+        self._seen: tuple[int | None, int | None] = (None, None)
+        self._since = time.monotonic()
+        self._armed = False
+
+    def _mtime(self) -> int | None:
+        try:
+            return self.path.stat().st_mtime_ns
+        except OSError:
+            return None
+
+    def stalled(self) -> bool:
+        if not self._armed:
+            with contextlib.suppress(Exception):  # a status half-written: look again later
+                self._armed = store.read_status(self.path.parent).get("pid") == self.pid
+            if not self._armed:
+                return False
+        now = (_cpu_ticks(self.pid), self._mtime())
+        if now[0] is None or now != self._seen:
+            self._seen, self._since = now, time.monotonic()
+            return False
+        return time.monotonic() - self._since > self.limit
+
+
 def run_cell_process(
     cell_dir: str,
     wall_seconds: float | None,
@@ -90,9 +138,11 @@ def run_cell_process(
     grace_seconds: float,
     stop: threading.Event | None = None,
     release_wait: float = 0.0,
+    stall_seconds: float | None = STALL_SECONDS,
 ) -> CellResult:
     """Run one cell to its end; returns how it ended (the cell writes its own status).
-    `release_wait`: a resubmitted cell first waits this long for its previous process to let go."""
+    `release_wait`: a resubmitted cell first waits this long for its previous process to let go.
+    `stall_seconds`: stop it as stalled after this long without CPU time or status (None: never)."""
     t0 = time.monotonic()
     if release_wait and store.wait_for_release(Path(cell_dir), release_wait):
         # Its old process still writes (or a dead node's lock has not expired yet): not a
@@ -127,10 +177,16 @@ def run_cell_process(
             env=full_env,
         )
         deadline = None if wall_seconds is None else t0 + wall_seconds + WALL_SLACK_SECONDS
+        watch = StallWatch(proc.pid, Path(cell_dir) / store.STATUS, stall_seconds or math.inf)
         killed_for = None
+        checked = time.monotonic()
         while proc.poll() is None:
             if killed_for is None and deadline is not None and time.monotonic() > deadline:
                 killed_for = "wall_seconds"
+            if killed_for is None and time.monotonic() - checked > 5.0:
+                checked = time.monotonic()
+                if watch.stalled():
+                    killed_for = "stalled"
             if killed_for is None and memory_mb and _rss_mb(proc.pid) > memory_mb:
                 killed_for = "memory_mb"
             if killed_for is None and stop is not None and stop.is_set():
@@ -177,6 +233,11 @@ def settle_status(result: CellResult, memory_mb: int | None) -> dict:
         fields = {"status": "interrupted", "stop_reason": "runner stopped"}
     elif result.killed_for == "lost_node":  # a Ray node went away with the cell on it
         fields = {"status": "interrupted", "stop_reason": "lost its node"}
+    elif result.killed_for == "stalled":
+        fields = {
+            "status": "interrupted",
+            "stop_reason": "stalled: no CPU time and no status change (executor.stall_seconds)",
+        }
     elif result.killed_for == "held":
         fields = {"status": "interrupted", "stop_reason": "its previous process still held it"}
     elif memory_mb and any(m in tail for m in _MEMORY_MARKERS):
@@ -224,9 +285,11 @@ class Job:
 class LocalExecutor:
     """Cells as subprocesses on this machine, `workers` at a time."""
 
-    def __init__(self, workers: int, grace_seconds: float):
+    def __init__(
+        self, workers: int, grace_seconds: float, stall_seconds: float | None = STALL_SECONDS
+    ):
         self.workers = max(1, workers)
-        self.grace = grace_seconds
+        self.grace, self.stall = grace_seconds, stall_seconds
         self.stop = threading.Event()
 
     def map(
@@ -252,6 +315,8 @@ class LocalExecutor:
                             job.memory_mb,
                             self.grace,
                             self.stop,
+                            0.0,
+                            self.stall,
                         )
                     ] = job
                 if self.stop.is_set():
@@ -272,7 +337,12 @@ class RayExecutor:
     checkpoint on whichever node has room."""
 
     def __init__(
-        self, address: str, cpus_per_cell: float, grace_seconds: float, lost_node_retries: int = 2
+        self,
+        address: str,
+        cpus_per_cell: float,
+        grace_seconds: float,
+        lost_node_retries: int = 2,
+        stall_seconds: float | None = STALL_SECONDS,
     ):
         try:
             import ray
@@ -284,7 +354,7 @@ class RayExecutor:
         if not ray.is_initialized():
             ray.init(address=address, log_to_driver=False)
         self.cpus = cpus_per_cell
-        self.grace = grace_seconds
+        self.grace, self.stall = grace_seconds, stall_seconds
         self.retries = lost_node_retries
         self.stop = threading.Event()
 
@@ -298,7 +368,13 @@ class RayExecutor:
         def submit(job: Job, release_wait: float = 0.0) -> None:
             refs[
                 remote.remote(
-                    job.cell_dir, job.wall_seconds, job.memory_mb, self.grace, None, release_wait
+                    job.cell_dir,
+                    job.wall_seconds,
+                    job.memory_mb,
+                    self.grace,
+                    None,
+                    release_wait,
+                    self.stall,
                 )
             ] = job
 

@@ -395,9 +395,10 @@ def run_suite(args) -> int:
             executor_cfg.cpus_per_cell,
             executor_cfg.grace_seconds,
             executor_cfg.lost_node_retries,
+            executor_cfg.stall_seconds,
         )
     else:
-        executor = LocalExecutor(workers, executor_cfg.grace_seconds)
+        executor = LocalExecutor(workers, executor_cfg.grace_seconds, executor_cfg.stall_seconds)
     _check_runs_dir(Path(args.runs_dir), suite_dir)
     with suite_lock(suite_dir):
         _check_store(suite, suite_dir, args.force_new)

@@ -42,6 +42,7 @@ from harness.config import (
     to_mapping,
 )
 from harness.errors import HarnessError
+from harness.run.executors import STALL_SECONDS
 from harness.train.budgets import Budget
 from harness.train.training import TrainConfig, resolve
 
@@ -65,6 +66,10 @@ class ExecutorConfig:
     lost_node_retries: int = 2
     """Ray: how often a cell whose node was lost is resumed from its checkpoint on another node
     before it is left `interrupted` for a later `harness run`."""
+    stall_seconds: float | None = STALL_SECONDS
+    """A running cell whose process uses no CPU time and writes no status for this long is hung
+    (seen once, after a full disk): it is stopped and left `interrupted` for a later `harness
+    run` to resume, instead of holding its worker until its wall budget. null: never."""
 
     def __post_init__(self) -> None:
         if self.workers < 0:
@@ -73,6 +78,8 @@ class ExecutorConfig:
             )
         if self.lost_node_retries < 0:
             raise ValueError(f"lost_node_retries must be >= 0, got {self.lost_node_retries}")
+        if self.stall_seconds is not None and self.stall_seconds <= 0:
+            raise ValueError(f"stall_seconds must be > 0 (or null), got {self.stall_seconds}")
         if self.cpus_per_cell <= 0 or self.grace_seconds < 0:
             raise ValueError("cpus_per_cell must be > 0 and grace_seconds >= 0")
 
