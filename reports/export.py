@@ -132,17 +132,16 @@ def _one_type(cells: list[Cell]) -> list[Cell]:
 
 def read_cells(run: SuiteRun) -> list[Cell]:
     """Every cell of the suite, in the manifest's order, with what it has logged so far."""
-    manifest_cells = run.manifest.get("cells", {})
     texts: dict[str, str] = {}
-    configs: dict[str, dict] = {}
     for cell in run.cells["cell"]:
         path = run.dir / cell / store.CONFIG
-        if path.is_file():
-            texts[cell] = path.read_text()
-        else:  # a cell that has not started yet: the manifest holds its config
-            texts[cell] = yaml.safe_dump(manifest_cells[cell]["config"], sort_keys=False)
-        configs[cell] = yaml.safe_load(texts[cell])
-    keys = swept_keys(configs)
+        # the file as it is; a cell not started yet: the manifest's copy (runstore.cell_configs)
+        texts[cell] = (
+            path.read_text()
+            if path.is_file()
+            else yaml.safe_dump(run.configs[cell], sort_keys=False)
+        )
+    keys = swept_keys(run.configs)
     several_datasets = run.cells["dataset"].nunique() > 1
     scores = per_cell(run).set_index("cell")
     rows = {c: g for c, g in run.metrics.groupby("cell", sort=False)}
@@ -165,9 +164,9 @@ def read_cells(run: SuiteRun) -> list[Cell]:
                 seed=int(r["seed"]),
                 status=str(r["status"]),
                 env_step=int(r["env_step"] or 0),
-                config=configs[r["cell"]],
+                config=run.configs[r["cell"]],
                 config_text=texts[r["cell"]],
-                hparams=_hparams(flatten(configs[r["cell"]]), keys, str(r["label"])),
+                hparams=_hparams(flatten(run.configs[r["cell"]]), keys, str(r["label"])),
                 scores={
                     col: float(scores.at[r["cell"], col]) for col, _ in HPARAM_METRICS.values()
                 },

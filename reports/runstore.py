@@ -25,6 +25,8 @@ class SuiteRun:
     # tidy: cell, algorithm, variant, label, dataset, seed, status, phase, grad_step, env_step,
     # episode, metric, value
     metrics: pd.DataFrame
+    # cell -> its resolved config as stored (cell_configs), read once for every reader
+    configs: dict[str, dict]
 
 
 # what every aggregate keeps apart (reports/variants.py)
@@ -190,4 +192,4 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
         "value",
     ]
     metrics = pd.concat(frames, ignore_index=True)[cols]
-    return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics)
+    return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics, configs)
