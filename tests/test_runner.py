@@ -608,3 +608,26 @@ def test_a_stalled_cell_is_stopped_left_interrupted_and_a_rerun_resumes_it_exact
     code, out = harness("run", suite, "--runs-dir", str(runs))
     assert code == 0 and store.read_status(cell)["status"] == "done", out
     assert metrics(cell) == metrics(straight / "p" / "seed0")
+
+
+def test_a_longer_budget_continues_finished_cells_to_an_uninterrupted_runs_metrics(tmp_path):
+    """Only the planned length grew (310 -> 600 env steps, the first stop mid-episode): the done
+    cell goes on from its last episode-boundary checkpoint, to exactly the metrics of a cell run
+    to 600 at once; any other change is still 'the suite changed'."""
+    straight = tmp_path / "straight"
+    long_suite = suite_file(tmp_path, name="p", env_steps=600)
+    assert harness("run", str(long_suite), "--runs-dir", str(straight))[0] == 0
+    runs = tmp_path / "runs"
+    (tmp_path / "short").mkdir()
+    short = suite_file(tmp_path / "short", env_steps=310)
+    assert harness("run", str(short), "--runs-dir", str(runs))[0] == 0
+    cell = runs / "p" / "seed0"
+    assert store.read_status(cell)["env_step"] == 310
+    code, out = harness("run", str(long_suite), "--runs-dir", str(runs))
+    assert code == 0 and "1 cells go on to the suite's longer budget" in out, out
+    st = store.read_status(cell)
+    assert st["status"] == "done" and st["env_step"] == 600, st
+    assert metrics(cell) == metrics(straight / "p" / "seed0")
+    shorter = suite_file(tmp_path / "short", env_steps=300)  # shorter: not a continuation
+    code, out = harness("run", str(shorter), "--runs-dir", str(runs))
+    assert code == 2 and "the suite changed" in out, out

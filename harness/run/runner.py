@@ -24,6 +24,7 @@ from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase, duration_text
 from harness.run.suites import Cell, Suite, load_suite, select_cells
+from harness.train.budgets import PLANNED
 from harness.version import git_commit
 
 LOCK = ".lock"
@@ -105,17 +106,50 @@ def _never_started(cell_dir: Path) -> bool:
     } <= {store.CONFIG, store.STATUS}
 
 
+def _budget_grew(stored: dict, new: dict) -> bool:
+    """Whether two configs differ only in the budget, the planned length no shorter in `new`
+    (its limits, wall_seconds and memory_mb, may change too): such a cell goes on, not anew."""
+    sb, nb = stored.get("budget") or {}, new.get("budget") or {}
+    if {**stored, "budget": None} != {**new, "budget": None} or sb == nb:
+        return False
+    if sb.get("pretrain_steps") != nb.get("pretrain_steps"):
+        return False
+    for key in PLANNED:  # None is no bound: longer than any
+        old, longer = sb.get(key), nb.get(key)
+        if longer is not None and (old is None or longer < old):
+            return False
+    return True
+
+
+def _extend(cell: Cell, d: Path) -> None:
+    """A cell under a longer budget: its config takes it; one that ended `done` at its planned
+    length resumes from the checkpoint before its final one (the final state lies mid-episode;
+    the one before, at an episode's end, is where any resume starts), so it continues to the
+    metrics an uninterrupted run of the longer budget writes."""
+    write_yaml(d / store.CONFIG, cell.config)
+    st = store.read_status(d)
+    if st.get("status") == "done" and st.get("stop_reason") in PLANNED:
+        (d / store.CHECKPOINT).unlink(missing_ok=True)
+        store.write_status(
+            d, status="interrupted", stop_reason="continues to the suite's longer budget"
+        )
+
+
 def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     """Refuse to mix a changed suite into an existing run folder (unless --force-new). A cell
-    that never started has no results to mix: it takes the suite's config as it is now."""
+    that never started has no results to mix: it takes the suite's config as it is now; one
+    whose budget alone grew goes on to it (_extend)."""
     mismatched: list[Cell] = []
     replanned: list[Cell] = []
+    extended: list[Cell] = []
     for cell in suite.cells:
         d = suite_dir / cell.id
         if not (d / store.CONFIG).exists():
             continue
+        stored: dict | None = None
         try:
-            changed = _stored_config(d) != to_mapping(cell.config)
+            stored = _stored_config(d)
+            changed = stored != to_mapping(cell.config)
         except HarnessError as err:  # damaged: a cell that ran has lost its only input
             if not (force_new or _never_started(d)):
                 raise HarnessError(
@@ -123,8 +157,12 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
                     "use --force-new to keep the old runs aside and start anew"
                 ) from None
             changed = True
-        if changed:
-            (replanned if _never_started(d) else mismatched).append(cell)
+        if changed and _never_started(d):
+            replanned.append(cell)
+        elif changed and stored is not None and _budget_grew(stored, to_mapping(cell.config)):
+            extended.append(cell)
+        elif changed:
+            mismatched.append(cell)
     manifest = suite_dir / store.MANIFEST
     stale = []
     if manifest.exists():
@@ -133,13 +171,15 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     if not (mismatched or stale):
         for cell in replanned:
             write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
-        if replanned:
-            names = ", ".join(c.id for c in replanned[:3]) + (", ..." if len(replanned) > 3 else "")
-            print(
-                f"harness: {len(replanned)} cells not started yet take the suite's changed "
-                f"config ({names})",
-                file=sys.stderr,
-            )
+        for cell in extended:
+            _extend(cell, suite_dir / cell.id)
+        for group, what in (
+            (replanned, "not started yet take the suite's changed config"),
+            (extended, "go on to the suite's longer budget from their last checkpoints"),
+        ):
+            if group:
+                names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
+                print(f"harness: {len(group)} cells {what} ({names})", file=sys.stderr)
         return
     if not force_new:
         what = (
