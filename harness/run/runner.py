@@ -121,14 +121,17 @@ def _budget_grew(stored: dict, new: dict) -> bool:
     return True
 
 
-def _extend(cell: Cell, d: Path) -> None:
+def _extend(cell: Cell, d: Path, stored: dict) -> None:
     """A cell under a longer budget: its config takes it; one that ended `done` at its planned
     length resumes from the checkpoint before its final one (the final state lies mid-episode;
     the one before, at an episode's end, is where any resume starts), so it continues to the
     metrics an uninterrupted run of the longer budget writes."""
     write_yaml(d / store.CONFIG, cell.config)
     st = store.read_status(d)
-    if st.get("status") == "done" and st.get("stop_reason") in PLANNED:
+    bound = st.get("stop_reason")
+    if st.get("status") == "done" and bound in PLANNED:
+        if to_mapping(cell.config)["budget"][bound] == stored["budget"][bound]:
+            return  # the bound that ended it did not move (only a limit changed)
         (d / store.CHECKPOINT).unlink(missing_ok=True)
         store.write_status(
             d, status="interrupted", stop_reason="continues to the suite's longer budget"
@@ -141,7 +144,7 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     whose budget alone grew goes on to it (_extend)."""
     mismatched: list[Cell] = []
     replanned: list[Cell] = []
-    extended: list[Cell] = []
+    extended: list[tuple[Cell, dict]] = []
     for cell in suite.cells:
         d = suite_dir / cell.id
         if not (d / store.CONFIG).exists():
@@ -160,7 +163,7 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
         if changed and _never_started(d):
             replanned.append(cell)
         elif changed and stored is not None and _budget_grew(stored, to_mapping(cell.config)):
-            extended.append(cell)
+            extended.append((cell, stored))
         elif changed:
             mismatched.append(cell)
     manifest = suite_dir / store.MANIFEST
@@ -171,11 +174,11 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     if not (mismatched or stale):
         for cell in replanned:
             write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
-        for cell in extended:
-            _extend(cell, suite_dir / cell.id)
+        for cell, stored in extended:
+            _extend(cell, suite_dir / cell.id, stored)
         for group, what in (
             (replanned, "not started yet take the suite's changed config"),
-            (extended, "go on to the suite's longer budget from their last checkpoints"),
+            ([c for c, _ in extended], "go on to the suite's longer budget"),
         ):
             if group:
                 names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
