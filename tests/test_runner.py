@@ -209,7 +209,8 @@ def test_a_changed_suite_is_refused_unless_force_new(tmp_path):
     runs = tmp_path / "runs"
     suite = suite_file(tmp_path, env_steps=50)
     assert harness("run", str(suite), "--runs-dir", str(runs))[0] == 0
-    suite.write_text(suite.read_text().replace("env_steps: 50", "env_steps: 60"))
+    # shorter (a longer budget alone continues the cells: the longer-budget test)
+    suite.write_text(suite.read_text().replace("env_steps: 50", "env_steps: 40"))
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
     assert code == 2 and "the suite changed" in out and "--force-new" in out
     code, out = harness("run", str(suite), "--runs-dir", str(runs), "--force-new")
@@ -256,7 +257,7 @@ def test_a_cell_never_started_takes_the_changed_suite(tmp_path):
         store.write_status(d, status="pending")
 
     as_never_started("seed1")
-    suite.write_text(suite.read_text().replace("env_steps: 50", "env_steps: 60"))
+    suite.write_text(suite.read_text().replace("env_steps: 50", "env_steps: 40"))
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
     assert code == 2 and "cell seed0 has a different stored config" in out, out
     env_steps = lambda c: yaml.safe_load((runs / "p" / c / store.CONFIG).read_text())["budget"][  # noqa: E731
@@ -266,8 +267,8 @@ def test_a_cell_never_started_takes_the_changed_suite(tmp_path):
     as_never_started("seed0")
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
     assert code == 0 and "2 cells not started yet take the suite's changed config" in out, out
-    assert env_steps("seed0") == env_steps("seed1") == 60
-    assert store.read_status(runs / "p" / "seed1")["env_step"] == 60
+    assert env_steps("seed0") == env_steps("seed1") == 40
+    assert store.read_status(runs / "p" / "seed1")["env_step"] == 40
 
 
 def test_a_setting_added_since_a_run_does_not_make_its_suite_changed(tmp_path):
