@@ -237,7 +237,7 @@ def test_unsupported_controllers_fall_back_to_robosuite(capsys):
 
 
 def test_resolved_config_records_the_engine(tmp_path):
-    from harness.train.training import TrainConfig, resolve
+    from harness.train.cell_config import TrainConfig, resolve
 
     cfg = resolve(TrainConfig(dataset="lift-ph"))
     assert cfg.task.engine == "fast"

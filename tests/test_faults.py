@@ -437,7 +437,7 @@ def test_a_task_name_the_dataset_contradicts_is_one_line(tmp_path, capsys, tiny_
 
 
 def test_the_default_task_name_follows_the_dataset():
-    from harness.train.training import TrainConfig, resolve
+    from harness.train.cell_config import TrainConfig, resolve
 
     cfg = resolve(TrainConfig(algorithm="td3", dataset="can-ph"))  # task.name left at lift
     assert cfg.task.name == "can"

@@ -11,7 +11,7 @@ from harness.data.obs_from_states import recompute, with_obs_keys
 from harness.env.observations import DEFAULT_OBS_KEYS, OBS_PRESETS, object_in_eef_quat
 from harness.env.tasks import TaskConfig, make_task
 from harness.errors import HarnessError
-from harness.train.training import load_config, resolve
+from harness.train.cell_config import load_config, resolve
 
 S = np.sqrt(0.5)
 ORIGIN = np.zeros(3)

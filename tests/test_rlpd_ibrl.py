@@ -19,12 +19,8 @@ from algorithms.sac import SAC
 from algorithms.sac import preset as sac_preset
 from algorithms.td3 import CriticEnsemble, target_pair
 from harness.errors import HarnessError
-from harness.train.training import (
-    TrainConfig,
-    block_updates,
-    due_updates,
-    resolve_updates_per_step,
-)
+from harness.train.cell_config import TrainConfig, resolve_updates_per_step
+from harness.train.training import block_updates, due_updates
 
 T = lambda *x: torch.tensor(x, dtype=torch.float32)  # noqa: E731
 OBS, ACT = 5, 2

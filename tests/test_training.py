@@ -203,7 +203,7 @@ def test_update_every_runs_the_same_updates_in_blocks(tmp_path, every, updates):
 
 
 def test_warm_up_defaults_resolve_by_whether_there_are_demos():
-    from harness.train.training import TrainConfig, resolve
+    from harness.train.cell_config import TrainConfig, resolve
 
     online = resolve(TrainConfig(dataset=None, task=TaskConfig(name="Pendulum-v1")))
     assert (online.start_steps, online.update_after) == (10_000, 1_000)  # Spinning Up's
@@ -251,7 +251,7 @@ def test_fresh_eval_starts_draw_new_start_states(tmp_path):
 
 def test_a_run_folder_from_before_the_engine_and_warm_up_resumes_as_it_ran(tmp_path):
     from harness.config import read_yaml, write_yaml
-    from harness.train.training import TrainConfig, read_run_config, resolve
+    from harness.train.cell_config import TrainConfig, read_run_config, resolve
 
     run = tmp_path / "old"
     run.mkdir()
@@ -272,7 +272,7 @@ def test_a_run_folder_from_before_its_reward_units_resumes_in_the_tasks_units(
     tmp_path, algorithm, units
 ):
     from harness.config import read_yaml
-    from harness.train.training import TrainConfig, read_run_config, resolve
+    from harness.train.cell_config import TrainConfig, read_run_config, resolve
 
     run = tmp_path / "old"
     run.mkdir()
@@ -291,7 +291,7 @@ def test_a_run_folder_from_before_its_reward_units_resumes_in_the_tasks_units(
 def test_a_calql_folder_from_before_binary_reward_units_reads_as_todays_config(tmp_path):
     """A calql cell written with reward_units [10, -5] before binary_reward_units existed (the
     peers' long run) reads back equal to today's resolve, so the runner resumes it unchanged."""
-    from harness.train.training import TrainConfig, read_run_config, resolve
+    from harness.train.cell_config import TrainConfig, read_run_config, resolve
 
     new = resolve(TrainConfig(dataset="lift-ph", algorithm="calql"))
     raw = yaml.safe_load(yaml.safe_dump(to_mapping(new)))
@@ -301,8 +301,8 @@ def test_a_calql_folder_from_before_binary_reward_units_reads_as_todays_config(t
 
 
 def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit(monkeypatch):
-    import harness.train.training as training
-    from harness.train.training import TrainConfig, resolve
+    import harness.train.cell_config as cell_config
+    from harness.train.cell_config import TrainConfig, resolve
 
     pendulum = TaskConfig(name="Pendulum-v1")
     own = resolve(TrainConfig(dataset=None, algorithm="calql", task=pendulum))
@@ -317,7 +317,7 @@ def test_reward_units_follow_the_task_and_refuse_one_they_do_not_fit(monkeypatch
     assert list(rlpd["reward_units"]) == [1.0, -1.0]  # rlpd's code: rewards -= 1
     sac = resolve(TrainConfig(dataset="lift-ph", algorithm="sac")).learner
     assert list(sac["reward_units"]) == [1.0, 0.0]
-    monkeypatch.setattr(training, "reward_range", lambda task: pytest.fail("built the env"))
+    monkeypatch.setattr(cell_config, "reward_range", lambda task: pytest.fail("built the env"))
     soft = resolve(TrainConfig(dataset=None, algorithm="sac", task=pendulum))  # a soft value
     assert list(soft.learner["reward_units"]) == [1.0, 0.0]  # sac's units are the task's anyway
 

@@ -43,7 +43,7 @@ def test_widened_and_outside():
 
 
 def test_resolved_configs_carry_the_interval_and_bound():
-    from harness.train.training import TrainConfig, resolve
+    from harness.train.cell_config import TrainConfig, resolve
 
     lift = resolve(TrainConfig(dataset="lift-ph"))
     assert lift.q_range == (0.0, 1.0) and lift.q_bound == 100.0 and lift.q_bound <= 1000
@@ -65,7 +65,7 @@ def test_resolved_configs_carry_the_interval_and_bound():
     ],
 )
 def test_a_soft_value_gets_no_interval_and_the_unknown_bound(algorithm, learner, soft):
-    from harness.train.training import TrainConfig, resolve
+    from harness.train.cell_config import TrainConfig, resolve
 
     cell = resolve(TrainConfig(dataset="lift-ph", algorithm=algorithm, learner=learner))
     if soft:

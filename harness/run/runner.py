@@ -92,9 +92,9 @@ def _wait_for_release(cell_dir: Path, seconds: float) -> str | None:
 
 def _stored_config(cell_dir: Path) -> dict:
     """A cell's stored config as today's code reads it: a key added since it was written takes
-    the value that reproduces how it ran (training.read_run_config), so a new setting alone
+    the value that reproduces how it ran (cell_config.read_run_config), so a new setting alone
     does not make an old suite 'changed'."""
-    from harness.train.training import read_run_config
+    from harness.train.cell_config import read_run_config
 
     return to_mapping(read_run_config(None, cell_dir))
 

@@ -44,7 +44,7 @@ from harness.config import (
 from harness.errors import HarnessError
 from harness.run.executors import STALL_SECONDS
 from harness.train.budgets import Budget
-from harness.train.training import TrainConfig, resolve
+from harness.train.cell_config import TrainConfig, resolve
 
 SEED_KEY = "seed"
 
