@@ -293,11 +293,20 @@ class ProgressView:
         return self.already + sum(self.counts.values())
 
     def _eta(self, workers: int) -> str:
+        """The cells left at the finished cells' mean wall time, a running one only for the share
+        of its planned steps still to come (one 83% through its env steps owes 17% of a cell)."""
         left = self.total - self.finished
         if not self.durations or left <= 0:
             return "?"
-        secs = sum(self.durations) / len(self.durations) * left / max(1, min(workers, left))
-        return duration_text(secs)
+        mean = sum(self.durations) / len(self.durations)
+        owed = float(left - len(self.running))
+        for cell in self.running:
+            phase = cell_phase(self.dir / cell)
+            if phase is None or phase.name == "pretrain" or not phase.total:
+                owed += 1.0
+            else:
+                owed += 1.0 - min(1.0, phase.done / phase.total)
+        return duration_text(mean * owed / max(1, min(workers, left)))
 
     def tick(self, workers: int) -> None:
         now = time.monotonic()
