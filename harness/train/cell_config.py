@@ -168,8 +168,12 @@ def check_device(device: str) -> None:
 
 
 def load_config(path: str | Path) -> TrainConfig:
-    cfg = from_mapping(TrainConfig, read_yaml(path), where=str(path))
-    cfg.learner_config(where=str(path))  # unknown learner keys fail here, before anything runs
+    return _config_from(read_yaml(path), str(path))
+
+
+def _config_from(data: Any, where: str) -> TrainConfig:
+    cfg = from_mapping(TrainConfig, data, where=where)
+    cfg.learner_config(where=where)  # unknown learner keys fail here, before anything runs
     return cfg
 
 
@@ -283,10 +287,8 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
         raw = read_yaml(stored)
         if not isinstance(raw, dict) or not raw:  # from_mapping would read empty as the defaults
             raise HarnessError(f"{stored}: empty or not a mapping of settings (a damaged file)")
-        cfg = _settings_of_older_runs(load_config(stored), raw)
-        if config_path is not None and to_mapping(resolve(load_config(config_path))) != to_mapping(
-            cfg
-        ):
+        cfg = _settings_of_older_runs(_config_from(raw, str(stored)), raw)
+        if config_path is not None and to_mapping(_resolved(config_path)) != to_mapping(cfg):
             raise HarnessError(
                 f"{run_dir} holds a run of a different config; "
                 "give a new --out, or omit CONFIG to resume it"
@@ -296,6 +298,11 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
         raise HarnessError(
             f"{run_dir}: no run there to resume (no {store.CONFIG}); give a CONFIG to start one"
         )
+    return _resolved(config_path)
+
+
+def _resolved(config_path: str) -> TrainConfig:
+    """CONFIG loaded and resolved; a resolve error names the file."""
     cfg = load_config(config_path)
     try:
         return resolve(cfg)
