@@ -16,6 +16,11 @@ from algorithms.agent import Batch, Box
 
 
 class ReplayBuffer:
+    @staticmethod
+    def nbytes(obs_dim: int, act_dim: int, capacity: int) -> int:
+        """What the arrays below take once filled: obs, next_obs, act and three scalars a row."""
+        return capacity * (2 * obs_dim + act_dim + 3) * np.dtype(np.float32).itemsize
+
     def __init__(
         self, obs_dim: int, act_dim: int, capacity: int, seed: int = 0, device: str = "cpu"
     ):

@@ -122,7 +122,7 @@ class Trainer:
         try:
             self.buffer = ReplayBuffer(obs_dim, act_dim, rows, seed=cfg.seed, device=cfg.device)
         except (MemoryError, ValueError):  # numpy: "Unable to allocate", "dimension exceeded"
-            gb = rows * (2 * obs_dim + act_dim + 3) * 4 / 1e9
+            gb = ReplayBuffer.nbytes(obs_dim, act_dim, rows) / 1e9
             raise HarnessError(
                 f"replay_capacity: {cfg.replay_capacity:,} rows (with the {n_demo:,} demo rows, "
                 f"{gb:,.3g} GB) cannot be allocated on this machine; lower replay_capacity"
