@@ -420,7 +420,7 @@ def _ticked(view) -> str:
 
 def test_the_suite_eta_counts_a_resumed_cells_whole_wall_time(tmp_path):
     from harness.run.runner import ProgressView
-    from harness.run.status import duration_text
+    from harness.run.status import cell_phase, duration_text
 
     for c in ("a", "b", "c", "d"):
         (tmp_path / c).mkdir()
@@ -435,13 +435,13 @@ def test_the_suite_eta_counts_a_resumed_cells_whole_wall_time(tmp_path):
         view.done(c, how)  # each ended seconds after this process started it
     # a: its whole 2 h; c: this process' share; b and d ended early and say nothing of a cell's cost
     assert len(view.durations) == 2 and view.durations[0] == 7200.0 and view.durations[1] < 60
-    assert view._eta(workers=1) == duration_text(sum(view.durations) / 2)  # the one cell left
+    assert view._eta(1, {}) == duration_text(sum(view.durations) / 2)  # the one cell left
     mean = sum(view.durations) / 2
     (tmp_path / "e").mkdir()
     (tmp_path / "e" / store.CONFIG).write_text(json.dumps({"budget": {"env_steps": 10}}))
     store.write_status(tmp_path / "e", status="running", env_step=8, wall_seconds=5.0)
     view.start("e")  # the last cell, 8 of its 10 env steps done: a fifth of a cell left
-    assert view._eta(workers=1) == duration_text(mean * 0.2)
+    assert view._eta(1, {"e": cell_phase(tmp_path / "e")}) == duration_text(mean * 0.2)
 
 
 def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):

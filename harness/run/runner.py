@@ -121,7 +121,7 @@ def _budget_grew(stored: dict, new: dict) -> bool:
     return True
 
 
-def _extend(cell: Cell, d: Path, stored: dict) -> None:
+def _extend(cell: Cell, d: Path, stored: dict, new: dict) -> None:
     """A cell under a longer budget: its config takes it; one that ended `done` at its planned
     length resumes from the checkpoint before its final one (the final state lies mid-episode;
     the one before, at an episode's end, is where any resume starts), so it continues to the
@@ -130,7 +130,7 @@ def _extend(cell: Cell, d: Path, stored: dict) -> None:
     st = store.read_status(d)
     bound = st.get("stop_reason")
     if st.get("status") == "done" and bound in PLANNED:
-        if to_mapping(cell.config)["budget"][bound] == stored["budget"][bound]:
+        if new["budget"][bound] == stored["budget"][bound]:
             return  # the bound that ended it did not move (only a limit changed)
         (d / store.CHECKPOINT).unlink(missing_ok=True)
         store.write_status(
@@ -144,15 +144,16 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     whose budget alone grew goes on to it (_extend)."""
     mismatched: list[Cell] = []
     replanned: list[Cell] = []
-    extended: list[tuple[Cell, dict]] = []
+    extended: list[tuple[Cell, dict, dict]] = []
     for cell in suite.cells:
         d = suite_dir / cell.id
         if not (d / store.CONFIG).exists():
             continue
+        new = to_mapping(cell.config)
         stored: dict | None = None
         try:
             stored = _stored_config(d)
-            changed = stored != to_mapping(cell.config)
+            changed = stored != new
         except HarnessError as err:  # damaged: a cell that ran has lost its only input
             if not (force_new or _never_started(d)):
                 raise HarnessError(
@@ -162,8 +163,8 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
             changed = True
         if changed and _never_started(d):
             replanned.append(cell)
-        elif changed and stored is not None and _budget_grew(stored, to_mapping(cell.config)):
-            extended.append((cell, stored))
+        elif changed and stored is not None and _budget_grew(stored, new):
+            extended.append((cell, stored, new))
         elif changed:
             mismatched.append(cell)
     manifest = suite_dir / store.MANIFEST
@@ -174,11 +175,11 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     if not (mismatched or stale):
         for cell in replanned:
             write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
-        for cell, stored in extended:
-            _extend(cell, suite_dir / cell.id, stored)
+        for cell, stored, new in extended:
+            _extend(cell, suite_dir / cell.id, stored, new)
         for group, what in (
             (replanned, "not started yet take the suite's changed config"),
-            ([c for c, _ in extended], "go on to the suite's longer budget"),
+            ([c for c, _, _ in extended], "go on to the suite's longer budget"),
         ):
             if group:
                 names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
@@ -292,16 +293,17 @@ class ProgressView:
     def finished(self) -> int:
         return self.already + sum(self.counts.values())
 
-    def _eta(self, workers: int) -> str:
-        """The cells left at the finished cells' mean wall time, a running one only for the share
-        of its planned steps still to come (one 83% through its env steps owes 17% of a cell)."""
+    def _eta(self, workers: int, phases: dict[str, CellPhase | None]) -> str:
+        """The cells left at the finished cells' mean wall time, a running one (its phase in
+        `phases`) only for the share of its planned steps still to come (one 83% through its env
+        steps owes 17% of a cell)."""
         left = self.total - self.finished
         if not self.durations or left <= 0:
             return "?"
         mean = sum(self.durations) / len(self.durations)
         owed = float(left - len(self.running))
         for cell in self.running:
-            phase = cell_phase(self.dir / cell)
+            phase = phases.get(cell)
             if phase is None or phase.name == "pretrain" or not phase.total:
                 owed += 1.0
             else:
@@ -316,14 +318,14 @@ class ProgressView:
         counts = (
             ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none finished yet"
         )
+        rows, phases = [], {}
+        for c, t in self.running.items():  # one read of each running cell's files
+            progress, phases[c] = cell_progress_and_phase(self.dir / c)
+            rows.append(f"  {c}: {progress}, {now - t:.0f}s{self._phase_eta(c, phases[c])}")
         head = (
             f"{self.finished}/{self.total} cells finished ({counts}); "
-            f"running {len(self.running)}; ETA {self._eta(workers)}"
+            f"running {len(self.running)}; ETA {self._eta(workers, phases)}"
         )
-        rows = []
-        for c, t in self.running.items():
-            progress, phase = cell_progress_and_phase(self.dir / c)
-            rows.append(f"  {c}: {progress}, {now - t:.0f}s{self._phase_eta(c, phase)}")
         if self.tty:
             sys.stderr.write("\x1b[F\x1b[K" * self._lines + "\n".join([head, *rows]) + "\n")
             self._lines = 1 + len(rows)
