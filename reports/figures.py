@@ -409,13 +409,16 @@ def draw_across_datasets(
                     his.append(ci_hi)
                 ax.plot(grid, points, color=colors[label], lw=1.5, label=label)
                 ax.fill_between(grid, los, his, color=colors[label], alpha=0.18, lw=0)
+                # A curve stops where its least advanced run stands (an IQM needs every run):
+                # the end mark says so, where a bare line end reads as the runs' length.
+                ax.plot(grid[-1], points[-1], "|", color=colors[label], ms=9, mew=1.5)
             ax.set_xlabel(XLABELS["env_step"])
             ax.set_ylabel("IQM of test success over runs")
             ax.set_ylim(-0.03, 1.03)
-            ax.legend(frameon=False)
+            fig.legend(loc="outside lower center", ncol=4, frameon=False)
             fig.suptitle(
-                "IQM test success over all datasets "
-                "(band = 95% stratified-bootstrap CI, 500 resamples)"
+                "IQM test success over all datasets (band = 95% stratified-bootstrap CI,\n"
+                "500 resamples; | = the env step every run of the variant has reached)"
             )
             written.append(
                 (
