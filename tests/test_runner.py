@@ -362,6 +362,46 @@ def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
     assert "generating" not in out and "recomputing" not in out
 
 
+def _job(lines: list[str], code: int = 0, pause: float = 0.15) -> list[str]:
+    """A stand-in dataset job: prints `lines` `pause` s apart, then exits `code`."""
+    body = (
+        f"import sys, time\nfor ln in {lines!r}:\n    print(ln, flush=True); time.sleep({pause})\n"
+    )
+    return [sys.executable, "-c", body + f"sys.exit({code})"]
+
+
+def test_a_dataset_job_shows_its_progress_and_the_time_left(tmp_path, monkeypatch, capsys):
+    from harness.run import runner
+
+    monkeypatch.setattr(runner, "PROGRESS_SECONDS", 0.05)
+    log = tmp_path / "datasets.log"
+    demos = [f"  {k}/8 demos, {150 * k} steps, 250 steps/s" for k in range(1, 9)]
+    runner._run_before_cells(
+        [("dataset a", _job(demos)), ("dataset b", _job(["b: one line"]))], 2, log, "generating"
+    )
+    err = capsys.readouterr().err
+    shown = [ln for ln in err.splitlines() if ln.startswith("harness: dataset a: ")]
+    assert len(shown) >= 3, err  # lines as they come, not one at the end
+    assert any(ln.endswith(" left") and "/8 demos" in ln for ln in shown), err
+    assert "harness: dataset a ready" in err and "harness: dataset b ready" in err
+    text = log.read_text()  # both jobs' whole output, line by line
+    assert all(ln in text for ln in demos) and "b: one line" in text
+
+
+def test_a_failed_dataset_job_is_named_by_its_own_last_line(tmp_path):
+    from harness.run import runner
+
+    busy = _job([f"  {k}/40 demos" for k in range(1, 41)], pause=0.05)  # still writing
+    failing = _job(["harness: error: can-mg: the controller refused"], code=1)
+    with pytest.raises(HarnessError) as err:
+        runner._run_before_cells(
+            [("dataset a", busy), ("dataset b", failing)], 2, tmp_path / "d.log", "generating"
+        )
+    assert str(err.value).startswith(
+        "generating dataset b failed: can-mg: the controller refused (log: "
+    ), err.value
+
+
 def test_progress_names_the_phase_a_cell_is_in(tmp_path):
     """A cell without demos never pretrains: its progress is env steps from the start."""
     from harness.run.status import cell_progress

@@ -153,7 +153,10 @@ def recompute(
             names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[
                 :max_demos
             ]
-            for name in names:
+            step = max(1, len(names) // 20)  # progress every 5% ("k/n demos", as `demos make`)
+            for done, name in enumerate(names):
+                if len(names) >= 100 and done and done % step == 0:
+                    print(f"  {done}/{len(names)} demos", flush=True)
                 demo = f["data"][name]
                 for key in ("states", "actions", "rewards"):
                     if key not in demo:

@@ -7,6 +7,7 @@ import contextlib
 import errno
 import os
 import platform
+import re
 import shutil
 import signal
 import socket
@@ -28,6 +29,7 @@ from harness.train.budgets import PLANNED
 from harness.version import git_commit
 
 LOCK = ".lock"
+PROGRESS_SECONDS = 30.0  # off a TTY: a progress line at most this often
 PACKAGES = (
     "torch",
     "numpy",
@@ -312,7 +314,7 @@ class ProgressView:
 
     def tick(self, workers: int) -> None:
         now = time.monotonic()
-        if not self.tty and now - self._last < 30:
+        if not self.tty and now - self._last < PROGRESS_SECONDS:
             return
         self._last = now
         counts = (
@@ -389,11 +391,62 @@ def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
     _run_before_cells(jobs, workers, suite_dir / "datasets.log", "recomputing")
 
 
+class _BeforeCellsJob:
+    """One dataset job's process, its output copied into the shared log line by line (so a
+    failure names its own last line, not another job's) and its latest progress line kept."""
+
+    DONE_OF = re.compile(r"(\d+)/(\d+) demos")
+
+    def __init__(self, label: str, cmd: list[str], log, lock: threading.Lock):
+        self.label, self.last, self.shown = label, "", ""
+        self.first: tuple[int, float] | None = None  # (demos done, when) at the first progress
+        self.proc = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+        )
+        self._copy = threading.Thread(target=self._copy_out, args=(log, lock), daemon=True)
+        self._copy.start()
+
+    def _copy_out(self, log, lock: threading.Lock) -> None:
+        assert self.proc.stdout is not None
+        for raw in self.proc.stdout:
+            with lock:
+                log.write(raw)
+                log.flush()
+            line = raw.decode(errors="replace").strip()
+            if line:
+                self.last = line
+                done = self.DONE_OF.search(line)
+                if done and self.first is None:
+                    self.first = (int(done.group(1)), time.monotonic())
+
+    def finished(self) -> int | None:
+        code = self.proc.poll()
+        if code is not None:
+            self._copy.join(timeout=5)  # the last lines are in the log before it is read
+        return code
+
+    def progress(self) -> str:
+        """'can-mg (full size): 390/3900 demos, 58500 steps, 238 steps/s, ~37 min left', or ''
+        when nothing new was printed since the last call."""
+        line = self.last
+        if not line or line == self.shown:
+            return ""
+        self.shown = line
+        done, eta = self.DONE_OF.search(line), ""
+        if done and self.first is not None:
+            k, n = int(done.group(1)), int(done.group(2))
+            rate = (k - self.first[0]) / max(time.monotonic() - self.first[1], 1e-9)
+            if rate > 0 and k < n:
+                eta = f", ~{duration_text((n - k) / rate)} left"
+        return f"{self.label}: {line}{eta}"
+
+
 def _run_before_cells(
     jobs: list[tuple[str, list[str]]], workers: int, log_path: Path, doing: str
 ) -> None:
-    """Run (label, command) jobs `workers` at a time, output to `log_path`; the first failure
-    stops the rest and is one line naming its reason."""
+    """Run (label, command) jobs `workers` at a time, output to `log_path`, each job's latest
+    progress shown every 30 s; the first failure stops the rest and is one line naming its
+    reason."""
     if not jobs:
         return
     print(
@@ -401,33 +454,32 @@ def _run_before_cells(
         file=sys.stderr,
     )
     queue = list(jobs)
-    running: dict[subprocess.Popen, str] = {}
+    running: list[_BeforeCellsJob] = []
+    lock = threading.Lock()
+    shown = time.monotonic()
     with open(log_path, "ab") as log:
         while queue or running:
             while queue and len(running) < workers:
-                label, cmd = queue.pop(0)
-                running[
-                    subprocess.Popen(
-                        cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
-                    )
-                ] = label
+                running.append(_BeforeCellsJob(*queue.pop(0), log, lock))
             time.sleep(0.2)
-            for proc in [p for p in running if p.poll() is not None]:
-                label = running.pop(proc)
-                if proc.returncode != 0:
+            for job in [j for j in running if j.finished() is not None]:
+                running.remove(job)
+                code = job.proc.returncode
+                if code != 0:
                     for other in running:
-                        other.terminate()
-                    log.flush()
-                    lines = [
-                        ln for ln in log_path.read_text(errors="replace").splitlines() if ln.strip()
-                    ]
+                        other.proc.terminate()
                     why = (
-                        f": {lines[-1].removeprefix('harness: error: ')}"
-                        if lines
-                        else f" (exit {proc.returncode})"
+                        f": {job.last.removeprefix('harness: error: ')}"
+                        if job.last
+                        else f" (exit {code})"
                     )
-                    raise HarnessError(f"{doing} {label} failed{why} (log: {log_path})")
-                print(f"harness: {label} ready", file=sys.stderr)
+                    raise HarnessError(f"{doing} {job.label} failed{why} (log: {log_path})")
+                print(f"harness: {job.label} ready", file=sys.stderr)
+            if time.monotonic() - shown >= PROGRESS_SECONDS:
+                shown = time.monotonic()
+                for job in running:
+                    if line := job.progress():
+                        print(f"harness: {line}", file=sys.stderr)
 
 
 def run_suite(args) -> int:
