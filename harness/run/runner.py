@@ -426,7 +426,7 @@ class _BeforeCellsJob:
         return code
 
     def progress(self) -> str:
-        """'can-mg (full size): 390/3900 demos, 58500 steps, 238 steps/s, ~37 min left', or ''
+        """'dataset can-mg (full size): 390/3900 demos, ..., ~37 min left', or ''
         when nothing new was printed since the last call."""
         line = self.last
         if not line or line == self.shown:
