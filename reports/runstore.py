@@ -140,7 +140,11 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
     configs = cell_configs(suite_dir, manifest, order)
     datasets = dataset_labels(configs)
-    variants = variant_labels(configs, datasets)
+    variants = variant_labels(
+        configs,
+        datasets,
+        {c: manifest["cells"].get(c, {}).get("learner_set") or {} for c in order},
+    )
     cell_rows, frames = [], []
     for cell in order:
         d, config = suite_dir / cell, configs[cell]

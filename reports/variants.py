@@ -9,8 +9,10 @@ share them only when their identities are equal:
   the suite, else the task and as much of the path as tells the files apart (every public
   robomimic file is called low_dim_v15.hdf5: two different files never share a label);
 - variant: within one algorithm x dataset, the config keys that differ between its cells
-  (`pretrain_steps=0`, `k_state=2.0`), empty where there is one variant, with `#2`, `#3` added
-  where two different values would print alike.
+  (`pretrain_steps=0`, `k_state=2.0`) and the learner keys the suite set on them (the
+  manifest's `learner_set`: `rlpd[updates_per_step=1]`, `ubtd3[bc_alpha=2.5]`, which would
+  otherwise read as the paper's preset), empty where there is one variant at its preset's
+  defaults, with `#2`, `#3` added where two different values would print alike.
 """
 
 from __future__ import annotations
@@ -99,8 +101,14 @@ def identity(config: dict) -> str:
     return json.dumps(flat, sort_keys=True, default=str)
 
 
-def variant_labels(configs: dict[str, dict], datasets: dict[str, str]) -> dict[str, str]:
-    """cell -> the keys that set its variant apart within its algorithm x dataset ('' if none)."""
+def variant_labels(
+    configs: dict[str, dict],
+    datasets: dict[str, str],
+    learner_set: dict[str, dict] | None = None,
+) -> dict[str, str]:
+    """cell -> the keys that set its variant apart within its algorithm x dataset, and the
+    learner keys its suite set (`learner_set`: cell -> {key: value}) ('' if none)."""
+    learner_set = learner_set or {}
     flats = {cell: flatten(cfg) for cell, cfg in configs.items()}
     groups: dict[tuple[str, str], list[str]] = {}
     for cell, cfg in configs.items():
@@ -108,16 +116,19 @@ def variant_labels(configs: dict[str, dict], datasets: dict[str, str]) -> dict[s
     out: dict[str, str] = {}
     for cells in groups.values():
         keys = sorted({k for c in cells for k in flats[c]})
-        varying = [
+        set_here = {f"learner.{k}" for c in cells for k in learner_set.get(c) or {}}
+        shown = [
             k
             for k in keys
             if k not in (SEED, "dataset")
-            and len({json.dumps(flats[c].get(k), default=str) for c in cells}) > 1
+            and (
+                k in set_here or len({json.dumps(flats[c].get(k), default=str) for c in cells}) > 1
+            )
         ]
-        short = _short_names(varying)
+        short = _short_names(shown)
         labelled: dict[str, list[str]] = {}  # label -> the identities that read as it
         for c in cells:
-            out[c] = ",".join(f"{short[k]}={_value_text(flats[c].get(k))}" for k in varying)
+            out[c] = ",".join(f"{short[k]}={_value_text(flats[c].get(k))}" for k in shown)
             seen, ident = labelled.setdefault(out[c], []), identity(configs[c])
             if ident not in seen:
                 seen.append(ident)

@@ -18,7 +18,8 @@ matrix:
 # No learner succeeds on 6 demos at these budgets. So that the first report shows something
 # learn: behaviour cloning on 50 generated lift-ph demos, whose 300 pretraining updates alone
 # reach test success 1.0 / 0.4 / 0.8 (seeds 0 / 1 / 2, over 10 test episodes; measured on a
-# loaded 2-core machine). Its variant reads bc[dataset_demos=50] beside bc[dataset_demos=6].
+# loaded 2-core machine). Its variant reads bc[dataset_demos=50,hidden=[64, 64]] beside
+# bc[dataset_demos=6,hidden=[64, 64]] (every label names the small networks of base.learner).
 # ~40 s of one core, its dataset ~20 s.
 include:
   - {algorithm: bc, dataset: lift-ph, seed: 0, dataset_demos: 50}

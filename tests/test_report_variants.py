@@ -11,6 +11,7 @@ from harness.data.demos import resolve_dataset
 from harness.run.runner import _write_manifest
 from harness.run.suites import load_suite
 from reports.report import write_report
+from reports.runstore import read_suite_run
 from reports.variants import dataset_labels, variant_labels
 
 SUITE = """\
@@ -145,3 +146,49 @@ def test_variant_labels_name_what_differs_and_nothing_else():
         "s": "x=None#2",
         "s1": "x=None#2",
     }  # configs differ: labels do too
+
+
+SHARED = """\
+name: shared
+base:
+  dataset: lift-mg
+  dataset_demos: 4
+  learner: {bc_alpha: 2.5}
+  task: {horizon: 30, hold_steps: 5}
+  budget: {pretrain_steps: 100, env_steps: 90}
+matrix:
+  algorithm: [td3, ubtd3]
+  seed: [0, 1]
+  ubtd3.k_state: [2.0]
+include:
+  - {algorithm: btd3, seed: 0}
+  - {algorithm: btd3, seed: 0, learner.bc_alpha: null}
+"""
+
+
+def test_a_learner_key_every_cell_shares_is_in_the_label(tmp_path):
+    """A key the suite sets on all of an algorithm's cells varies nowhere, yet makes the
+    variant: `ubtd3` with TD3+BC's actor term must not read as the thesis' ubtd3."""
+    (tmp_path / "s.yaml").write_text(SHARED)
+    suite = load_suite(tmp_path / "s.yaml")
+    sets = {c.id: c.learner_set for c in suite.cells}
+    assert sets["td3__seed0"] == {"bc_alpha": 2.5}
+    assert sets["ubtd3__k_state=2.0__seed1"] == {"bc_alpha": 2.5, "k_state": 2.0}  # its preset's
+    assert sets["btd3__seed0__1"] == {}  # set, but to the preset's own value
+    suite_dir, _ = _fake_run(suite, tmp_path / "runs")
+    run = read_suite_run(suite_dir)
+    labels = run.cells.set_index("cell")["label"].to_dict()
+    assert labels == {
+        "td3__seed0": "td3[bc_alpha=2.5]",
+        "td3__seed1": "td3[bc_alpha=2.5]",
+        "ubtd3__k_state=2.0__seed0": "ubtd3[bc_alpha=2.5,k_state=2.0]",
+        "ubtd3__k_state=2.0__seed1": "ubtd3[bc_alpha=2.5,k_state=2.0]",
+        "btd3__seed0": "btd3[bc_alpha=2.5]",
+        "btd3__seed0__1": "btd3[bc_alpha=None]",
+    }
+    # a store whose manifest predates learner_set: the varying keys alone, as before
+    assert variant_labels(run.configs, {c: "g" for c in labels}) == {
+        **{c: "" for c in labels if not c.startswith("btd3")},
+        "btd3__seed0": "bc_alpha=2.5",
+        "btd3__seed0__1": "bc_alpha=None",
+    }

@@ -225,7 +225,10 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
         "suite_file": str(suite.path),
         "suite_text": suite.text,
         "description": suite.description,
-        "cells": {c.id: {"keys": c.keys, "config": to_mapping(c.config)} for c in suite.cells},
+        "cells": {
+            c.id: {"keys": c.keys, "learner_set": c.learner_set, "config": to_mapping(c.config)}
+            for c in suite.cells
+        },
         "cell_order": [c.id for c in suite.cells],
         "git_commit": git_commit(),
         "git_history": _commit_history(old),

@@ -101,6 +101,11 @@ class Cell:
     id: str
     keys: dict[str, Any]  # the matrix/include values that define it
     config: TrainConfig  # resolved
+    learner_set: dict[str, Any] = field(default_factory=dict)
+    """The learner keys the suite sets on this cell (base, matrix, include; a preset-scoped key
+    only on its preset) to other values than its preset's: the report's label names them beside
+    the keys that vary, so a key every cell of an algorithm shares (`rlpd[updates_per_step=1]`)
+    does not read as the paper's preset."""
 
 
 @dataclass(frozen=True)
@@ -267,7 +272,7 @@ def load_suite(path: str | Path) -> Suite:
     first_include = len(combos) - len(sf.include)
     for i, combo in enumerate(combos):
         where_path = ("include", i - first_include) if i >= first_include else ("matrix",)
-        resolved = _cell_config(sf, combo, where_path, loc)
+        resolved, learner_set = _cell_config(sf, combo, where_path, loc)
         fingerprint = repr(to_mapping(resolved))
         if fingerprint in resolved_seen:
             if i >= first_include:
@@ -282,7 +287,7 @@ def load_suite(path: str | Path) -> Suite:
         if cid in seen:
             cid = f"{cid}__{seen[cid]}"
         seen[cid] = seen.get(cid, 0) + 1
-        cells.append(Cell(cid, combo, resolved))
+        cells.append(Cell(cid, combo, resolved, learner_set))
     cells = _seeds_first(cells, sf.matrix)
     return Suite(name, path, text, sf.description, tuple(cells), sf.executor, shared_budget)
 
@@ -390,8 +395,11 @@ def _varying_keys(sf: SuiteFile, combos: list[dict]) -> list[str]:
     return [k for k in varying if k != SEED_KEY] + ([SEED_KEY] if SEED_KEY in varying else [])
 
 
-def _cell_config(sf: SuiteFile, combo: dict, where_path: tuple, loc: _Located) -> TrainConfig:
-    """base, the suite budget and the combo's keys, checked and resolved."""
+def _cell_config(
+    sf: SuiteFile, combo: dict, where_path: tuple, loc: _Located
+) -> tuple[TrainConfig, dict[str, Any]]:
+    """base, the suite budget and the combo's keys, checked and resolved; and the learner keys
+    they set away from the preset's defaults."""
     mapping = _deep_copy(sf.base)
     mapping.setdefault("budget", {})
     if not isinstance(mapping["budget"], dict):
@@ -411,8 +419,11 @@ def _cell_config(sf: SuiteFile, combo: dict, where_path: tuple, loc: _Located) -
             f"cell {_describe(combo)}: {str(err).removeprefix('cell.').removeprefix('cell: ')}",
         ) from None
     _check_dataset(cfg, loc, where_path)
+    spec = LEARNERS[cfg.algorithm]
+    preset, chosen = to_mapping(spec.config(**spec.preset)), to_mapping(cfg.learner_config())
+    learner_set = {k: chosen[k] for k in cfg.learner if chosen[k] != preset[k]}
     try:
-        return resolve(cfg)
+        return resolve(cfg), learner_set
     except HarnessError as err:
         raise loc.error(where_path, f"cell {_describe(combo)}: {err}") from None
 
