@@ -60,7 +60,7 @@ def test_shipped_smoke_suite_end_to_end(tmp_path):
     assert scores["bc__lift-ph__dataset_demos=50"] > 0, scores.to_dict()
     findings = (tmp_path / "report1" / "report.md").read_text()
     best = re.search(
-        r"lift-ph: highest final test success \(IQM over seeds\) is \S+ at ([\d.]+)", findings
+        r"lift-ph: highest final test success \(IQM over seeds\) is .+? at ([\d.]+)", findings
     )
     assert best and float(best.group(1)) > 0, findings[:3000]
     cmp = filecmp.dircmp(tmp_path / "report1", tmp_path / "report2")
