@@ -502,8 +502,10 @@ def test_byte_flip_sweep_over_a_dataset_without_a_digest_is_never_a_traceback(tm
         changed = {
             k.rsplit("@", 1)[-1] for k in set(before) | set(after) if before.get(k) != after.get(k)
         }
-        # what the learner never reads: the MJCF text of a demo, an operator's name
-        assert changed <= {"model_file", "operator"}, (at, changed)
+        # what the learner never reads: the MJCF text of a demo, an operator's name, the file's
+        # sample count (`total`; the loader counts the arrays). Which bytes a flip hits depends
+        # on the file's layout, so on the generation of this host (an Intel host's hit `total`)
+        assert changed <= {"model_file", "operator", "total"}, (at, changed)
         counts["changed elsewhere" if changed else "same"] += 1
     print(f"{len(data)} bytes, {sum(counts.values())} flips: {counts}")
     assert counts["refused"] > 0
