@@ -410,7 +410,7 @@ def _cell_config(
         for key, value in combo.items():
             _set(mapping, key, value, algorithm)
         cfg = from_mapping(TrainConfig, mapping, where="cell")
-        cfg.learner_config(where="cell")
+        learner = to_mapping(cfg.learner_config(where="cell"))
     except HarnessError as err:
         keyed = [k for k in combo if k.split(".")[0] in str(err)]
         anchor = where_path + ((keyed[0],) if keyed and where_path[0] == "matrix" else ())
@@ -420,8 +420,8 @@ def _cell_config(
         ) from None
     _check_dataset(cfg, loc, where_path)
     spec = LEARNERS[cfg.algorithm]
-    preset, chosen = to_mapping(spec.config(**spec.preset)), to_mapping(cfg.learner_config())
-    learner_set = {k: chosen[k] for k in cfg.learner if chosen[k] != preset[k]}
+    preset = to_mapping(spec.config(**spec.preset))
+    learner_set = {k: learner[k] for k in cfg.learner if learner[k] != preset[k]}
     try:
         return resolve(cfg), learner_set
     except HarnessError as err:
