@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,6 +24,14 @@ import h5py
 import numpy as np
 
 from algorithms.agent import Box
+from harness.data.robomimic_file import (
+    demo_names,
+    demo_sort_key,
+    env_args_of,
+    filter_keys,
+    open_file,
+    read_array,
+)
 from harness.errors import HarnessError
 
 COMPLETE_ATTR = "harness_complete"  # written last by our writer: a file without it is half-written
@@ -58,6 +65,7 @@ class Demonstrations:
     demo_lengths: np.ndarray
     demo_success: np.ndarray
     operators: tuple[str, ...] | None = None
+    filter_keys: tuple[str, ...] = ()  # the file's mask/ keys, whichever one selected the demos
     attrs: dict = field(default_factory=dict)
 
     @property
@@ -77,37 +85,6 @@ class Demonstrations:
         return Box(both.min(0), both.max(0), t.actions.min(0), t.actions.max(0))
 
 
-def demo_sort_key(name: str) -> tuple[int, str]:
-    """robomimic demos sort by the number after `demo_` (demo_10 after demo_9)."""
-    m = re.fullmatch(r"demo_(\d+)", name)
-    return (int(m.group(1)), name) if m else (1 << 62, name)
-
-
-def _open(path: Path) -> h5py.File:
-    if not path.exists():
-        raise HarnessError(
-            f"{path}: no such file (give a robomimic HDF5 file or a dataset name such as lift-mh)"
-        )
-    if path.is_dir():
-        raise HarnessError(f"{path}: is a folder, not a robomimic HDF5 file")
-    try:
-        if not h5py.is_hdf5(path):
-            raise HarnessError(f"{path}: not an HDF5 file (robomimic datasets are HDF5)")
-        return h5py.File(path, "r")
-    except OSError as err:
-        raise HarnessError(
-            f"{path}: cannot be opened as HDF5, truncated or corrupted ({err})"
-        ) from None
-
-
-def _read(path: Path, ds: h5py.Dataset) -> np.ndarray:
-    """Read a whole dataset; checksum and decompression failures become one clear line."""
-    try:
-        return ds[()]
-    except (OSError, ValueError) as err:
-        raise HarnessError(f"{path}: {ds.name} is corrupted and cannot be read ({err})") from None
-
-
 def content_digest(path: Path, f: h5py.File) -> str:
     """sha256 over every group and dataset name, attribute and value in the file (in sorted
     order), less the digest and completion flag: any flipped byte that h5py reads back
@@ -119,7 +96,7 @@ def content_digest(path: Path, f: h5py.File) -> str:
             if k not in (DIGEST_ATTR, COMPLETE_ATTR):
                 h.update(f"{name}@{k}={node.attrs[k]!r}\n".encode())
         if isinstance(node, h5py.Dataset):
-            arr = _read(path, node)
+            arr = read_array(path, node)
             h.update(f"{name}:{arr.dtype.str}:{arr.shape}\n".encode())
             h.update(
                 repr(arr.tolist()).encode()
@@ -179,7 +156,7 @@ def _malformed(path: Path, err: Exception) -> HarnessError:
 
 def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demonstrations:
     """The file's checks, then each demo's, then the transitions; every check is one line."""
-    with _open(path) as f:
+    with open_file(path) as f:
         env_args = _check_file(path, f)
         data = f["data"]
         cols: dict[str, list[np.ndarray]] = {
@@ -189,7 +166,7 @@ def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demo
             "rewards": [],
         }
         lengths, operators, kept = [], [], []
-        for name in _demo_names(path, f, filter_key):
+        for name in demo_names(path, f, filter_key):
             demo = data[name]
             _check_layout(path, name, demo, obs_keys)
             _read_everything(path, demo, obs_keys)
@@ -228,6 +205,7 @@ def _load(path: Path, obs_keys: tuple[str, ...], filter_key: str | None) -> Demo
             demo_lengths=lengths_arr,
             demo_success=success,
             operators=tuple(operators) if any(operators) else None,
+            filter_keys=tuple(filter_keys(f)),
             attrs=attrs,
         )
 
@@ -247,43 +225,7 @@ def _check_file(path: Path, f: h5py.File) -> dict:
             f"{path}: corrupted (its content no longer matches the digest it was written with); "
             "delete it and generate it again"
         )
-    if "env_args" not in data.attrs:
-        raise HarnessError(f"{path}: missing attribute data.env_args (robomimic env metadata)")
-    try:
-        env_args = json.loads(data.attrs["env_args"])
-    except (TypeError, ValueError):
-        raise HarnessError(f"{path}: data.env_args is not valid JSON") from None
-    if (
-        not isinstance(env_args, dict)
-        or not isinstance(env_args.get("env_name"), str)
-        or not isinstance(env_args.get("env_kwargs", {}), dict)
-    ):
-        raise HarnessError(
-            f"{path}: data.env_args must be a JSON object with env_name (text) and env_kwargs "
-            "(an object), as robomimic writes"
-        )
-    return env_args
-
-
-def _demo_names(path: Path, f: h5py.File, filter_key: str | None) -> list[str]:
-    """data/demo_N in numeric order, only those in mask/<filter_key> when one is given."""
-    names = sorted((k for k in f["data"] if k.startswith("demo_")), key=demo_sort_key)
-    if filter_key is not None:
-        mask = f.get(f"mask/{filter_key}")
-        if mask is None:
-            have = list(f["mask"]) if "mask" in f else []
-            raise HarnessError(
-                f"{path}: no filter key '{filter_key}' (mask/{filter_key}); "
-                f"available: {', '.join(have) or 'none'}"
-            )
-        wanted = {n.decode() if isinstance(n, bytes) else str(n) for n in _read(path, mask)}
-        names = [n for n in names if n in wanted]
-    if not names:
-        raise HarnessError(
-            f"{path}: holds no demonstrations "
-            f"(no data/demo_N groups{' in the filter' if filter_key else ''})"
-        )
-    return names
+    return env_args_of(path, f)
 
 
 def _check_layout(path: Path, name: str, demo: h5py.Group, obs_keys: tuple[str, ...]) -> None:
@@ -310,11 +252,11 @@ def _read_everything(path: Path, demo: h5py.Group, obs_keys: tuple[str, ...]) ->
         item = demo[key]
         if isinstance(item, h5py.Group):
             for sub in item:
-                arr = _read(path, item[sub])
+                arr = read_array(path, item[sub])
                 if sub in obs_keys:
                     _check_finite(path, item[sub].name, arr)
         else:
-            arr = _read(path, item)
+            arr = read_array(path, item)
             if key in _REQUIRED:
                 _check_finite(path, item.name, arr)
 
@@ -387,7 +329,7 @@ def read_obs_keys(path: str | Path) -> list[str]:
     """The obs keys of a file's first demo (for `demos info` and error messages)."""
     path = Path(path)
     try:
-        with _open(path) as f:
+        with open_file(path) as f:
             names = sorted(
                 (k for k in f.get("data", {}) if k.startswith("demo_")), key=demo_sort_key
             )
@@ -495,7 +437,7 @@ def source_digest(path: str | Path) -> str:
     else the sha256 of the file's bytes (a public robomimic file)."""
     path = Path(path)
     try:
-        with _open(path) as f:
+        with open_file(path) as f:
             digest = f["data"].attrs.get(DIGEST_ATTR) if "data" in f else None
     except _MALFORMED as err:
         raise _malformed(path, err) from None
@@ -509,10 +451,57 @@ def source_digest(path: str | Path) -> str:
 
 
 def dataset_facts(demos: Demonstrations, source: str | Path) -> dict:
-    """What a report says of the data a cell learnt from (the run folder's dataset.json)."""
+    """What a report says of the data a cell learnt from (the run folder's dataset.json): the
+    dataset card's figures (harness/dataset_card.py) and the content digest."""
     s = summarize(demos)
+    lengths = demos.demo_lengths
+    attrs = demos.attrs
     return {
         "file": str(source),
         **{k: s[k] for k in ("env", "demos", "samples", "success_rate", "mean_length")},
+        "length_sd": float(lengths.std()),
+        "length_min": int(lengths.min()),
+        "length_max": int(lengths.max()),
+        "tiers": source_tiers(demos, Path(source)),
+        "filter_keys": list(demos.filter_keys),
+        "generator": attrs.get("harness_generator"),
+        "generator_version": (
+            int(attrs["harness_generator_version"])
+            if "harness_generator_version" in attrs
+            else None
+        ),
         "sha256": source_digest(source),
     }
+
+
+MH_TIERS = ("better", "okay", "worse")
+
+
+def source_tiers(demos: Demonstrations, path: Path) -> dict[str, dict] | None:
+    """Per source of the demos (an mh file's operator tier, by its `better`/`okay`/`worse`
+    masks as the public files mark them, else by each demo's `operator` attribute): demos, mean
+    length, success rate. None where every demo has one source (ph)."""
+    groups: dict[str, list[int]] = {}
+    if all(k in demos.filter_keys for k in MH_TIERS):
+        index = {n: i for i, n in enumerate(demos.demo_names)}
+        with open_file(path) as f:
+            for tier in MH_TIERS:
+                names = [
+                    n.decode() if isinstance(n, bytes) else str(n)
+                    for n in read_array(path, f[f"mask/{tier}"])
+                ]
+                groups[tier] = [index[n] for n in names if n in index]  # of the demos loaded
+    elif demos.operators:
+        for i, op in enumerate(demos.operators):
+            groups.setdefault(op, []).append(i)
+    if len(groups) < 2:
+        return None
+    out = {}
+    for name, idx in groups.items():
+        sel = np.asarray(idx, dtype=int)
+        out[name] = {
+            "demos": int(sel.size),
+            "mean_length": float(demos.demo_lengths[sel].mean()) if sel.size else float("nan"),
+            "success_rate": float(demos.demo_success[sel].mean()) if sel.size else float("nan"),
+        }
+    return out

@@ -10,13 +10,13 @@ difference per key (obs against `states[i]`, next_obs against `states[i + 1]`).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from harness.data.datasets import _open, demo_sort_key, read_obs_keys
+from harness.data.datasets import read_obs_keys
+from harness.data.robomimic_file import demo_names, read_env_args
 from harness.env.observations import derived_for
 from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 from harness.errors import HarnessError
@@ -27,10 +27,7 @@ def check_observations(
 ) -> tuple[dict[str, np.ndarray], list[str], int]:
     """(max |stored - recomputed| per obs key and dim, keys the env does not produce, samples)."""
     path = Path(path)
-    with _open(path) as f:
-        if "data" not in f or "env_args" not in f["data"].attrs:
-            raise HarnessError(f"{path}: no data.env_args (not a robomimic dataset)")
-        env_args = json.loads(f["data"].attrs["env_args"])
+    env_args = read_env_args(path)
     stored_keys = read_obs_keys(path)
     # Every observable the env has, switched on or not, and the modality concatenations of them.
     probe = make_task(TaskConfig(name=task_name_for_env(env_args["env_name"])), env_args)
@@ -56,9 +53,7 @@ def check_observations(
     samples = 0
     try:
         with h5py.File(path, "r") as f:
-            names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[
-                :max_demos
-            ]
+            names = demo_names(path, f)[:max_demos]
             for name in names:
                 demo = f["data"][name]
                 states = demo["states"][()]
@@ -68,7 +63,7 @@ def check_observations(
                     stored = {k: demo[group][k][()] for k in keys if k in demo[group]}
                     for i in range(len(states) - offset):
                         task.set_sim_state(states[i + offset])
-                        now = task._last_obs_dict
+                        now = task.obs_dict
                         for k in stored:
                             rk = "object-state" if k == "object" else k
                             diff = np.abs(

@@ -28,12 +28,11 @@ from harness.data.datasets import (
     DIGEST_ATTR,
     Episode,
     _malformed,
-    _open,
-    demo_sort_key,
     read_obs_keys,
     write_dataset,
 )
 from harness.data.demos import _file_lock, cache_dir
+from harness.data.robomimic_file import demo_names, env_args_of, open_file, read_array
 from harness.env.observations import DERIVED
 from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
 from harness.errors import HarnessError
@@ -68,7 +67,7 @@ def _must_recompute(source: Path, obs_keys: tuple[str, ...]) -> list[str]:
     (robomimic's robot0_eef_vel_lin) is another definition than the one the task uses online."""
     stored = read_obs_keys(source)
     try:
-        with _open(source) as f:
+        with open_file(source) as f:
             ours = _SOURCE_ATTR in f["data"].attrs if "data" in f else False
     except _MALFORMED as err:
         raise _malformed(source, err) from None
@@ -122,10 +121,8 @@ def recompute(
     and the file's masks (filter keys); demo names are kept. Prints, per obs key the file also
     stores, the largest difference between stored and recomputed (a file recorded with another
     robosuite shows here)."""
-    with _open(source) as f:
-        if "data" not in f or "env_args" not in f["data"].attrs:
-            raise HarnessError(f"{source}: no data.env_args (not a robomimic dataset)")
-        env_args = json.loads(f["data"].attrs["env_args"])
+    with open_file(source) as f:
+        env_args = env_args_of(source, f)
         attrs = {
             k: v
             for k, v in f["data"].attrs.items()
@@ -133,7 +130,10 @@ def recompute(
         }
         masks = (
             {
-                k: [n.decode() if isinstance(n, bytes) else str(n) for n in f["mask"][k][()]]
+                k: [
+                    n.decode() if isinstance(n, bytes) else str(n)
+                    for n in read_array(source, f["mask"][k])
+                ]
                 for k in f["mask"]
             }
             if "mask" in f
@@ -150,9 +150,7 @@ def recompute(
     worst: dict[str, float] = {}
     try:
         with h5py.File(source, "r") as f:
-            names = sorted((n for n in f["data"] if n.startswith("demo_")), key=demo_sort_key)[
-                :max_demos
-            ]
+            names = demo_names(source, f)[:max_demos]
             step = max(1, len(names) // 20)  # progress every 5% ("k/n demos", as `demos make`)
             for done, name in enumerate(names):
                 if len(names) >= 100 and done and done % step == 0:
@@ -177,20 +175,19 @@ def recompute(
                     task.set_sim_state(state)
                     rows.append(
                         {
-                            k: np.array(task._last_obs_dict[k], dtype=np.float64)
-                            for k in task._robosuite_keys
+                            k: np.array(task.obs_dict[k], dtype=np.float64)
+                            for k in task.robosuite_keys
                         }
                     )
                 task.set_sim_state(states[-1])
                 task.step(actions[-1])  # the last step's next observation: replay its action
                 last = {
-                    k: np.array(task._last_obs_dict[k], dtype=np.float64)
-                    for k in task._robosuite_keys
+                    k: np.array(task.obs_dict[k], dtype=np.float64) for k in task.robosuite_keys
                 }
                 nxt = rows[1:] + [last]
                 obs = {
                     k: np.stack([r[rk] for r in rows])
-                    for k, rk in zip(task.obs_keys, task._robosuite_keys)
+                    for k, rk in zip(task.obs_keys, task.robosuite_keys)
                 }
                 for k in obs:
                     if (
@@ -206,7 +203,7 @@ def recompute(
                         obs=obs,
                         next_obs={
                             k: np.stack([r[rk] for r in nxt])
-                            for k, rk in zip(task.obs_keys, task._robosuite_keys)
+                            for k, rk in zip(task.obs_keys, task.robosuite_keys)
                         },
                         actions=actions,
                         rewards=demo["rewards"][()],

@@ -306,6 +306,17 @@ class RobosuiteTask:
             self.env.modify_observable(name, "enabled", False)
             self.env.modify_observable(name, "active", False)
 
+    @property
+    def obs_dict(self) -> dict:
+        """robosuite's observation dict of the last reset or step, by robosuite's key names (the
+        scripted demonstrators steer by it)."""
+        return self._last_obs_dict
+
+    @property
+    def robosuite_keys(self) -> tuple[str, ...]:
+        """The observation keys by robosuite's names (`object-state` for `object`), in order."""
+        return self._robosuite_keys
+
     def _observe(self, obs_dict: dict) -> np.ndarray:
         for key, derived in self._derived.items():  # computed after robosuite's own, from them
             obs_dict[key] = derived.compute(self.env, obs_dict)
