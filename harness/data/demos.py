@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.data.datasets import Episode, write_dataset
+from harness.data.robomimic_file import demo_sort_key
 from harness.env.tasks import TaskConfig, default_env_args, make_task
 from harness.errors import HarnessError
 
@@ -36,12 +37,18 @@ from harness.errors import HarnessError
 # observation is recomputed from the state after the step, with a fresh observation cache).
 # 3: the fast step's controller inverts by Cholesky instead of LAPACK's inv/SVD (the same torques
 # to ~1e-11 relative; trajectories, being chaotic, part after that), so every demo differs.
-GENERATOR_VERSION = 3
+# 4: calibrated against the public files (docs/datasets.md): ph and mh operators turn the gripper
+# to the cube's yaw, ph paces itself to lift-ph's lengths, mh tiers to lift-mh's total with
+# state-consistent human traits (pace, smoothing, correlated tremor, hesitation at phase changes,
+# corrected misaims; no perception delay, no white noise on the rotation dims), and every file
+# carries robomimic's filter keys in `mask/`.
+GENERATOR_VERSION = 4
 # Public sizes: demos per dataset (mg: checkpoints x rollouts).
 DEFAULT_SIZES = {"ph": 200, "mh": 300, "mg_lift": 1500, "mg_can": 3900}
 MG_CHECKPOINTS = {"lift": 5, "can": 13}
 MG_LENGTH = 150
 DEMO_HORIZON = 400  # a ph/mh attempt still unfinished here is discarded
+CAN_PACE = 1.6  # ph/mh operators' speed on PickPlaceCan, relative to Lift
 
 
 @dataclass(frozen=True)
@@ -50,85 +57,48 @@ class Style:
 
     name: str
     speed: float = 1.0  # max |action| on position dims
+    pace_jitter: float = 0.0  # per demo, speed x U[1 - j, 1 + j]: one person's pace varies
     gain: float = 8.0  # proportional gain (action units per 5 cm of error)
+    turn_gain: float = 0.0  # yaw action per radian of misalignment with the object (0: no turn)
     delay: int = 0  # reaction delay: acts on the observation this many steps old
     smoothing: float = 0.0  # action EMA coefficient (0 = none)
+    hesitate: tuple[int, int] = (0, 0)  # still steps at each phase change (a look before acting)
     pause_prob: float = 0.0  # chance per step of starting a pause
     pause_len: tuple[int, int] = (0, 0)
     aim_error: float = 0.0  # std (m) of the first aim at the object; corrected when close
-    noise: float = 0.0  # std of Gaussian action noise
+    noise: float = 0.0  # std of action noise on the position dims (all six arm dims if white)
+    noise_corr: float = 0.0  # AR(1) coefficient of that noise: 0 white (mg), near 1 a slow tremor
     grasp_error: float = 0.0  # std (m) of a lasting grasp offset (mg: a policy's misjudgement)
     tail: tuple[int, int] = (2, 6)  # success steps recorded before a ph/mh demo ends
 
 
-PROFICIENT = Style("proficient", speed=1.0, gain=10.0)
+PROFICIENT = Style("proficient", speed=0.47, pace_jitter=0.3, gain=8.0, turn_gain=3.0)
+
+
+def _operator(name: str, speed: float, gain: float, smoothing: float, **kw) -> Style:
+    return Style(
+        name,
+        speed=speed,
+        gain=gain,
+        turn_gain=2.5,
+        smoothing=smoothing,
+        noise_corr=0.9,
+        pace_jitter=0.15,
+        **kw,
+    )
+
+
+# Tiers ordered by pace as the public lift-mh's ("lower quality datasets contain demonstrations
+# that take more time"); their mean lengths are fitted to its 31,127 samples (docs/datasets.md).
+# Slowness is pace and a softer approach (lower gain), both functions of what the operator sees:
+# a pause at a phase change (v4's first draft) taught behaviour cloning to stand still there.
 OPERATORS = [
-    Style(
-        "worse_1",
-        speed=0.45,
-        gain=5.0,
-        delay=4,
-        smoothing=0.7,
-        pause_prob=0.03,
-        pause_len=(5, 20),
-        aim_error=0.03,
-        noise=0.08,
-    ),
-    Style(
-        "worse_2",
-        speed=0.5,
-        gain=6.0,
-        delay=3,
-        smoothing=0.6,
-        pause_prob=0.025,
-        pause_len=(5, 15),
-        aim_error=0.035,
-        noise=0.1,
-    ),
-    Style(
-        "okay_1",
-        speed=0.65,
-        gain=7.0,
-        delay=2,
-        smoothing=0.5,
-        pause_prob=0.015,
-        pause_len=(3, 10),
-        aim_error=0.02,
-        noise=0.05,
-    ),
-    Style(
-        "okay_2",
-        speed=0.7,
-        gain=7.0,
-        delay=2,
-        smoothing=0.4,
-        pause_prob=0.012,
-        pause_len=(3, 10),
-        aim_error=0.02,
-        noise=0.05,
-    ),
-    Style(
-        "better_1",
-        speed=0.85,
-        gain=9.0,
-        delay=1,
-        smoothing=0.3,
-        pause_prob=0.005,
-        pause_len=(2, 6),
-        aim_error=0.01,
-        noise=0.03,
-    ),
-    Style(
-        "better_2",
-        speed=0.9,
-        gain=9.0,
-        delay=1,
-        smoothing=0.25,
-        pause_prob=0.005,
-        pause_len=(2, 6),
-        aim_error=0.01,
-        noise=0.03,
-    ),
+    _operator("worse_1", 0.17, 4.0, 0.6, aim_error=0.03, noise=0.04),
+    _operator("worse_2", 0.18, 4.0, 0.6, aim_error=0.035, noise=0.04),
+    _operator("okay_1", 0.22, 5.0, 0.5, aim_error=0.02, noise=0.04),
+    _operator("okay_2", 0.23, 5.0, 0.45, aim_error=0.02, noise=0.04),
+    _operator("better_1", 0.29, 6.0, 0.3, aim_error=0.01, noise=0.03),
+    _operator("better_2", 0.3, 6.0, 0.3, aim_error=0.01, noise=0.03),
 ]
 
 
@@ -145,9 +115,23 @@ def checkpoint_style(index: int, count: int) -> Style:
     )
 
 
+def _yaw(quat: np.ndarray) -> float:
+    """Heading of a body's x axis in the world's xy plane (robosuite quaternions are x, y, z, w)."""
+    x, y, z, w = quat
+    return float(np.arctan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def grasp_yaw_error(object_quat: np.ndarray, eef_quat: np.ndarray, symmetry: float) -> float:
+    """The turn (rad, about world z) that brings the gripper to the nearest grasp of an object
+    whose shape repeats every `symmetry` radians of yaw (a cube's faces: pi / 2)."""
+    err = _yaw(object_quat) - _yaw(eef_quat)
+    return float((err + symmetry / 2) % symmetry - symmetry / 2)
+
+
 class ScriptedPicker:
-    """Waypoint controller: approach above, descend, grasp, lift (and for `can`: carry, lower,
-    release, retreat). A failed grasp is noticed and retried, as a person would."""
+    """Waypoint controller: approach above (turning to the object's yaw), descend, grasp, lift
+    (and for `can`: carry, lower, release, retreat). A failed grasp is noticed and retried, as a
+    person would."""
 
     def __init__(self, task, style: Style, rng: np.random.Generator):
         self.task = task
@@ -160,6 +144,12 @@ class ScriptedPicker:
         self.phase_t = 0
         self.prev = np.zeros(7)
         self.pause_left = 0
+        self.tremor = np.zeros(6)
+        # Can's carry is long: a person moves faster there than over Lift's few centimetres
+        # (robomimic publishes no can lengths; this keeps can demos well inside its horizon).
+        self.speed = style.speed * (CAN_PACE if self.is_can and style.turn_gain else 1.0)
+        if style.pace_jitter:
+            self.speed *= float(rng.uniform(1.0 - style.pace_jitter, 1.0 + style.pace_jitter))
         self.aim = rng.normal(0.0, style.aim_error, 2) if style.aim_error else np.zeros(2)
         self.grasp_offset = (
             rng.normal(0.0, style.grasp_error, 2) if style.grasp_error else np.zeros(2)
@@ -168,35 +158,43 @@ class ScriptedPicker:
             bin_id = self.env.object_to_id["can"]
             self.goal = np.array(self.env.target_bin_placements[bin_id], dtype=np.float64)
 
-    def _sense(self) -> tuple[np.ndarray, np.ndarray]:
-        d = self.task._last_obs_dict
+    def _sense(self) -> tuple[np.ndarray, np.ndarray, float]:
+        d = self.task.obs_dict
         obj_key = "Can_pos" if self.is_can else "cube_pos"
-        self.history.append((np.array(d["robot0_eef_pos"]), np.array(d[obj_key])))
+        turn = 0.0
+        if not self.is_can:  # the can is round: any yaw grasps it
+            turn = grasp_yaw_error(d["cube_quat"], d["robot0_eef_quat"], np.pi / 2)
+        self.history.append((np.array(d["robot0_eef_pos"]), np.array(d[obj_key]), turn))
         return self.history[0]  # the oldest = delayed perception
 
     def _goto(self, eef: np.ndarray, target: np.ndarray) -> np.ndarray:
-        s = self.style
-        return np.clip(s.gain * (target - eef) / 0.05, -s.speed, s.speed)
+        return np.clip(self.style.gain * (target - eef) / 0.05, -self.speed, self.speed)
 
     def _next_phase(self, name: str) -> None:
         self.phase, self.phase_t = name, 0
+        lo, hi = self.style.hesitate
+        if hi > 0:
+            self.pause_left = max(self.pause_left, int(self.rng.integers(lo, hi + 1)))
 
     def act(self) -> np.ndarray:
-        eef, obj = self._sense()
+        eef, obj, turn = self._sense()
         s = self.style
         self.phase_t += 1
         grip = -1.0
         target = eef
+        yaw = 0.0
         above = 0.10 if self.is_can else 0.06
         if self.phase == "approach":
             target = obj + np.r_[self.aim + self.grasp_offset, above]
-            if np.linalg.norm(target - eef) < 0.015:
+            yaw = turn
+            if np.linalg.norm(target - eef) < 0.015 and abs(turn) < 0.1:
                 if np.linalg.norm(self.aim) > 0:  # the overshoot/misaim is seen and corrected
                     self.aim = np.zeros(2)
                 else:
                     self._next_phase("descend")
         elif self.phase == "descend":
             target = obj + np.r_[self.grasp_offset, 0.0 if not self.is_can else 0.01]
+            yaw = turn
             if abs(target[2] - eef[2]) < 0.008 or self.phase_t > 60:
                 self._next_phase("grasp")
         elif self.phase == "grasp":
@@ -236,15 +234,21 @@ class ScriptedPicker:
                 self._next_phase("approach")
 
         pos = self._goto(eef, target)
+        rot = np.r_[0.0, 0.0, np.clip(s.turn_gain * yaw, -self.speed, self.speed)]
         if self.pause_left > 0:
             self.pause_left -= 1
-            pos = np.zeros(3)
+            pos, rot = np.zeros(3), np.zeros(3)
         elif s.pause_prob and self.rng.random() < s.pause_prob:
             self.pause_left = int(self.rng.integers(s.pause_len[0], s.pause_len[1] + 1))
-        action = np.r_[pos, 0.0, 0.0, 0.0, grip]
+        action = np.r_[pos, rot, grip]
         if s.smoothing:
             action[:6] = s.smoothing * self.prev[:6] + (1.0 - s.smoothing) * action[:6]
-        if s.noise:
+        if s.noise and s.noise_corr:  # a person's tremor: slow, and on the hand's position only
+            rho = s.noise_corr
+            kick = self.rng.normal(0.0, s.noise * np.sqrt(1.0 - rho * rho), 3)
+            self.tremor[:3] = rho * self.tremor[:3] + kick
+            action[:3] += self.tremor[:3]
+        elif s.noise:  # a stochastic policy's exploration: white, on every arm dim
             action[:6] += self.rng.normal(0.0, s.noise, 6)
         action = np.clip(action, -1.0, 1.0)
         self.prev = action
@@ -255,19 +259,19 @@ def rollout(
     task, style: Style, rng: np.random.Generator, max_steps: int, fixed_length: bool
 ) -> tuple[Episode, bool]:
     """One episode from the current reset state: (episode, succeeded)."""
-    keys = task._robosuite_keys
+    keys = task.robosuite_keys
     names = task.obs_keys
     picker = ScriptedPicker(task, style, rng)
     obs_rows, next_rows, actions, rewards, states = [], [], [], [], []
     tail = int(rng.integers(style.tail[0], style.tail[1] + 1))
     success_steps = 0
     ever = False
-    current = [np.array(task._last_obs_dict[k], dtype=np.float64) for k in keys]
+    current = [np.array(task.obs_dict[k], dtype=np.float64) for k in keys]
     for _ in range(max_steps):
         states.append(task.sim_state())
         a = picker.act()
         _, reward, _, _, info = task.step(a)  # its observation is a function of the state
-        nxt = [np.array(task._last_obs_dict[k], dtype=np.float64) for k in keys]
+        nxt = [np.array(task.obs_dict[k], dtype=np.float64) for k in keys]
         obs_rows.append(current)
         next_rows.append(nxt)
         actions.append(a)
@@ -399,6 +403,45 @@ def generate(
     return episodes, env_args, attrs
 
 
+VALID_SHARE = 0.1  # robomimic's split_train_val_from_hdf5 default
+TIERS = ("worse", "okay", "better")
+
+
+def filter_masks(kind: str, operators: list[str], seed: int) -> dict[str, list[str]]:
+    """robomimic's filter keys for a generated file of `kind`, as the public files carry them:
+    `train`/`valid` (90/10), `20_percent` and `50_percent` (each with `_train`/`_valid`), and for
+    mh the operator tiers (`better`, `okay`, `worse`), their pairs (`worse_okay`, ...) and each
+    operator (`better_operator_1`, ...). Their own RNG stream: the demos do not move with them."""
+    rng = np.random.default_rng([GENERATOR_VERSION, seed, 1])
+    names = [f"demo_{i}" for i in range(len(operators))]
+
+    def split(key: str, subset: list[str]) -> dict[str, list[str]]:
+        order = [subset[i] for i in rng.permutation(len(subset))]
+        n_valid = int(round(VALID_SHARE * len(subset))) if len(subset) > 1 else 0
+        valid = set(order[:n_valid])
+        return {
+            f"{key}_train" if key else "train": [n for n in subset if n not in valid],
+            f"{key}_valid" if key else "valid": [n for n in subset if n in valid],
+        }
+
+    masks = split("", names)
+    for share in (20, 50):
+        count = max(1, int(round(share / 100 * len(names))))
+        subset = sorted(rng.choice(names, count, replace=False).tolist(), key=demo_sort_key)
+        masks[f"{share}_percent"] = subset
+        masks.update(split(f"{share}_percent", subset))
+    if kind == "mh":
+        for tier in TIERS:
+            ops = sorted({o for o in operators if o.startswith(tier + "_")})
+            masks[tier] = [n for n, o in zip(names, operators) if o in ops]
+            for k, op in enumerate(ops, 1):
+                masks[f"{tier}_operator_{k}"] = [n for n, o in zip(names, operators) if o == op]
+        for a, b in (("worse", "okay"), ("worse", "better"), ("okay", "better")):
+            both = set(masks[a]) | set(masks[b])
+            masks[f"{a}_{b}"] = [n for n in names if n in both]
+    return {k: v for k, v in masks.items() if v}
+
+
 def _episode_to_dict(ep: Episode) -> dict:
     return {
         "obs": ep.obs,
@@ -498,7 +541,9 @@ def make_dataset(
             return path
         partial = partial_dir(path)
         episodes, env_args, attrs = generate(name, demos, seed, progress, partial)
-        write_dataset(path, episodes, env_args, attrs)
+        operators = [str(e.attrs["operator"]) for e in episodes]
+        masks = filter_masks(_parse(name)[1], operators, seed)
+        write_dataset(path, episodes, env_args, attrs, masks)
         shutil.rmtree(partial, ignore_errors=True)
         return path
 
@@ -536,22 +581,12 @@ def dataset_env_args(spec: str) -> dict:
     """The env_args a dataset was recorded with, without generating or reading its data."""
     if spec in DATASET_NAMES:
         return default_env_args("Lift" if spec.startswith("lift") else "PickPlaceCan")
-    import json
-
-    import h5py
+    from harness.data.robomimic_file import read_env_args
 
     path = resolve_dataset(spec, generate=False)
     if not path.is_file():
         raise HarnessError(f"dataset '{spec}': no such file")
-    try:
-        with h5py.File(path, "r") as f:
-            env_args = json.loads(f["data"].attrs["env_args"])
-            env_args["env_name"]  # noqa: B018 (a file without it is not a robomimic dataset)
-            return env_args
-    except (OSError, KeyError, ValueError, TypeError):
-        raise HarnessError(
-            f"{path}: cannot read data.env_args (not a robomimic dataset?)"
-        ) from None
+    return read_env_args(path)
 
 
 def dataset_env_name(spec: str) -> str:
