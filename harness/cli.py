@@ -47,6 +47,13 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _count(text: str) -> int:
+    value = _whole_number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
 def _seed(text: str) -> int:
     """A numpy seed: a whole number in [0, 2^32)."""
     value = _whole_number(text)
@@ -82,6 +89,27 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
     info.add_argument("--filter-key", default=None, help="only the demos in mask/<filter-key>")
     info.set_defaults(handler=_lazy("harness.data.demos", "dataset_info_cli"))
+    card = demos_sub.add_parser(
+        "card", help="a file's figures beside the public robomimic file it stands for"
+    )
+    card.add_argument("file", help="a generated dataset name (lift-mh, ...) or a robomimic file")
+    card.add_argument(
+        "--demos", type=_positive_int, default=None, help="a generated dataset's size"
+    )
+    card.add_argument("--seed", type=_seed, default=0, help="a generated dataset's seed")
+    card.add_argument(
+        "--like", default=None, help="the public dataset a file of your own stands for (lift-mh)"
+    )
+    card.add_argument(
+        "--replay",
+        type=_count,
+        default=20,
+        help="replay the stored actions of N demos spread over the file (default 20; 0: none)",
+    )
+    card.add_argument(
+        "--engine", choices=("fast", "robosuite"), default="fast", help="the replay's step"
+    )
+    card.set_defaults(handler=_lazy("harness.data.card", "card_cli"))
     check = demos_sub.add_parser(
         "check", help="recompute a file's observations from its states and compare, key by key"
     )
