@@ -62,6 +62,9 @@ class TrainConfig:
     """Also evaluate every this many online env steps, mid-episode if need be (the thesis' code,
     Spinning Up's epoch: "1000 samples", which is 5 trials only while episodes run to the
     horizon). None = by episodes only."""
+    pretrain_eval_every: int | None = None
+    """Also evaluate every this many pretraining gradient steps (robomimic's protocol: every 50
+    epochs of 100 steps, the best checkpoint's success reported). None = once, at its end."""
     eval_episodes: int = 5
     """Deterministic test episodes per evaluation (the thesis: 5)."""
     eval_fresh_starts: bool = False
@@ -132,7 +135,7 @@ class TrainConfig:
             raise ValueError(f"update_every must be >= 1, got {self.update_every}")
         if self.eval_every is None and self.eval_every_steps is None:
             raise ValueError("give eval_every (episodes) or eval_every_steps (env steps), or both")
-        for name in ("eval_every", "eval_every_steps"):
+        for name in ("eval_every", "eval_every_steps", "pretrain_eval_every"):
             if getattr(self, name) is not None and getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1 (or null), got {getattr(self, name)}")
         for name in ("start_steps", "update_after"):

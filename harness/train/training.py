@@ -339,6 +339,12 @@ class Trainer:
             reason = self._update("pretrain")
             if reason:
                 return "diverged", reason
+            every = cfg.pretrain_eval_every
+            due = every and self.c.grad_step % every == 0 and self.c.grad_step < total
+            if due and self.evaluate() is None:  # cut short: the last checkpoint stands
+                if self.stop_signal:
+                    return self._interrupt()
+                return "budget_exceeded", "wall_seconds"
             if self.c.grad_step % cfg.pretrain_checkpoint_every == 0:
                 self._checkpoint()
         self.times.pretrain += time.perf_counter() - t0
