@@ -568,3 +568,36 @@ def _assert_episode_mc_returns(run, rows=160):
     np.testing.assert_array_equal(mc[:ended], g.astype(np.float32))
     assert (mc[ended:] == 0).all()
     return mc
+
+
+def test_pretraining_evaluations_fall_on_multiples_and_a_kill_resumes_to_the_same_rows(
+    tmp_path, tiny_config
+):
+    """robomimic's protocol evaluates during pretraining (the best checkpoint's success): every
+    pretrain_eval_every steps, then once more at its end; a kill between them resumes exactly."""
+    cfg = str(
+        tiny_config(
+            algorithm="bc",
+            extra="pretrain_eval_every: 50\npretrain_checkpoint_every: 100\n"
+            "budget: {pretrain_steps: 200, grad_steps: 200, env_steps: null}\n",
+        )
+    )
+    straight = tmp_path / "straight"
+    assert train(straight, cfg) == "done"
+    with open(straight / store.METRICS) as fh:
+        evals = [int(r["grad_step"]) for r in csv.DictReader(fh) if r["metric"] == "eval_success"]
+    assert evals == [50, 100, 150, 200]
+    cut = tmp_path / "cut"
+    proc = _harness("train", cfg, "--out", str(cut))
+    _wait_for(
+        lambda: (
+            (cut / "metrics.csv").exists()
+            and (cut / "metrics.csv").read_text().count("eval_success") >= 3
+        )
+    )
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    resumed = _harness("train", "--out", str(cut))
+    out = resumed.communicate(timeout=300)[0].decode()
+    assert resumed.returncode == 0, out
+    assert rows(cut) == rows(straight)
