@@ -110,6 +110,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--engine", choices=("fast", "robosuite"), default="fast", help="the replay's step"
     )
     card.set_defaults(handler=_lazy("harness.data.card", "card_cli"))
+    fidelity = demos_sub.add_parser(
+        "fidelity", help="BC success per generated dataset beside robomimic's published figure"
+    )
+    fidelity.add_argument("suite_dir", help="RUNS/dataset-fidelity (suites/dataset-fidelity.yaml)")
+    fidelity.add_argument(
+        "--write", default=None, help="also write bc.json and fidelity.csv into this folder"
+    )
+    fidelity.set_defaults(handler=_lazy("reports.fidelity", "fidelity_cli"))
     check = demos_sub.add_parser(
         "check", help="recompute a file's observations from its states and compare, key by key"
     )

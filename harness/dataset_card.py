@@ -147,10 +147,12 @@ def card_rows(
     public: PublicDataset | None,
     bc: dict | None = None,
     replay: dict | None = None,
+    with_bc: bool = True,
 ) -> list[tuple[str, str, str]]:
     """(row, this file, the public file) for each figure; the public column is empty where the
     file stands for no public file. `bc`: a measured BC success (keys success, seeds, source);
-    `replay`: an action-replay result (keys recorded_success, replay_success, engine)."""
+    `replay`: an action-replay result (keys recorded_success, replay_success, engine);
+    `with_bc` False leaves the BC row out (a report, which reads only the run store)."""
     p = public
     ours_keys, public_keys = _keys(facts.get("filter_keys"), p.filter_keys if p else None)
     rows = [
@@ -186,7 +188,8 @@ def card_rows(
     if p:
         others = ", ".join(f"{k} {v:.1f}" for k, v in p.others.items())
         public_bc = f"{p.bc:.1f}% (robomimic Table 1, horizon {p.horizon}; {others})"
-    rows.append(("BC success", ours_bc, public_bc))
+    if with_bc:
+        rows.append(("BC success", ours_bc, public_bc))
     if replay is not None:
         done = replay["recorded_success"]
         share = replay["replay_success"] / done if done else float("nan")

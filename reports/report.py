@@ -21,6 +21,7 @@ from reports.findings import findings
 from reports.runstore import read_suite_run
 from reports.tables import (
     across_datasets,
+    dataset_cards,
     datasets,
     markdown_table,
     per_cell,
@@ -149,7 +150,10 @@ DATA_NOTE = (
     "the content digest (content: our generator's, over every array and attribute; "
     "file: sha256 of the bytes); "
     "public_* = the public robomimic dataset of that name "
-    "(robomimic v0.1 documentation; mg rollouts are 150 steps)."
+    "(robomimic v0.1 documentation; mg rollouts are 150 steps). "
+    "Below, each file's dataset card beside the public file's published figures, as "
+    "`harness demos card` prints it; that command also gives the BC success the fidelity suite "
+    "measured and an action-replay check (docs/datasets.md)."
 )
 CELL_VIEW = [
     "cell",
@@ -419,6 +423,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     if not pre.empty:
         pre.to_csv(out / "pretrain.csv", index=False, float_format=FLOAT)
     data = datasets(run)
+    cards = dataset_cards(run)
     if not data.empty:
         data.to_csv(out / "datasets.csv", index=False, float_format=FLOAT)
 
@@ -501,6 +506,8 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     md += pre_md if online else []
     if not data.empty:
         md += ["## Datasets", "", DATA_NOTE, "", markdown_table(data), ""]
+        for title, card in cards:
+            md += [f"**{title}**", "", markdown_table(card), ""]
     md += ["## Figures", ""]
     parts = [
         f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>",
@@ -519,6 +526,8 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     parts += pre_html if online else []
     if not data.empty:
         parts += ["<h2>Datasets</h2>", f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data)]
+        for title, card in cards:
+            parts += [f"<h3>{html.escape(title)}</h3>", _html_table(card)]
     parts.append("<h2>Figures</h2>")
     for label, spec, files in figures:
         png = next(f for f in files if f.endswith(".png"))

@@ -43,7 +43,9 @@ def _dataset_facts(cell_dir: Path) -> dict:
         facts = json.loads((cell_dir / store.DATASET).read_text())
     except (OSError, ValueError):
         return {}
-    return {f"data_{k}": facts.get(k) for k in DATA_FACTS} if isinstance(facts, dict) else {}
+    if not isinstance(facts, dict):
+        return {}
+    return {**{f"data_{k}": facts.get(k) for k in DATA_FACTS}, "data_card": facts}
 
 
 _NAME = r"[A-Za-z_][A-Za-z0-9_]*"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from harness.dataset_card import PUBLIC, card_rows
 from harness.store import FINISHED
 from harness.value_range import ONLINE_MARGIN, PRETRAIN_MARGIN, PRETRAIN_TAIL, outside
 from reports.runstore import GROUP
@@ -355,31 +356,28 @@ def rule_tests(cells: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-# The public robomimic datasets our generated names stand in for: demos per the robomimic v0.1
-# documentation's dataset table and the TFDS catalog (robomimic_ph/mh/mg); samples where the
-# figure is known (lift/mh/low_dim_v15.hdf5: 31,127; mg: 150-step rollouts, 1500 x 150 and
-# 3900 x 150).
-PUBLIC_DATASETS = {
-    "lift-ph": {"demos": 200},
-    "lift-mh": {"demos": 300, "samples": 31_127},
-    "lift-mg": {"demos": 1500, "samples": 225_000},
-    "can-ph": {"demos": 200},
-    "can-mh": {"demos": 300},
-    "can-mg": {"demos": 3900, "samples": 585_000},
-}
+def _files(run):
+    """Per dataset, one group of cells per distinct file content (its digest)."""
+    c = run.cells
+    col = "data_sha256"
+    if col not in c.columns or c[col].isna().all():
+        return []
+    return list(c[c[col].notna()].groupby(["dataset", col], sort=False))
+
+
+def _public(ds: str, facts: dict):
+    return PUBLIC.get(str(facts.get("generator") or ds))
 
 
 def datasets(run) -> pd.DataFrame:
     """Per dataset the facts its cells recorded (dataset.json), one row per distinct file
     content, beside the public robomimic file's figures for a generated name."""
-    cols = [f"data_{k}" for k in ("demos", "samples", "success_rate", "mean_length", "sha256")]
-    c = run.cells
-    if cols[-1] not in c.columns or c[cols[-1]].isna().all():
-        return pd.DataFrame()
     rows = []
-    for (ds, digest), g in c[c[cols[-1]].notna()].groupby(["dataset", cols[-1]], sort=False):
+    for (ds, digest), g in _files(run):
         first = g.iloc[0]
-        public = PUBLIC_DATASETS.get(str(ds), {})
+        facts = first.get("data_card")
+        facts = facts if isinstance(facts, dict) else {}
+        public = _public(ds, facts)
         rows.append(
             {
                 "dataset": ds,
@@ -388,9 +386,28 @@ def datasets(run) -> pd.DataFrame:
                 "samples": int(first["data_samples"]),
                 "success_rate": float(first["data_success_rate"]),
                 "mean_length": float(first["data_mean_length"]),
+                "generator_version": facts.get("generator_version"),
                 "digest": str(digest)[:20],
-                "public_demos": public.get("demos", np.nan),
-                "public_samples": public.get("samples", np.nan),
+                "public_demos": public.demos if public else np.nan,
+                "public_samples": public.samples if public and public.samples else np.nan,
             }
         )
     return pd.DataFrame(rows)
+
+
+def dataset_cards(run) -> list[tuple[str, pd.DataFrame]]:
+    """The dataset card (harness/dataset_card.py) of each distinct file the cells learnt from,
+    as `harness demos card` prints it, without the figures that need more than the run store
+    (the measured BC success, the action replay)."""
+    cards = []
+    for (ds, digest), g in _files(run):
+        facts = g.iloc[0].get("data_card")
+        if not isinstance(facts, dict):  # a store from before the card's facts
+            continue
+        public = _public(ds, facts)
+        version = facts.get("generator_version")
+        made = f"generated v{version}" if version is not None else "a file"
+        title = f"{ds} ({made}, {len(g)} cells, digest {str(digest)[:20]})"
+        rows = card_rows(facts, public, with_bc=False)
+        cards.append((title, pd.DataFrame(rows, columns=["figure", "this file", "public file"])))
+    return cards

@@ -2,17 +2,22 @@
 
 The public robomimic files cannot be downloaded here, so `harness demos make` builds their
 local counterparts with scripted pick(-and-place) controllers acting through robosuite's
-OSC_POSE interface (delta position in the world frame, gripper -1 open / +1 close):
+OSC_POSE interface (delta position and yaw in the world frame, gripper -1 open / +1 close),
+calibrated against the public files' published figures (docs/datasets.md; `harness demos card`
+prints a file beside its public counterpart):
 
-- `ph`: one proficient operator; every kept demo succeeds.
-- `mh`: 6 operators, 2 each of `worse`, `okay`, `better`, with human traits (reaction delay,
-  action smoothing, pauses, overshoot and corrections, per-operator speed); every kept demo
-  succeeds; the operator id is stored per demo.
+- `ph`: one proficient operator, its pace varying from demo to demo, turning the gripper to the
+  cube's yaw; lengths fitted to lift-ph's (mean 48.3, 36-64); every kept demo succeeds.
+- `mh`: 6 operators, 2 each of `worse`, `okay`, `better`, slower and less precise down the
+  tiers (pace, a softer approach, action smoothing, a slow tremor on the hand, first aims that
+  miss and are corrected), fitted to lift-mh's 31,127 samples; every kept demo succeeds; the
+  operator is stored per demo and the tiers as robomimic's filter keys.
 - `mg`: "policy checkpoints" of increasing skill (action noise and aiming errors shrink with the
   checkpoint index), fixed 150-step rollouts, failures kept, like the public SAC rollouts.
 
-Same name, size and seed give the same data. Failed ph/mh attempts are discarded and counted
-(`attempts` attribute).
+Every file carries robomimic's filter keys (`mask/`: train/valid, 20_percent, 50_percent, and
+for mh the tiers). Same name, size and seed give the same data. Failed ph/mh attempts are
+discarded and counted (`attempts` attribute).
 """
 
 from __future__ import annotations
@@ -60,6 +65,10 @@ class Style:
     pace_jitter: float = 0.0  # per demo, speed x U[1 - j, 1 + j]: one person's pace varies
     gain: float = 8.0  # proportional gain (action units per 5 cm of error)
     turn_gain: float = 0.0  # yaw action per radian of misalignment with the object (0: no turn)
+    upright_gain: float = 0.0  # roll/pitch action per unit tilt from vertical (0: never corrects)
+    wobble: float = 0.0  # std of the slow tremor on the hand's roll and pitch
+    feels_grip: bool = False  # lift or leave once the fingers stop moving (a person's feel), not
+    # after a fixed count of steps (a scripted timer, which no observation shows)
     delay: int = 0  # reaction delay: acts on the observation this many steps old
     smoothing: float = 0.0  # action EMA coefficient (0 = none)
     hesitate: tuple[int, int] = (0, 0)  # still steps at each phase change (a look before acting)
@@ -72,7 +81,17 @@ class Style:
     tail: tuple[int, int] = (2, 6)  # success steps recorded before a ph/mh demo ends
 
 
-PROFICIENT = Style("proficient", speed=0.47, pace_jitter=0.3, gain=8.0, turn_gain=3.0)
+PROFICIENT = Style(
+    "proficient",
+    speed=0.5,
+    pace_jitter=0.3,
+    gain=8.0,
+    turn_gain=3.0,
+    upright_gain=3.0,
+    wobble=0.02,
+    feels_grip=True,
+    noise_corr=0.9,
+)
 
 
 def _operator(name: str, speed: float, gain: float, smoothing: float, **kw) -> Style:
@@ -81,6 +100,9 @@ def _operator(name: str, speed: float, gain: float, smoothing: float, **kw) -> S
         speed=speed,
         gain=gain,
         turn_gain=2.5,
+        upright_gain=2.5,
+        wobble=kw["noise"],
+        feels_grip=True,
         smoothing=smoothing,
         noise_corr=0.9,
         pace_jitter=0.15,
@@ -128,6 +150,23 @@ def grasp_yaw_error(object_quat: np.ndarray, eef_quat: np.ndarray, symmetry: flo
     return float((err + symmetry / 2) % symmetry - symmetry / 2)
 
 
+def upright_correction(eef_quat: np.ndarray) -> np.ndarray:
+    """The (roll, pitch) rotation, about world x and y, that brings a gripper's approach axis
+    (its z) back to pointing straight down: z x (0, 0, -1), of length sin(tilt)."""
+    x, y, z, w = eef_quat
+    axis = np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x)])  # z axis' world x, y
+    return np.array([-axis[1], axis[0]])
+
+
+def grasp_turn(error: float, symmetry: float = np.pi / 2) -> float:
+    """How far an operator turns for a misalignment `error`: all of it up to a third of the way
+    to the ambiguous diagonal, then less, none at the diagonal itself (where either face is as
+    near, and a cube fits the open gripper either way). Continuous in the object's yaw, so an
+    imitator can learn it; a turn that jumps from +45 to -45 degrees it cannot."""
+    full, none = symmetry / 3, symmetry / 2
+    return float(error * np.clip((none - abs(error)) / (none - full), 0.0, 1.0))
+
+
 class ScriptedPicker:
     """Waypoint controller: approach above (turning to the object's yaw), descend, grasp, lift
     (and for `can`: carry, lower, release, retreat). A failed grasp is noticed and retried, as a
@@ -145,6 +184,7 @@ class ScriptedPicker:
         self.prev = np.zeros(7)
         self.pause_left = 0
         self.tremor = np.zeros(6)
+        self.fingers = 0.0  # the last finger position seen (robot0_gripper_qpos[0])
         # Can's carry is long: a person moves faster there than over Lift's few centimetres
         # (robomimic publishes no can lengths; this keeps can demos well inside its horizon).
         self.speed = style.speed * (CAN_PACE if self.is_can and style.turn_gain else 1.0)
@@ -158,17 +198,27 @@ class ScriptedPicker:
             bin_id = self.env.object_to_id["can"]
             self.goal = np.array(self.env.target_bin_placements[bin_id], dtype=np.float64)
 
-    def _sense(self) -> tuple[np.ndarray, np.ndarray, float]:
+    def _sense(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
         d = self.task.obs_dict
         obj_key = "Can_pos" if self.is_can else "cube_pos"
         turn = 0.0
         if not self.is_can:  # the can is round: any yaw grasps it
-            turn = grasp_yaw_error(d["cube_quat"], d["robot0_eef_quat"], np.pi / 2)
-        self.history.append((np.array(d["robot0_eef_pos"]), np.array(d[obj_key]), turn))
+            turn = grasp_turn(grasp_yaw_error(d["cube_quat"], d["robot0_eef_quat"], np.pi / 2))
+        tilt = upright_correction(d["robot0_eef_quat"])
+        self.history.append((np.array(d["robot0_eef_pos"]), np.array(d[obj_key]), turn, tilt))
         return self.history[0]  # the oldest = delayed perception
 
     def _goto(self, eef: np.ndarray, target: np.ndarray) -> np.ndarray:
         return np.clip(self.style.gain * (target - eef) / 0.05, -self.speed, self.speed)
+
+    def _grip_settled(self, steps: int) -> bool:
+        """Done closing (or opening): the fingers have stopped, for an operator who feels it;
+        `steps` after the command for a scripted policy."""
+        if not self.style.feels_grip:
+            return self.phase_t >= steps
+        fingers = float(np.asarray(self.task.obs_dict["robot0_gripper_qpos"])[0])
+        moved, self.fingers = abs(fingers - self.fingers), fingers
+        return self.phase_t >= 3 and moved < 5e-4
 
     def _next_phase(self, name: str) -> None:
         self.phase, self.phase_t = name, 0
@@ -177,7 +227,7 @@ class ScriptedPicker:
             self.pause_left = max(self.pause_left, int(self.rng.integers(lo, hi + 1)))
 
     def act(self) -> np.ndarray:
-        eef, obj, turn = self._sense()
+        eef, obj, turn, tilt = self._sense()
         s = self.style
         self.phase_t += 1
         grip = -1.0
@@ -199,7 +249,7 @@ class ScriptedPicker:
                 self._next_phase("grasp")
         elif self.phase == "grasp":
             target, grip = eef, 1.0
-            if self.phase_t >= 10:
+            if self._grip_settled(10):
                 self._next_phase("lift")
         elif self.phase == "lift":
             grip = 1.0
@@ -223,7 +273,7 @@ class ScriptedPicker:
                 self._next_phase("release")
         elif self.phase == "release":
             target, grip = eef, -1.0
-            if self.phase_t >= 8:
+            if self._grip_settled(8):
                 self._next_phase("retreat")
         elif self.phase == "retreat":
             target = np.r_[eef[:2], 1.1]
@@ -234,7 +284,7 @@ class ScriptedPicker:
                 self._next_phase("approach")
 
         pos = self._goto(eef, target)
-        rot = np.r_[0.0, 0.0, np.clip(s.turn_gain * yaw, -self.speed, self.speed)]
+        rot = np.clip(np.r_[s.upright_gain * tilt, s.turn_gain * yaw], -self.speed, self.speed)
         if self.pause_left > 0:
             self.pause_left -= 1
             pos, rot = np.zeros(3), np.zeros(3)
@@ -243,11 +293,13 @@ class ScriptedPicker:
         action = np.r_[pos, rot, grip]
         if s.smoothing:
             action[:6] = s.smoothing * self.prev[:6] + (1.0 - s.smoothing) * action[:6]
-        if s.noise and s.noise_corr:  # a person's tremor: slow, and on the hand's position only
+        if s.noise_corr:  # a person's tremor: slow, on the hand's position and its tilt
             rho = s.noise_corr
-            kick = self.rng.normal(0.0, s.noise * np.sqrt(1.0 - rho * rho), 3)
-            self.tremor[:3] = rho * self.tremor[:3] + kick
-            action[:3] += self.tremor[:3]
+            std = np.r_[s.noise, s.noise, s.noise, s.wobble, s.wobble]
+            self.tremor[:5] = rho * self.tremor[:5] + self.rng.normal(0.0, 1.0, 5) * std * np.sqrt(
+                1.0 - rho * rho
+            )
+            action[:5] += self.tremor[:5]
         elif s.noise:  # a stochastic policy's exploration: white, on every arm dim
             action[:6] += self.rng.normal(0.0, s.noise, 6)
         action = np.clip(action, -1.0, 1.0)

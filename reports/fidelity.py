@@ -1,0 +1,113 @@
+"""The fidelity table: behaviour cloning's success on each generated dataset (the suite
+`suites/dataset-fidelity.yaml`) beside the figure robomimic published for the public file it
+stands for (Table 1, low-dim BC). `harness demos fidelity RUNS/dataset-fidelity` prints it and,
+with `--write DIR`, writes it where `harness demos card` reads the measured figure from
+(results/dataset-fidelity/bc.json). Reads only the run store."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness.dataset_card import PUBLIC
+from harness.errors import HarnessError
+from harness.store import FINISHED
+from reports.runstore import read_suite_run
+from reports.tables import markdown_table, per_cell
+
+TARGET_POINTS = 10.0  # the calibration's target: within 10 points of Table 1's BC figure
+
+
+def fidelity_table(suite_dir: str | Path) -> pd.DataFrame:
+    """One row per dataset and evaluation protocol (horizon, success held for): each finished
+    seed's best evaluation (robomimic reports the best checkpoint), their mean, Table 1's BC
+    figure and the gap in points."""
+    run = read_suite_run(suite_dir)
+    cells = per_cell(run)
+    rows = []
+    facts = dict(zip(run.cells["cell"], run.cells.get("data_card", [None] * len(run.cells))))
+    for cell in cells.itertuples():
+        task = run.configs[cell.cell].get("task", {})
+        found = facts.get(cell.cell)
+        card = found if isinstance(found, dict) else {}
+        rows.append(
+            {
+                "dataset": cell.dataset,
+                "horizon": int(task.get("horizon", 0)),
+                "hold_steps": int(task.get("hold_steps", 0)),
+                "seed": int(cell.seed),
+                "status": cell.status,
+                "best_success": cell.best_success,
+                "generator_version": card.get("generator_version"),
+                "samples": card.get("samples"),
+            }
+        )
+    per_seed = pd.DataFrame(rows)
+    if per_seed.empty:
+        raise HarnessError(f"{suite_dir}: no cells to tabulate")
+    out = []
+    for (ds, horizon, hold), g in per_seed.groupby(
+        ["dataset", "horizon", "hold_steps"], sort=False
+    ):
+        done = g[g["status"].isin(FINISHED) & g["best_success"].notna()]
+        public = PUBLIC.get(str(ds))
+        mean = float(done["best_success"].mean()) if len(done) else np.nan
+        gap = 100 * mean - public.bc if public is not None and len(done) else np.nan
+        out.append(
+            {
+                "dataset": ds,
+                "protocol": f"horizon {horizon}, success held {hold}",
+                "version": g["generator_version"].dropna().iloc[0]
+                if g["generator_version"].notna().any()
+                else None,
+                "seeds": f"{len(done)}/{len(g)}",
+                "best_success_per_seed": " / ".join(
+                    f"{v:.2f}" for v in done.sort_values("seed")["best_success"]
+                )
+                or "–",
+                "mean": mean,
+                "public_bc": public.bc / 100 if public is not None else np.nan,
+                "gap_points": gap,
+                "within_10": ""
+                if np.isnan(gap)
+                else ("yes" if abs(gap) <= TARGET_POINTS else "no"),
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def _within(gap: float) -> str:
+    return "" if np.isnan(gap) else ("yes" if abs(gap) <= TARGET_POINTS else "no")
+
+
+def write_evidence(table: pd.DataFrame, folder: Path, source: str) -> Path:
+    """bc.json: per generated dataset, the robomimic-protocol row (hold 1) the card quotes."""
+    folder.mkdir(parents=True, exist_ok=True)
+    evidence = {}
+    for row in table.itertuples():
+        if not row.protocol.endswith("held 1") or np.isnan(row.mean):
+            continue
+        evidence[str(row.dataset)] = {
+            "generator_version": None if row.version is None else int(row.version),
+            "success": round(float(row.mean), 4),
+            "seeds": int(row.seeds.split("/")[0]),
+            "per_seed": row.best_success_per_seed,
+            "protocol": row.protocol,
+            "source": source,
+        }
+    path = folder / "bc.json"
+    path.write_text(json.dumps(evidence, indent=1, sort_keys=True) + "\n")
+    table.to_csv(folder / "fidelity.csv", index=False, float_format="%.4g")
+    return path
+
+
+def fidelity_cli(args) -> int:
+    table = fidelity_table(args.suite_dir)
+    print(markdown_table(table))
+    if args.write:
+        path = write_evidence(table, Path(args.write), "suites/dataset-fidelity.yaml")
+        print(f"wrote {path} and {path.with_name('fidelity.csv')}")
+    return 0
