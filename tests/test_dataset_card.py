@@ -63,7 +63,9 @@ def test_operators_turn_to_the_cube_and_tiers_are_ordered_by_length(small_mh):
     path, episodes = small_mh
     yaw_actions = np.concatenate([e.actions[:, 5] for e in episodes])
     assert np.abs(yaw_actions).max() > 0.05  # they turn the gripper (v3 never did)
-    assert np.abs(np.concatenate([e.actions[:, 3:5] for e in episodes])).max() == 0
+    # roll and pitch: a tremor and its correction back to upright, small beside the yaw turns
+    tilt = np.concatenate([e.actions[:, 3:5] for e in episodes])
+    assert 0 < np.abs(tilt).std() < np.abs(yaw_actions).max()
     facts = dataset_facts(load_demonstrations(path, KEYS), path)
     tiers = facts["tiers"]
     assert set(tiers) == {"better", "okay", "worse"} and all(
@@ -142,3 +144,33 @@ def test_card_cli_prints_the_card_and_refuses_a_foreign_public_name(small_mh):
     )
     assert bad.returncode != 0 and "Traceback" not in bad.stderr
     assert "--like 'lift-xx': not a public dataset" in bad.stderr
+
+
+def test_upright_correction_points_the_gripper_back_down_and_grasp_turn_is_continuous():
+    from harness.data.demos import grasp_turn, upright_correction
+
+    assert np.allclose(upright_correction(np.array([1.0, 0.0, 0.0, 0.0])), 0.0)  # straight down
+    # Turned 0.1 rad about world y from pointing down: the correction turns it back about -y,
+    # by sin(0.1).
+    tilt = 0.1
+    down = np.array([1.0, 0.0, 0.0, 0.0])
+    about_y = np.array([0.0, np.sin(tilt / 2), 0.0, np.cos(tilt / 2)])
+
+    def mul(a, b):  # (x, y, z, w) quaternion product a * b
+        ax, ay, az, aw = a
+        bx, by, bz, bw = b
+        return np.array(
+            [
+                aw * bx + ax * bw + ay * bz - az * by,
+                aw * by - ax * bz + ay * bw + az * bx,
+                aw * bz + ax * by - ay * bx + az * bw,
+                aw * bw - ax * bx - ay * by - az * bz,
+            ]
+        )
+
+    roll, pitch = upright_correction(mul(about_y, down))
+    assert roll == pytest.approx(0.0, abs=1e-12) and pitch == pytest.approx(-np.sin(tilt))
+    # All of a small misalignment, none at the diagonal, continuous between.
+    assert grasp_turn(0.3) == pytest.approx(0.3) and grasp_turn(np.pi / 4) == pytest.approx(0.0)
+    xs = np.linspace(-np.pi / 4, np.pi / 4, 2001)
+    assert np.abs(np.diff([grasp_turn(x) for x in xs])).max() < 0.01
