@@ -12,7 +12,7 @@ import torch
 
 from algorithms.agent import Batch, Box, check_sizes
 from algorithms.host_forward import host_forward, policy_action
-from algorithms.td3 import eval_mode, mlp
+from algorithms.networks import eval_mode, mlp
 
 
 @dataclass(frozen=True)

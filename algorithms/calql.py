@@ -41,8 +41,8 @@ from dataclasses import dataclass, replace
 import torch
 
 from algorithms.agent import Batch, Box
+from algorithms.critics import ensemble_mse, target_pair
 from algorithms.sac import SAC, CriticLoss, SACConfig
-from algorithms.td3 import critic_loss, target_pair
 
 
 @dataclass(frozen=True)
@@ -172,4 +172,4 @@ class CQL(SAC):
         penalty = cql_penalty(q, q_rand, q_cur, log_pi_cur, q_next, log_pi_next, a_dim)  # CQL:
         conservative = cfg.cql_alpha * penalty.sum()  # CQL: summed over critics
         extra["cql_loss"] = conservative.detach()
-        return critic_loss(q, y) + conservative, q, extra  # CQL: added to the TD loss
+        return ensemble_mse(q, y) + conservative, q, extra  # CQL: added to the TD loss

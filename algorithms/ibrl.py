@@ -35,7 +35,8 @@ import torch
 
 from algorithms.agent import Batch, Box
 from algorithms.bc import BC, BCConfig
-from algorithms.td3 import TD3, TD3Config, target_pair
+from algorithms.critics import target_pair
+from algorithms.td3 import TD3, TD3Config
 
 
 @dataclass(frozen=True)

@@ -2,11 +2,11 @@
 temperature) behind the harness' Agent interface, a peer for the TD3 presets (read td3.py first).
 
 A tanh-squashed Gaussian actor with the change-of-variables correction on its log-prob, the
-twin critics of td3.py (CriticEnsemble, one batched module) with Polyak targets, and the temperature
-alpha learned towards a target entropy of -|A|. Defaults are stable-baselines3's SAC, so the
-issue's side-by-side check against SB3 runs both with one set of numbers: SB3 learns alpha, while
-Spinning Up's SAC keeps it fixed at 0.2, so Spinning Up's numbers (lr 1e-3, batch 100) are not
-a learned-temperature SAC.
+twin critics of critics.py (CriticEnsemble, one batched module) with Polyak targets, and the
+temperature alpha learned towards a target entropy of -|A|. Defaults are stable-baselines3's
+SAC, so the issue's side-by-side check against SB3 runs both with one set of numbers: SB3 learns
+alpha, while Spinning Up's SAC keeps it fixed at 0.2, so Spinning Up's numbers (lr 1e-3, batch
+100) are not a learned-temperature SAC.
 
 The thesis' bound is a switch here as on TD3: `target_bounds` clips the TD target after the min
 over critics and the entropy term, before the loss, with BTD3's own clamp (td3.td_target);
@@ -46,20 +46,19 @@ from torch import nn
 
 from algorithms.adam_step import adam_step, clear_grads
 from algorithms.agent import Batch, Box
-from algorithms.host_forward import host_forward, policy_action
-from algorithms.q_window import QWindow
-from algorithms.td3 import (
+from algorithms.critics import (
     CriticEnsemble,
+    CriticLearner,
     check_critic_settings,
-    critic_loss,
+    ensemble_mse,
     learner_state,
     load_learner_state,
-    mlp,
     polyak_update,
-    random_pair_q,
     target_pair,
-    td_target,
 )
+from algorithms.host_forward import host_forward, policy_action
+from algorithms.networks import mlp
+from algorithms.td3 import random_pair_q, td_target  # the thesis' clamp and box diagnostics
 
 CriticLoss = tuple[torch.Tensor, torch.Tensor, dict]
 """(loss, Q(s, a_data) of shape (2, B), extra metrics) from a learner's _critic_loss."""
@@ -311,7 +310,7 @@ def orthogonal_init_(actor: TanhGaussianActor, critic: CriticEnsemble) -> None:
 # ---------------------------------------------------------------------------------------------
 # The learner.
 # ---------------------------------------------------------------------------------------------
-class SAC:
+class SAC(CriticLearner):
     """SAC behind the harness' Agent interface: a temperature, critic and actor step per update."""
 
     has_critic = True
@@ -365,30 +364,10 @@ class SAC:
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.pi_lr, fused=True)
         self._online: list[torch.Tensor] = list(self.critic.parameters())
         self._targets: list[torch.Tensor] = list(self.critic_targ.parameters())
-        self.obs_mean = self._tensor(np.zeros(obs_dim) if obs_mean is None else obs_mean)
-        self.obs_std = self._tensor(np.ones(obs_dim) if obs_std is None else obs_std)
-        ones_o, ones_a = np.ones(obs_dim), np.ones(act_dim)
-        self.set_box(*(box if box is not None else (-ones_o, ones_o, -ones_a, ones_a)))
-        self.updates = 0
-        self.np_rng = np.random.default_rng([seed, 1])  # exploration
-        self.gen = torch.Generator(device=self.device).manual_seed(seed + 2)  # update sampling
-        self.diag_gen = torch.Generator(device=self.device).manual_seed(seed + 3)  # diagnostics
-        self.q_window = QWindow()
+        self._set_up(obs_dim, act_dim, obs_mean, obs_std, box, seed)
         self._last_pi = (torch.zeros((), device=self.device), torch.zeros((), device=self.device))
 
     # -- helpers ------------------------------------------------------------------------------
-    def _tensor(self, x) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)
-
-    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
-        return (obs - self.obs_mean) / self.obs_std
-
-    def set_box(self, obs_min, obs_max, act_min, act_max) -> None:
-        """The box the random-pair diagnostics draw from, kept in normalised observation space."""
-        t = self._tensor
-        self.box_obs = (self.normalize(t(obs_min)), self.normalize(t(obs_max)))
-        self.box_act = (t(act_min), t(act_max))
-
     def _noise(self, *shape: int) -> torch.Tensor:
         return torch.randn(shape, generator=self.gen, device=self.device)
 
@@ -402,7 +381,7 @@ class SAC:
     def _critic_loss(self, obs, next_obs, batch: Batch, y) -> CriticLoss:
         """(loss, Q(s, a) of shape (2, B), extra metrics): the sum over critics of MSE(y, Q_i)."""
         q = self.critic(obs, batch.act)
-        return critic_loss(q, y), q, {}
+        return ensemble_mse(q, y), q, {}
 
     # -- interface ----------------------------------------------------------------------------
     @torch.no_grad()
@@ -504,7 +483,7 @@ class SAC:
     _OPTIMISERS = ("pi_opt", "q_opt", "alpha_opt")
 
     def state_dict(self) -> dict:
-        """Networks, optimisers, alpha, statistics, box, RNGs, Q window (td3.learner_state)."""
+        """Networks, optimisers, alpha, statistics, box, RNGs, Q window (critics.learner_state)."""
         state = learner_state(self, self._NETS, self._OPTIMISERS)
         last_pi = [x.cpu() for x in self._last_pi]
         return {**state, "log_alpha": self.log_alpha.detach().cpu(), "last_pi": last_pi}

@@ -14,26 +14,36 @@ delayed policy updates, Polyak-averaged targets. The thesis' contribution is a f
 else (tests/test_td3_math.py pins it).
 
 The maths live in pure functions (`td_target`, `random_pair_target`, `critic_loss`,
-`actor_loss`, `sample_box`) tested on hand-computed numbers; `TD3` wires them together.
+`actor_loss`, `sample_box`) tested on hand-computed numbers; `TD3` wires them together. What
+every critic learner shares (the ensemble, target pair, Polyak step, scaffolding, checkpoint
+helpers) is in critics.py; the SAC family takes only the thesis' own pieces from here: BTD3's
+clamp (`td_target`) and the box diagnostics (`random_pair_q`, on the tagged `sample_box`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import copy
-from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from algorithms.adam_step import adam_step, clear_grads
-from algorithms.agent import Batch, check_sizes
+from algorithms.agent import Batch
+from algorithms.critics import (
+    CriticEnsemble,
+    CriticLearner,
+    check_critic_settings,
+    ensemble_mse,
+    learner_state,
+    load_learner_state,
+    polyak_update,
+    target_pair,
+)
 from algorithms.host_forward import host_forward, policy_action
-from algorithms.q_window import QWindow
+from algorithms.networks import eval_mode, mlp
 
 
 @dataclass(frozen=True)
@@ -113,27 +123,6 @@ class TD3Config:
             raise ValueError(f"bc_alpha must be > 0 (or null for no BC term), got {self.bc_alpha}")
 
 
-def check_critic_settings(cfg) -> None:
-    """The checks every critic learner's config shares (TD3Config, sac.SACConfig)."""
-    if cfg.n_critics < 2:
-        raise ValueError(
-            f"n_critics must be >= 2 (the target's min is over a pair), got {cfg.n_critics}"
-        )
-    if cfg.updates_per_step is not None and cfg.updates_per_step < 0:
-        raise ValueError(f"updates_per_step must be >= 0 (or null), got {cfg.updates_per_step}")
-    if not 0.0 <= cfg.polyak <= 1.0 or not 0.0 <= cfg.gamma < 1.0:
-        raise ValueError("need 0 <= polyak <= 1 and 0 <= gamma < 1")
-    if cfg.target_bounds is not None and (
-        len(cfg.target_bounds) != 2 or cfg.target_bounds[0] > cfg.target_bounds[1]
-    ):
-        raise ValueError(
-            f"target_bounds must be [low, high] with low <= high, got {cfg.target_bounds}"
-        )
-    check_sizes(cfg)
-    if cfg.pi_lr <= 0 or cfg.q_lr <= 0:
-        raise ValueError(f"pi_lr and q_lr must be > 0, got {cfg.pi_lr} and {cfg.q_lr}")
-
-
 # A paper's change is a small config delta.
 PRESETS: dict[str, dict] = {
     "td3": {},
@@ -166,7 +155,7 @@ def random_pair_target(q1_targ, q2_targ, bounds=None):
 
 def critic_loss(q, y, q_hat=None, y_hat=None, weight: float = 1.0):
     """Sum over critics i of MSE(y, Q_i(s, a)) [+ weight * MSE(y^, Q_i(s^, a^))]; q is (2, N)."""
-    loss = ((q - y) ** 2).mean(dim=-1).sum()
+    loss = ensemble_mse(q, y)
     if q_hat is not None:
         loss = loss + weight * ((q_hat - y_hat) ** 2).mean(-1).sum()  # UBTD3: + random-pair MSE
     return loss
@@ -208,156 +197,10 @@ def random_pair_q(
     return out
 
 
-def learner_state(agent, nets: tuple[str, ...], optimisers: tuple[str, ...]) -> dict:
-    """What every critic learner here checkpoints: its named networks and optimisers, the
-    observation statistics, the box, the update count, all RNGs and the Q window."""
-    return {
-        **{name: getattr(agent, name).state_dict() for name in (*nets, *optimisers)},
-        "obs_mean": agent.obs_mean.cpu(),
-        "obs_std": agent.obs_std.cpu(),
-        "box": [x.cpu() for x in (*agent.box_obs, *agent.box_act)],
-        "updates": agent.updates,
-        "np_rng": agent.np_rng.bit_generator.state,
-        "gen": agent.gen.get_state(),
-        "diag_gen": agent.diag_gen.get_state(),
-        "q_window": agent.q_window.state_dict(),
-    }
-
-
-def load_learner_state(
-    agent, state: dict, nets: tuple[str, ...], optimisers: tuple[str, ...]
-) -> None:
-    """Restore what learner_state saved, onto the agent's device."""
-    for name in nets:
-        getattr(agent, name).load_state_dict(state[name])
-    for name in optimisers:  # an optimiser keeps the given tensors: copy, never share
-        getattr(agent, name).load_state_dict(copy.deepcopy(state[name]))
-    d = agent.device
-    agent.obs_mean, agent.obs_std = state["obs_mean"].to(d), state["obs_std"].to(d)
-    b = [x.to(d) for x in state["box"]]
-    agent.box_obs, agent.box_act = (b[0], b[1]), (b[2], b[3])
-    agent.updates = int(state["updates"])
-    agent.np_rng.bit_generator.state = state["np_rng"]
-    agent.gen.set_state(state["gen"])
-    agent.diag_gen.set_state(state["diag_gen"])
-    agent.q_window.load_state_dict(state.get("q_window"), d)
-
-
-def target_pair(n: int, generator: torch.Generator) -> torch.Tensor | None:
-    """The critics the target's min is over: None (all) for a twin, else a random pair of the n,
-    one pair per update for the whole batch (REDQ; RLPD's subsample_ensemble, IBRL's forward_k)."""
-    if n == 2:
-        return None  # no draw: a twin's RNG streams stay what they were
-    return torch.randperm(n, generator=generator, device=generator.device)[:2]
-
-
-@torch.no_grad()
-def polyak_update(targets: list[torch.Tensor], sources: list[torch.Tensor], polyak: float) -> None:
-    """theta' <- polyak * theta' + (1 - polyak) * theta, in place, all tensors at once. Under
-    no_grad: an in-place op with a source that requires grad would record itself on the target,
-    each update chaining a node onto the last (~4 KB a BTD3 update, held to the end)."""
-    torch._foreach_lerp_(targets, sources, 1.0 - polyak)
-
-
-# ---------------------------------------------------------------------------------------------
-# Networks.
-# ---------------------------------------------------------------------------------------------
-def mlp(sizes: list[int], out_act: nn.Module | None = None, dropout: float = 0.0) -> nn.Sequential:
-    """Linear layers with ReLU between them; `dropout` > 0 adds nn.Dropout after each hidden ReLU
-    (active only in the module's training mode)."""
-    layers: list[nn.Module] = []
-    for i in range(len(sizes) - 1):
-        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
-        if i < len(sizes) - 2:
-            layers.append(nn.ReLU())
-            if dropout > 0:
-                layers.append(nn.Dropout(dropout))
-    if out_act is not None:
-        layers.append(out_act)
-    return nn.Sequential(*layers)
-
-
-@contextlib.contextmanager
-def eval_mode(module: nn.Module) -> Iterator[nn.Module]:
-    """The module in eval mode for the block (no dropout while acting), then as it was. A module
-    without dropout is left alone: switching modes walks every submodule (~0.1 ms an action)."""
-    if not any(isinstance(m, nn.Dropout) for m in module.modules()):
-        yield module
-        return
-    was_training = module.training
-    module.eval()
-    try:
-        yield module
-    finally:
-        module.train(was_training)
-
-
-class CriticEnsemble(nn.Module):
-    """n critics in one module: weights stacked as (n, in, out) so one batched matmul serves all
-    (TD3's twin: n = 2, about 1.2-1.4x faster than two modules on CPU, same numbers to fp32
-    round-off). `layer_norm`: LayerNorm after each hidden layer, before the ReLU, with each
-    critic's own gain and bias (RLPD's and IBRL's critics)."""
-
-    def __init__(self, in_dim: int, hidden: tuple[int, ...], n: int = 2, layer_norm: bool = False):
-        super().__init__()
-        sizes = [in_dim, *hidden, 1]
-        self.weights = nn.ParameterList()
-        self.biases = nn.ParameterList()
-        for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
-            bound = fan_in**-0.5  # nn.Linear's default init, per critic
-            self.weights.append(
-                nn.Parameter(torch.empty(n, fan_in, fan_out).uniform_(-bound, bound))
-            )
-            self.biases.append(nn.Parameter(torch.empty(n, 1, fan_out).uniform_(-bound, bound)))
-        self.ln_gains = nn.ParameterList()
-        self.ln_biases = nn.ParameterList()
-        if layer_norm:
-            for width in hidden:
-                self.ln_gains.append(nn.Parameter(torch.ones(n, 1, width)))
-                self.ln_biases.append(nn.Parameter(torch.zeros(n, 1, width)))
-
-    def _hidden(self, x: torch.Tensor, i: int, members) -> torch.Tensor:
-        """LayerNorm (if on) and ReLU after hidden layer i, for the critics in `members`."""
-        if len(self.ln_gains):
-            g, b = self.ln_gains[i], self.ln_biases[i]
-            if members is not None:
-                g, b = g[members], b[members]
-            x = F.layer_norm(x, x.shape[-1:]) * g + b
-        return torch.relu(x)
-
-    def forward(
-        self, obs: torch.Tensor, act: torch.Tensor, members: torch.Tensor | None = None
-    ) -> torch.Tensor:
-        """Q_i(s, a) of every critic, shape (n, N); `members` (indices): only those critics."""
-        n = self.weights[0].shape[0] if members is None else len(members)
-        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(n, -1, -1)
-        last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            if members is not None:
-                w, b = w[members], b[members]
-            x = torch.baddbmm(b, x, w)
-            if i < last:
-                x = self._hidden(x, i, members)
-        return x.squeeze(-1)
-
-    def q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        """Q_1(s, a) with the critic's weights detached: the actor's gradient reaches only `act`."""
-        x = torch.cat([obs, act], dim=-1)
-        last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            x = torch.addmm(b[0].detach(), x, w[0].detach())
-            if i < last:
-                if len(self.ln_gains):
-                    g, c = self.ln_gains[i][0].detach(), self.ln_biases[i][0].detach()
-                    x = F.layer_norm(x, x.shape[-1:]) * g + c
-                x = torch.relu(x)
-        return x.squeeze(-1)
-
-
 # ---------------------------------------------------------------------------------------------
 # The learner.
 # ---------------------------------------------------------------------------------------------
-class TD3:
+class TD3(CriticLearner):
     """TD3 and its presets behind the harness' Agent interface (act, update, state_dict)."""
 
     has_critic = True
@@ -401,39 +244,11 @@ class TD3:
             *self.actor_targ.parameters(),
             *self.critic_targ.parameters(),
         ]
-        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
-        self.obs_mean = t(np.zeros(obs_dim) if obs_mean is None else obs_mean)
-        self.obs_std = t(np.ones(obs_dim) if obs_std is None else obs_std)
-        self.set_box(
-            *(
-                box
-                if box is not None
-                else (-np.ones(obs_dim), np.ones(obs_dim), -np.ones(act_dim), np.ones(act_dim))
-            )
-        )
-        self.updates = 0
-        self.np_rng = np.random.default_rng([seed, 1])  # exploration noise
-        self.gen = torch.Generator(device=self.device).manual_seed(
-            seed + 2
-        )  # target noise and random pairs
-        self.diag_gen = torch.Generator(device=self.device).manual_seed(
-            seed + 3
-        )  # diagnostics only
+        self._set_up(obs_dim, act_dim, obs_mean, obs_std, box, seed)
         self._last_pi_loss = torch.zeros((), device=self.device)
         self._n_random = config.n_random or config.batch_size
-        self.q_window = QWindow()  # batch Q extremes over every update since the last log
 
     # -- helpers ------------------------------------------------------------------------------
-    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
-        return (obs - self.obs_mean) / self.obs_std
-
-    def set_box(self, obs_min, obs_max, act_min, act_max) -> None:
-        """The demonstration box, given in raw observation space, kept in the normalised space the
-        critic sees (normalisation is affine and increasing per dimension, so min/max map over)."""
-        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)  # noqa: E731
-        self.box_obs = (self.normalize(t(obs_min)), self.normalize(t(obs_max)))
-        self.box_act = (t(act_min), t(act_max))
-
     def _random_pairs(
         self, n: int, generator, k_state: float, k_action: float
     ) -> tuple[torch.Tensor, torch.Tensor]:

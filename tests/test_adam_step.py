@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from algorithms.adam_step import adam_step, clear_grads
-from algorithms.td3 import CriticEnsemble
+from algorithms.critics import CriticEnsemble
 
 
 def _pair(**adam):

@@ -202,7 +202,7 @@ def test_each_methods_contribution_is_exactly_its_tagged_lines():
         "a_next, log_pi_next = self.actor.sample(next_obs, self._noise(b, n, a_dim))",
         "penalty = cql_penalty(q, q_rand, q_cur, log_pi_cur, q_next, log_pi_next, a_dim)",
         "conservative = cfg.cql_alpha * penalty.sum()",
-        "return critic_loss(q, y) + conservative, q, extra",
+        "return ensemble_mse(q, y) + conservative, q, extra",
     ]
     assert tagged["CalQL"] == [
         "calibrated: bool = False",

@@ -12,7 +12,8 @@ from torch import nn
 from algorithms.agent import Batch
 from algorithms.bc import BC, BCConfig
 from algorithms.host_forward import host_forward, policy_action
-from algorithms.td3 import TD3, mlp, preset
+from algorithms.networks import mlp
+from algorithms.td3 import TD3, preset
 
 OBS, ACT = 42, 7  # the thesis' Lift observation and the OSC action
 

@@ -13,11 +13,11 @@ import algorithms.ibrl as ibrl_module
 import algorithms.sac as sac_module
 import algorithms.td3 as td3_module
 from algorithms.agent import Batch
+from algorithms.critics import CriticEnsemble, target_pair
 from algorithms.ibrl import IBRL, IBRLConfig, takes_reference
 from algorithms.registry import LEARNERS
 from algorithms.sac import SAC
 from algorithms.sac import preset as sac_preset
-from algorithms.td3 import CriticEnsemble, target_pair
 from harness.errors import HarnessError
 from harness.train.cell_config import TrainConfig, resolve_updates_per_step
 from harness.train.training import block_updates, due_updates

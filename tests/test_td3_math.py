@@ -5,14 +5,13 @@ import pytest
 import torch
 from torch import nn
 
+from algorithms.critics import CriticEnsemble, polyak_update
 from algorithms.td3 import (
     PRESETS,
     TD3,
-    CriticEnsemble,
     TD3Config,
     actor_loss,
     critic_loss,
-    polyak_update,
     preset,
     random_pair_target,
     sample_box,

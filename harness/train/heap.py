@@ -6,7 +6,7 @@ tensors: the peers suite's Cal-QL cell (lift-mg, batch 100, 4 actions per source
 6,000 MB budget at 95k updates and ended `budget_exceeded` with 76k of 80k env steps done.
 (The ~4 KB per update a TD3 or SAC cell also gained, 3 GB at 500k env steps, was not glibc but
 live memory: an autograd node chained onto the target networks at every polyak step, fixed in
-algorithms/td3.py polyak_update.) `malloc_trim(0)` returns the free pages, inside the heap as
+algorithms/critics.py polyak_update.) `malloc_trim(0)` returns the free pages, inside the heap as
 well as at its top; the loop calls it at every log step (milliseconds when there is much to
 return, ~0.05 ms when there is not). Elsewhere than glibc it does nothing.
 """

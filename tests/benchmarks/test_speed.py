@@ -821,7 +821,7 @@ def test_resident_memory_over_btd3_updates_with_the_polyak_step_recorded_or_not(
     """RSS of a fresh process over 6,000 BTD3 updates (obs 32, act 7, batch 100), the heap
     released every 500 as the loop does, with the target update as it was before the fix
     (in grad mode: every call chained an autograd node onto each target parameter) and as it
-    is (algorithms/td3.py polyak_update, under no_grad)."""
+    is (algorithms/critics.py polyak_update, under no_grad; td3.py's name for it is patched)."""
     probe = """
 import sys, torch
 sys.path.insert(0, "tests/benchmarks")
