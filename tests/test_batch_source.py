@@ -7,8 +7,7 @@ import pytest
 import torch
 
 from algorithms.returns import discounted_returns
-from harness.data.replay import ReplayBuffer
-from harness.train.training import demo_mc_returns, write_episode_mc_returns
+from harness.data.replay import ReplayBuffer, demo_mc_returns
 
 
 def numbered(n_demo: int, n_online: int, capacity: int | None = None, seed: int = 0):
@@ -116,7 +115,8 @@ def test_mc_returns_of_two_demos_and_two_online_episodes():
     assert mc.dtype == np.float32
     buf = ReplayBuffer(1, 1, 20)
     o = np.arange(5, dtype=np.float32)[:, None]
-    buf.load_demonstrations(o, o * 0, rew, o, done, mc)
+    buf.load_demonstrations(o, o * 0, rew, o, done, np.array([3, 2]), GAMMA)
+    np.testing.assert_array_equal(buf.mc_return[:5], mc)
 
     truncated = [(0.0, 0.0), (1.0, 0.0), (0.0, 0.0)]  # (r, d): a reward, then the horizon
     terminal = [(0.0, 0.0), (0.0, 0.0), (1.0, 1.0)]
@@ -124,7 +124,7 @@ def test_mc_returns_of_two_demos_and_two_online_episodes():
         for r, d in episode:
             buf.add([buf.size], [0.0], r, [buf.size], d)
             assert buf.mc_return[buf.size - 1] == 0.0  # 0 until the episode ends
-        write_episode_mc_returns(buf, len(episode), GAMMA)
+        buf.write_episode_mc_returns(len(episode), GAMMA)
     # truncated: G = 0.9, 1, 0 (its tail counts 0); terminal: 0.81, 0.9, 1
     want = [0.81, 0.9, 1.0, 0.0, 0.0, 0.9, 1.0, 0.0, 0.81, 0.9, 1.0]
     np.testing.assert_allclose(buf.mc_return[: buf.size], want, rtol=1e-6)
@@ -138,11 +138,11 @@ def test_an_episode_through_the_rings_wrap_gets_its_own_rows():
     buf = numbered(2, 0, capacity=8)  # ring of 6
     for i in range(4):  # rows 2-5, a success on the last
         buf.add([i], [0.0], float(i == 3), [i], float(i == 3))
-    write_episode_mc_returns(buf, 4, GAMMA)
+    buf.write_episode_mc_returns(4, GAMMA)
     episode = [(0.0, 0.0)] * 4 + [(1.0, 1.0)]  # rows 6, 7, then 2, 3, 4 after the wrap
     for r, d in episode:
         buf.add([0], [0.0], r, [0], d)
-    write_episode_mc_returns(buf, 5, GAMMA)
+    buf.write_episode_mc_returns(5, GAMMA)
     np.testing.assert_array_equal(buf.last_rows(5), [6, 7, 2, 3, 4])
     want = discounted_returns([0, 0, 0, 0, 1], [0, 0, 0, 0, 1], GAMMA).astype(np.float32)
     np.testing.assert_array_equal(buf.mc_return[[6, 7, 2, 3, 4]], want)

@@ -3,8 +3,9 @@
 
 Batches are uniform over every row by default; a learner's demo_fraction draws a fixed share
 from the prefix and the rest from the ring (algorithms/agent.py). Each row also holds an
-`mc_return` (its discounted Monte-Carlo return, for a learner that needs_mc_return): given with
-the demonstrations, 0 on add, overwritten for an episode's rows at its end (set_last_mc_return).
+`mc_return` (its discounted Monte-Carlo return, for a learner that needs_mc_return): computed
+per demonstration as they load, 0 on add, overwritten for an episode's rows at its end
+(write_episode_mc_returns).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 import torch
 
 from algorithms.agent import Batch, Box
+from algorithms.returns import discounted_returns, episode_ends
 
 
 class ReplayBuffer:
@@ -42,9 +44,13 @@ class ReplayBuffer:
         self.act_min = np.full(act_dim, np.inf, np.float32)
         self.act_max = np.full(act_dim, -np.inf, np.float32)
 
-    def load_demonstrations(self, obs, act, rew, next_obs, done, mc_return=None) -> None:
-        """The fixed prefix; `mc_return` per row, or None for zeros."""
+    def load_demonstrations(
+        self, obs, act, rew, next_obs, done, demo_lengths=None, gamma: float | None = None
+    ) -> None:
+        """The fixed prefix. With the demos' lengths and gamma (a learner that needs_mc_return),
+        each row's mc_return (demo_mc_returns); else zeros."""
         n = len(obs)
+        mc_return = None if gamma is None else demo_mc_returns(rew, done, demo_lengths, gamma)
         if n >= self.capacity:
             raise ValueError(
                 f"replay capacity {self.capacity} must exceed the {n} demonstration samples"
@@ -76,7 +82,7 @@ class ReplayBuffer:
             next_obs,
             done,
         )
-        self.mc_return[i] = 0.0  # until its episode ends (set_last_mc_return)
+        self.mc_return[i] = 0.0  # until its episode ends (write_episode_mc_returns)
         np.minimum(self.obs_min, next_obs, out=self.obs_min)
         np.maximum(self.obs_max, next_obs, out=self.obs_max)
         np.minimum(self.act_min, act, out=self.act_min)
@@ -97,6 +103,19 @@ class ReplayBuffer:
             raise ValueError(f"asked for the last {k} rows, the buffer has {online} online rows")
         ring = self.capacity - self.fixed
         return self.fixed + (self.ptr - self.fixed - k + np.arange(k)) % ring
+
+    def write_episode_mc_returns(self, ep_len: int, gamma: float) -> None:
+        """Overwrite the mc_return of the episode just ended (its ep_len rows, written 0 on add)
+        with their discounted returns, from the rewards and dones the buffer holds.
+
+        A truncated episode's tail counts 0 (nothing is bootstrapped past its last row), as the
+        Cal-QL authors' code does: JaxCQL/sampler.py runs calc_return_to_go (replay_buffer.py,
+        prev_return 0 but on kitchen) over each collected trajectory. Unlike there, where a
+        trajectory enters the buffer only once it is over, the rows of the episode still running
+        are sampled with mc_return 0 until it ends (a lower bound with the 0/1 reward). In the
+        task's units: a learner with other reward units maps it itself (calql: A G + B)."""
+        idx = self.last_rows(min(ep_len, self.size - self.fixed))
+        self.set_last_mc_return(discounted_returns(self.rew[idx], self.done[idx], gamma))
 
     def set_last_mc_return(self, values) -> None:
         """Overwrite the mc_return of the last len(values) online rows (an episode's, at its
@@ -165,3 +184,10 @@ class ReplayBuffer:
         for k in ("obs_min", "obs_max", "act_min", "act_max"):
             getattr(self, k)[:] = state[k].numpy()
         self.rng.bit_generator.state = state["rng"]
+
+
+def demo_mc_returns(rewards, dones, demo_lengths, gamma: float) -> np.ndarray:
+    """Each demonstration row's discounted Monte-Carlo return, per demo (terminal on success:
+    the dones the buffer holds), nothing counted past a demo's last row."""
+    ends = episode_ends(demo_lengths)
+    return discounted_returns(rewards, dones, gamma, episode_ends=ends).astype(np.float32)

@@ -5,10 +5,10 @@
        evaluate every eval_every episodes -> stop at the first budget bound
 
 The run folder is the contract (harness/store.py): the resolved config is written first and is
-the run's only input; metrics are appended and flushed at every log interval; a checkpoint
-holds everything needed to continue exactly (networks, optimisers, replay buffer, normaliser,
-counters, every RNG). Online checkpoints are taken at episode boundaries, so a SIGTERM lets the
-current episode finish (at most `horizon` steps) before the cell checkpoints and exits.
+the run's only input; metrics are appended and flushed at every log interval (cell_log.py); a
+checkpoint holds everything needed to continue exactly (resume.py). Online checkpoints are taken
+at episode boundaries, so a SIGTERM lets the current episode finish (at most `horizon` steps)
+before the cell checkpoints and exits.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import socket
 import sys
 import time
 import traceback
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -31,13 +31,11 @@ import torch
 
 from algorithms.agent import Agent, Box
 from algorithms.registry import LEARNERS
-from algorithms.returns import discounted_returns, episode_ends
 from harness import store
-from harness.checkpoint import load_checkpoint, previous_path, save_checkpoint
 from harness.config import write_yaml
 from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
 from harness.data.replay import ReplayBuffer
-from harness.env.tasks import ROBOSUITE_TASKS, make_task
+from harness.env.tasks import make_task
 from harness.errors import HarnessError
 from harness.train.cell_config import (
     EVAL_SEED_OFFSET,
@@ -46,36 +44,12 @@ from harness.train.cell_config import (
     read_run_config,
     resolve_dataset_path,
 )
+from harness.train.cell_log import CellLog
 from harness.train.evaluation import eval_episode, evaluation_row
-from harness.train.heap import release_freed_memory
-from harness.train.metrics import MetricsWriter
-from harness.train.progress import PartTimes, Reporter
-from harness.value_range import default_q_bound
+from harness.train.progress import PartTimes
+from harness.train.resume import CellParts, Counters, resume_cell, resume_task, save_cell
 
-CHECKPOINT_KEYS = (
-    "counters",
-    "agent",
-    "buffer",
-    "task_rng",
-    "eval_task_rng",
-    "torch_rng",
-    "metrics_offset",
-)  # what Trainer._checkpoint writes; a file without them is not a cell's checkpoint
 RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of their own
-
-
-@dataclass
-class Counters:
-    """Where a cell stands; checkpointed, so a resume continues from exactly here."""
-
-    grad_step: int = 0
-    env_step: int = 0
-    episode: int = 0
-    evaluations: int = 0
-    pretrain_done: bool = False
-    elapsed: float = 0.0  # wall seconds of all earlier runs of the cell
-
-
 STARTED_ENV = "HARNESS_CELL_STARTED"  # the runner's time.time() when it started this process
 
 
@@ -92,68 +66,31 @@ class Trainer:
     """Runs one cell in `run_dir`; `run()` returns the final status."""
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, demos: Demonstrations | None):
-        self.cfg, self.dir = cfg, run_dir
+        self.cfg = cfg
         torch.set_num_threads(cfg.threads)
         env_args = demos.env_args if demos is not None else None
         self.task = make_task(cfg.task, env_args)
         self.eval_task = make_task(cfg.task, env_args)
-        obs_dim, act_dim = self.task.obs_dim, self.task.act_dim
-        lc = cfg.learner_config()
-        mean: np.ndarray | None = None
-        std: np.ndarray | None = None
-        box: Box | None = None
+        self.agent = build_agent(cfg, self.task.obs_dim, self.task.act_dim, demos)
+        self.buffer = build_buffer(cfg, self.task.obs_dim, self.task.act_dim, demos)
         if demos is not None:
             t = demos.transitions
-            if t.obs.shape[1] != obs_dim or t.actions.shape[1] != act_dim:
-                raise HarnessError(
-                    f"{demos.path}: demos have obs/action dims "
-                    f"{t.obs.shape[1]}/{t.actions.shape[1]}, "
-                    f"the task gives {obs_dim}/{act_dim}: check task.obs_keys"
-                )
-            mean, std, box = demos.obs_mean, demos.obs_std, demos.box
-        try:
-            self.agent: Agent = LEARNERS[cfg.algorithm].make(
-                lc, obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device
+            gamma = self.agent.gamma if self.agent.needs_mc_return else None  # mc_return
+            self.buffer.load_demonstrations(  # once: the prefix is reloaded the same on resume
+                t.obs, t.actions, t.rewards, t.next_obs, t.dones, demos.demo_lengths, gamma
             )
-        except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
-            raise HarnessError(str(err)) from None
-        n_demo = len(demos.transitions) if demos is not None else 0
-        rows = n_demo + cfg.replay_capacity
-        try:
-            self.buffer = ReplayBuffer(obs_dim, act_dim, rows, seed=cfg.seed, device=cfg.device)
-        except (MemoryError, ValueError):  # numpy: "Unable to allocate", "dimension exceeded"
-            gb = ReplayBuffer.nbytes(obs_dim, act_dim, rows) / 1e9
-            raise HarnessError(
-                f"replay_capacity: {cfg.replay_capacity:,} rows (with the {n_demo:,} demo rows, "
-                f"{gb:,.3g} GB) cannot be allocated on this machine; lower replay_capacity"
-            ) from None
-        if demos is not None:
-            t = demos.transitions
-            mc = None
-            if self.agent.needs_mc_return:  # once: the prefix is reloaded the same on resume
-                mc = demo_mc_returns(t.rewards, t.dones, demos.demo_lengths, self.agent.gamma)
-            self.buffer.load_demonstrations(t.obs, t.actions, t.rewards, t.next_obs, t.dones, mc)
         self.box_from_replay = self.agent.box_from_replay or demos is None
-        self.metrics = MetricsWriter(run_dir / store.METRICS)
-        self.recorder = None
-        if cfg.record:
-            from harness.train.recording import CellRecorder
-
-            self.recorder = CellRecorder(run_dir, cfg.algorithm, cfg.dataset)
-        self.c = Counters()
+        self.counters = Counters()
         self.times = PartTimes()
+        pretrain_steps = cfg.budget.pretrain_steps if demos is not None else 0
+        self.log = CellLog(cfg, run_dir, pretrain_steps, self.times, self._elapsed)
+        self.parts = CellParts(self.agent, self.buffer, self.task, self.eval_task, self.log.metrics)
         self.stop_signal: str | None = None
         self._eval_cut = False  # an evaluation was cut short by a stop or the wall budget
         self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
         self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
         self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
-        self.reporter = Reporter(
-            run_dir,
-            cfg.budget.pretrain_steps if demos is not None else 0,
-            cfg.budget.env_steps,
-            has_success=cfg.task.name in ROBOSUITE_TASKS,
-        )
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _elapsed(self) -> float:
@@ -175,92 +112,20 @@ class Trainer:
 
     def _checkpoint(self) -> None:
         t0 = time.perf_counter()
-        self.c.elapsed = self._elapsed()
-        state = {  # CHECKPOINT_KEYS
-            "counters": dataclasses.asdict(self.c),
-            "agent": self.agent.state_dict(),
-            "buffer": self.buffer.state_dict(),
-            "task_rng": self.task.rng_state(),
-            "eval_task_rng": self.eval_task.rng_state(),
-            "torch_rng": torch.get_rng_state(),
-            "metrics_offset": self.metrics.offset(),
-        }
-        save_checkpoint(self._ckpt_path, state)
+        self.counters.elapsed = self._elapsed()
+        save_cell(self._ckpt_path, self.parts, self.counters)
         self.times.checkpoint += time.perf_counter() - t0
 
     def _restore(self) -> bool:
-        """Continue from the newest usable checkpoint: its digest holds and metrics.csv still
-        covers its offset with whole rows. Else the one before it (checkpoint.prev.pt), else
-        start over; each step back is one line in train.log, never a silent resume."""
-        state = None
-        for path in (self._ckpt_path, previous_path(self._ckpt_path)):
-            if path.exists() and not path.is_file():  # every later checkpoint would fail on it
-                raise HarnessError(f"{path}: not a file where a checkpoint belongs; move it away")
-        for path in (self._ckpt_path, previous_path(self._ckpt_path)):
-            if not path.exists():
-                continue
-            try:
-                candidate = load_checkpoint(path)
-                if not set(CHECKPOINT_KEYS) <= set(candidate):
-                    raise HarnessError(f"{path}: not a checkpoint of a cell (another torch file)")
-                self.metrics.check_covers(int(candidate["metrics_offset"]))
-            except HarnessError as err:
-                print(f"harness: {err}; going back to an earlier checkpoint", flush=True)
-                continue
-            state = candidate
-            if path != self._ckpt_path:
-                print(f"harness: resuming from {path.name}", flush=True)
-            break
-        if state is None:
-            if self._ckpt_path.exists() or previous_path(self._ckpt_path).exists():
-                print("harness: no usable checkpoint; the cell starts over", flush=True)
-            self.metrics.restart()  # rows of a run killed before its first checkpoint
+        """Continue from the newest usable checkpoint (resume.py), else start over."""
+        fresh_eval_seed = self.cfg.seed + EVAL_SEED_OFFSET if self.cfg.eval_fresh_starts else None
+        resumed = resume_cell(self._ckpt_path, self.parts, fresh_eval_seed)
+        if resumed is None:
             return False
-        self.agent.load_state_dict(state["agent"])
-        self.buffer.load_state_dict(state["buffer"])
-        self.c = Counters(**state["counters"])  # a checkpoint from before `evaluations` gets 0
-        self._pending_task_rng = state["task_rng"]
-        if self.cfg.eval_fresh_starts and self.c.evaluations > 0:
-            # the model is rebuilt as in the first run
-            self.eval_task.reset(seed=self.cfg.seed + EVAL_SEED_OFFSET)
-            self.eval_task.set_rng_state(state["eval_task_rng"])
-        torch.set_rng_state(state["torch_rng"])
-        self.metrics.truncate(int(state["metrics_offset"]))
-        if self.recorder:
-            self.recorder.rebuild_from(self.metrics.path)
-        self._elapsed0 = float(self.c.elapsed)
+        self.counters, self._pending_task_rng = resumed.counters, resumed.task_rng
+        self.log.after_resume()
+        self._elapsed0 = float(self.counters.elapsed)
         return True
-
-    def _status(self, status: str, **extra) -> None:
-        self.reporter.status(status, self.c, self._elapsed(), self.times, **extra)
-
-    def _log(self, phase: str, metrics: dict[str, torch.Tensor]) -> str | None:
-        """Write batch + random-pair metrics; return a divergence reason, if any."""
-        metrics = {**metrics, **self.agent.diagnostics()}
-        names = list(metrics)
-        values = torch.stack([metrics[n].float() for n in names]).cpu().tolist()  # one host sync
-        row = dict(zip(names, values))
-        self._write(phase, row)
-        release_freed_memory()  # else glibc keeps freed tensors' pages (harness/train/heap.py)
-        bad = [n for n, v in row.items() if not np.isfinite(v)]
-        if bad:
-            return f"{bad[0]} is {row[bad[0]]}"
-        bound = (
-            self.cfg.q_bound if self.cfg.q_bound is not None else default_q_bound(self.cfg.q_range)
-        )
-        q = {n: v for n, v in row.items() if n.startswith("q") and abs(v) > bound}
-        if q:
-            n = next(iter(q))
-            return f"{n} = {q[n]:.4g}, beyond q_bound {bound:g}"
-        return None
-
-    def _write(self, phase: str, row: dict[str, float]) -> None:
-        c = self.c
-        self.metrics.log(phase, c.grad_step, c.env_step, c.episode, row)
-        self.metrics.flush()
-        if self.recorder:
-            self.recorder.log(phase, c.grad_step, c.env_step, row)
-        self._status("running", phase=phase)
 
     # -- evaluation -----------------------------------------------------------------------------
     def evaluate(self) -> dict[str, float] | None:
@@ -271,7 +136,7 @@ class Trainer:
         for i in range(cfg.eval_episodes):
             # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest
             # continue it.
-            seeded = i == 0 and (not cfg.eval_fresh_starts or self.c.evaluations == 0)
+            seeded = i == 0 and (not cfg.eval_fresh_starts or self.counters.evaluations == 0)
             seed = cfg.seed + EVAL_SEED_OFFSET if seeded else None
             episode = (
                 None
@@ -285,22 +150,14 @@ class Trainer:
         self.times.eval += time.perf_counter() - t0
         self.times.eval_steps += sum(len(e.rewards) for e in episodes)
         row = evaluation_row(episodes)
-        self.c.evaluations += 1
-        self._write("eval", row)
-        if self.recorder:
-            self.recorder.trajectories(
-                self.c.grad_step,
-                self.c.env_step,
-                [e.path for e in episodes],
-                [e.held for e in episodes],
-            )
-        self._status("running", phase="eval", last_eval=row)
+        self.counters.evaluations += 1
+        self.log.write_evaluation(row, episodes, self.counters)
         return row
 
     # -- phases ---------------------------------------------------------------------------------
     def _update(self, phase: str) -> str | None:
-        cfg = self.cfg
-        log = (self.c.grad_step + 1) % cfg.log_every == 0
+        """One gradient step of the phase; a divergence reason, if its logged row shows one."""
+        want_metrics = (self.counters.grad_step + 1) % self.cfg.log_every == 0
         agent, times = self.agent, self.times
         t0 = time.perf_counter()
         batch = self.buffer.sample(
@@ -310,27 +167,28 @@ class Trainer:
         )
         t1 = time.perf_counter()
         step = agent.pretrain_update if phase == "pretrain" else agent.update
-        m = step(batch, want_metrics=log)
-        self.c.grad_step += 1
+        metrics = step(batch, want_metrics=want_metrics)
+        self.counters.grad_step += 1
         t2 = time.perf_counter()
         if phase == "online":  # pretraining is timed as a whole
             times.sample += t1 - t0
             times.update += t2 - t1
             times.updates += 1
-        if m is None:
+        if metrics is None:
             return None
-        reason = self._log(phase, m)
+        metrics = {**metrics, **agent.diagnostics()}
+        reason = self.log.write_update(phase, metrics, self.counters)
         if phase == "online":
             times.log += time.perf_counter() - t2
         return reason
 
     def _pretrain(self) -> tuple[str, str] | None:
-        cfg = self.cfg
+        cfg, c = self.cfg, self.counters
         total = cfg.budget.pretrain_steps if self.buffer.size > 0 else 0
         if cfg.budget.grad_steps is not None:
             total = min(total, cfg.budget.grad_steps)
         t0 = time.perf_counter()
-        while self.c.grad_step < total:
+        while c.grad_step < total:
             if self.stop_signal:
                 self._checkpoint()
                 return "interrupted", self.stop_signal
@@ -339,28 +197,27 @@ class Trainer:
             reason = self._update("pretrain")
             if reason:
                 return "diverged", reason
-            if self.c.grad_step % cfg.pretrain_checkpoint_every == 0:
+            if c.grad_step % cfg.pretrain_checkpoint_every == 0:
                 self._checkpoint()
         self.times.pretrain += time.perf_counter() - t0
-        self.c.pretrain_done = True
+        c.pretrain_done = True
         self.evaluate()
         if self.stop_signal:
             return self._interrupt()
         if not self._eval_cut:
             self._checkpoint()
-        if cfg.budget.grad_steps is not None and self.c.grad_step >= cfg.budget.grad_steps:
+        if cfg.budget.grad_steps is not None and c.grad_step >= cfg.budget.grad_steps:
             return "done", "grad_steps"
         return None
 
     def _online(self) -> tuple[str, str]:
         """Spinning Up's loop: act, step, store, learn; at each episode's end log it, evaluate
         and checkpoint. Returns (status, reason) at the first budget bound, signal or divergence."""
-        cfg = self.cfg
+        cfg, c, times = self.cfg, self.counters, self.times
         obs = self._first_observation()
         ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
-        times = self.times
         while True:
-            planned = cfg.budget.planned_stop(self.c.env_step, self.c.grad_step)
+            planned = cfg.budget.planned_stop(c.env_step, c.grad_step)
             if planned:
                 return "done", planned
             if self._wall_exceeded():
@@ -376,7 +233,7 @@ class Trainer:
             times.env += t2 - t1
             times.buffer += time.perf_counter() - t2
             times.env_steps += 1
-            self.c.env_step += 1
+            c.env_step += 1
             ep_return += r
             ep_len += 1
             # Learn: updates_per_step gradient steps per env step, once update_after steps are in.
@@ -384,7 +241,7 @@ class Trainer:
             if reason:
                 return "diverged", reason
             obs = next_obs
-            if cfg.eval_every_steps and self.c.env_step % cfg.eval_every_steps == 0:
+            if cfg.eval_every_steps and c.env_step % cfg.eval_every_steps == 0:
                 self.evaluate()  # its own env: the training episode goes on where it was
             if not info["episode_over"]:
                 continue
@@ -392,35 +249,36 @@ class Trainer:
             self._end_episode(ep_return, ep_len, info, time.perf_counter() - ep_t0)
             if self.stop_signal:
                 return self._interrupt()
-            if self.c.episode % cfg.checkpoint_every == 0 and not self._eval_cut:
+            if c.episode % cfg.checkpoint_every == 0 and not self._eval_cut:
                 self._checkpoint()
             obs, _ = self.task.reset()
             ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
 
     def _first_observation(self) -> np.ndarray:
-        obs, _ = self.task.reset(seed=self.cfg.seed)
-        if self._pending_task_rng is not None and self.c.episode > 0:
-            # the model is rebuilt as in the first run
-            self.task.set_rng_state(self._pending_task_rng)
-            obs, _ = self.task.reset()
-        return obs
+        """The first online episode's start: the cell's seed, or where a checkpoint left the
+        stream of episodes."""
+        if self._pending_task_rng is not None and self.counters.episode > 0:
+            resume_task(self.task, self.cfg.seed, self._pending_task_rng)
+            return self.task.reset()[0]
+        return self.task.reset(seed=self.cfg.seed)[0]
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        """Uniform random actions for the first start_steps env steps, then the noisy policy."""
-        if self.c.env_step < (
-            self.cfg.start_steps or 0
-        ):  # a function of the step index: resumes exactly
-            rng = np.random.default_rng([self.cfg.seed, RANDOM_ACTION_SEED, self.c.env_step])
+        """Uniform random actions for the first start_steps env steps (a function of the step
+        index, so a resume draws the same), then the noisy policy."""
+        env_step = self.counters.env_step
+        if env_step < (self.cfg.start_steps or 0):
+            rng = np.random.default_rng([self.cfg.seed, RANDOM_ACTION_SEED, env_step])
             return rng.uniform(-1.0, 1.0, self.task.act_dim)
         return self.agent.act(obs, explore=True)
 
     def _learn(self) -> str | None:
         """The online gradient steps due at this env step; a divergence reason, if any."""
         after, every = self.cfg.update_after or 0, self.cfg.update_every
-        if not self.agent.learns_online or self.c.env_step <= after or self.c.env_step % every:
+        env_step = self.counters.env_step
+        if not self.agent.learns_online or env_step <= after or env_step % every:
             return None
         per_step = self.cfg.updates_per_step if self.cfg.updates_per_step is not None else 1
-        for _ in range(block_updates(self.c.env_step, per_step, every, after)):
+        for _ in range(block_updates(env_step, per_step, every, after)):
             reason = self._update("online")
             if reason:
                 return reason
@@ -429,38 +287,37 @@ class Trainer:
     def _end_episode(self, ep_return: float, ep_len: int, info: dict, seconds: float) -> None:
         """Log the training episode, fill its rows' MC returns, refresh a replay box, evaluate
         every eval_every episodes."""
-        self.c.episode += 1
+        self.counters.episode += 1
         if self.agent.needs_mc_return:
             # A truncated episode's tail counts 0, as in the Cal-QL authors' code; written before
             # the next checkpoint (always at an episode's end), so a resume has them.
-            write_episode_mc_returns(self.buffer, ep_len, self.agent.gamma)
-        self._write(
-            "online",
-            {
-                "train_return": ep_return,
-                "train_success": float(info["success_steps"] >= self.cfg.task.hold_steps),
-                "train_length": float(ep_len),
-                "env_steps_per_s": ep_len / max(seconds, 1e-9),
-            },
-        )
+            self.buffer.write_episode_mc_returns(ep_len, self.agent.gamma)
+        row = {
+            "train_return": ep_return,
+            "train_success": float(info["success_steps"] >= self.cfg.task.hold_steps),
+            "train_length": float(ep_len),
+            "env_steps_per_s": ep_len / max(seconds, 1e-9),
+        }
+        self.log.write_row("online", row, self.counters)
         if self.box_from_replay:
             self.agent.set_box(*self.buffer.box())
-        if self.cfg.eval_every and self.c.episode % self.cfg.eval_every == 0:
+        if self.cfg.eval_every and self.counters.episode % self.cfg.eval_every == 0:
             self.evaluate()
 
     def run(self) -> str:
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
             resumed = self._restore()
-            self._status(
+            self.log.status(
                 "running",
+                self.counters,
                 phase="pretrain",
                 resumed=resumed,
                 stop_reason=None,
                 pid=os.getpid(),
                 host=socket.gethostname(),
             )
-            result = None if self.c.pretrain_done else self._pretrain()
+            result = None if self.counters.pretrain_done else self._pretrain()
             if result is None:
                 if self.box_from_replay and self.buffer.size > 0:
                     self.agent.set_box(*self.buffer.box())
@@ -468,17 +325,55 @@ class Trainer:
             status, reason = result
             if status != "interrupted":
                 self._checkpoint()  # the final state, for users who want the trained policy
-            self.metrics.flush()
-            self._status(status, stop_reason=reason)
+            self.log.metrics.flush()
+            self.log.status(status, self.counters, stop_reason=reason)
             return status
         finally:
             for s, h in old.items():
                 signal.signal(s, h)
-            self.metrics.close()
-            if self.recorder:
-                self.recorder.close()
+            self.log.close()
             self.task.close()
             self.eval_task.close()
+
+
+def build_agent(
+    cfg: TrainConfig, obs_dim: int, act_dim: int, demos: Demonstrations | None
+) -> Agent:
+    """The cell's learner, normalised by the demos' statistics and given their box (if any)."""
+    mean: np.ndarray | None = None
+    std: np.ndarray | None = None
+    box: Box | None = None
+    if demos is not None:
+        t = demos.transitions
+        if t.obs.shape[1] != obs_dim or t.actions.shape[1] != act_dim:
+            raise HarnessError(
+                f"{demos.path}: demos have obs/action dims "
+                f"{t.obs.shape[1]}/{t.actions.shape[1]}, "
+                f"the task gives {obs_dim}/{act_dim}: check task.obs_keys"
+            )
+        mean, std, box = demos.obs_mean, demos.obs_std, demos.box
+    try:
+        return LEARNERS[cfg.algorithm].make(
+            cfg.learner_config(), obs_dim, act_dim, mean, std, box, seed=cfg.seed, device=cfg.device
+        )
+    except ValueError as err:  # a learner refusing its inputs (e.g. no box to draw pairs from)
+        raise HarnessError(str(err)) from None
+
+
+def build_buffer(
+    cfg: TrainConfig, obs_dim: int, act_dim: int, demos: Demonstrations | None
+) -> ReplayBuffer:
+    """An empty replay buffer with rows for the demos and replay_capacity online rows."""
+    n_demo = len(demos.transitions) if demos is not None else 0
+    rows = n_demo + cfg.replay_capacity
+    try:
+        return ReplayBuffer(obs_dim, act_dim, rows, seed=cfg.seed, device=cfg.device)
+    except (MemoryError, ValueError):  # numpy: "Unable to allocate", "dimension exceeded"
+        gb = ReplayBuffer.nbytes(obs_dim, act_dim, rows) / 1e9
+        raise HarnessError(
+            f"replay_capacity: {cfg.replay_capacity:,} rows (with the {n_demo:,} demo rows, "
+            f"{gb:,.3g} GB) cannot be allocated on this machine; lower replay_capacity"
+        ) from None
 
 
 def updates_by(env_step: int, per_step: float) -> int:
@@ -500,27 +395,6 @@ def block_updates(env_step: int, per_step: float, every: int, after: int) -> int
     by its end as the per-step one."""
     first = min(max(env_step - every, after), env_step)  # none due up to update_after
     return updates_by(env_step, per_step) - updates_by(first, per_step)
-
-
-def demo_mc_returns(rewards, dones, demo_lengths, gamma: float) -> np.ndarray:
-    """Each demonstration row's discounted Monte-Carlo return, per demo (terminal on success:
-    the dones the buffer holds), nothing counted past a demo's last row."""
-    ends = episode_ends(demo_lengths)
-    return discounted_returns(rewards, dones, gamma, episode_ends=ends).astype(np.float32)
-
-
-def write_episode_mc_returns(buffer: ReplayBuffer, ep_len: int, gamma: float) -> None:
-    """Overwrite the mc_return of the episode just ended (its ep_len rows, written 0 on add)
-    with their discounted returns, from the rewards and dones the buffer holds.
-
-    A truncated episode's tail counts 0 (nothing is bootstrapped past its last row), as the
-    Cal-QL authors' code does: JaxCQL/sampler.py runs calc_return_to_go (replay_buffer.py,
-    prev_return 0 but on kitchen) over each collected trajectory. Unlike there, where a
-    trajectory enters the buffer only once it is over, the rows of the episode still running
-    are sampled with mc_return 0 until it ends (a lower bound with the 0/1 reward). In the
-    task's units: a learner with other reward units maps it itself (calql: A G + B)."""
-    idx = buffer.last_rows(min(ep_len, buffer.size - buffer.fixed))
-    buffer.set_last_mc_return(discounted_returns(buffer.rew[idx], buffer.done[idx], gamma))
 
 
 def train(run_dir: str | Path, config_path: str | None = None, device: str | None = None) -> str:
@@ -552,9 +426,8 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
             write_yaml(run_dir / store.CONFIG, cfg)
         if demos is not None and source is not None and not (run_dir / store.DATASET).exists():
             store.write_json(run_dir / store.DATASET, dataset_facts(demos, source))
-        elif (
-            replace(read_run_config(None, run_dir), device=cfg.device) != cfg
-        ):  # another run began here meanwhile
+        elif replace(read_run_config(None, run_dir), device=cfg.device) != cfg:
+            # another run began here meanwhile
             raise HarnessError(
                 f"{run_dir} holds a run of a different config; "
                 "give a new --out, or omit CONFIG to resume it"
