@@ -93,9 +93,8 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         raise HarnessError(f"{where}: expected a whole number, got {value!r}")
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if not math.isfinite(
-                float(value) if abs(value) < 1e308 else math.inf
-            ):  # .nan would switch a bound off silently (nan > x is False); a 400-digit int too
+            # .nan would switch a bound off silently (nan > x is False); a 400-digit int too
+            if not math.isfinite(float(value) if abs(value) < 1e308 else math.inf):
                 raise HarnessError(
                     f"{where}: expected a finite number, got {value!r} "
                     "(use null where the key allows no bound)"

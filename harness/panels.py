@@ -13,17 +13,18 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 APP_ID = "o2o-harness"
+# One scale per panel: a 0-1 rate never shares a y axis with an episode length.
 PANELS: dict[str, tuple[str, ...]] = {
     "batch_q_minmax": ("q1_min", "q1_max", "q2_min", "q2_max"),  # Fig. 7-1
     "batch_q_mean": ("q1_mean", "q2_mean"),  # Fig. 7-2
-    "random_q": (
+    "random_q": (  # Fig. 7-3
         "rand_q1_min",
         "rand_q1_max",
         "rand_q2_min",
         "rand_q2_max",
         "rand_q1_mean",
         "rand_q2_mean",
-    ),  # Fig. 7-3
+    ),
     "test_return": ("eval_return",),  # Fig. 7-4
     "test_success": ("eval_success",),
     "test_length": ("eval_length",),
@@ -35,7 +36,7 @@ PANELS: dict[str, tuple[str, ...]] = {
     "training_success": ("train_success",),
     "training_length": ("train_length",),
     "speed": ("env_steps_per_s",),
-}  # one scale per panel: a 0-1 rate never shares a y axis with an episode length
+}
 PANEL_OF = {m: p for p, ms in PANELS.items() for m in ms}
 # One point per evaluation: marked as well as joined, so that a cell whose evaluations share one
 # step still shows (bc makes no online updates: on the grad_step timeline all of its

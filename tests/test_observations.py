@@ -26,11 +26,8 @@ def same_rotation(q1, q2):
     [
         ([0, 0, 0, 1], [0, 0, S, S], [0, 0, S, S]),  # gripper at the world frame: the object's own
         ([0, 0, S, S], [0, 0, S, S], [0, 0, 0, 1]),  # aligned: no difference
-        (
-            [0, 0, S, S],
-            [0, 0, 0, 1],
-            [0, 0, -S, S],
-        ),  # gripper turned +90 deg about z: object at -90
+        # gripper turned +90 deg about z: object at -90
+        ([0, 0, S, S], [0, 0, 0, 1], [0, 0, -S, S]),
         ([1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]),  # 180 about x, then 180 about y: 180 about z
     ],
 )

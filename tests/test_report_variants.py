@@ -141,11 +141,8 @@ def test_variant_labels_name_what_differs_and_nothing_else():
         "s1": {**base, "x": "None", "seed": 1},
     }
     labels = variant_labels(same_text, dataset_labels(same_text))
-    assert labels == {
-        "n": "x=None",
-        "s": "x=None#2",
-        "s1": "x=None#2",
-    }  # configs differ: labels do too
+    # configs differ: labels do too
+    assert labels == {"n": "x=None", "s": "x=None#2", "s1": "x=None#2"}
 
 
 SHARED = """\

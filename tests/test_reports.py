@@ -240,9 +240,8 @@ def test_view_web_serves_the_merged_recording_on_localhost(suite_run):
             with contextlib.suppress(OSError):
                 status = urllib.request.urlopen(url, timeout=2).status
         assert status == 200
-        with socket.create_connection(
-            ("127.0.0.1", grpc), timeout=5
-        ):  # the proxy the URL points the viewer at
+        # the proxy the URL points the viewer at
+        with socket.create_connection(("127.0.0.1", grpc), timeout=5):
             pass
     finally:
         proc.terminate()

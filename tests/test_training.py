@@ -510,9 +510,8 @@ def test_a_peer_learner_gets_its_batches_and_resumes_exactly(
     assert rows(cut) == rows(straight)
     assert store.read_status(cut)["status"] == "done" and store.read_status(cut)["resumed"] is True
     if algorithm == "calql":
-        _assert_episode_mc_returns(
-            cut
-        )  # those written before the kill came back from its checkpoint
+        # those written before the kill came back from its checkpoint
+        _assert_episode_mc_returns(cut)
 
 
 def test_a_calql_cell_runs_end_to_end_through_harness_train(tmp_path, tiny_config):

@@ -1,5 +1,7 @@
-"""`harness run suite.yaml`: expand the matrix, run each cell as a subprocess under its budget,
-isolate failures, resume what was interrupted; and `harness status`."""
+"""`harness run suite.yaml`: expand the matrix, check the run store against it (a changed cell is
+refused, a grown budget goes on), make the datasets, run each cell as a `harness train`
+subprocess under its budget through an executor (local or Ray), isolate failures, resume what
+was interrupted, show progress and write the suite's manifest. `harness status` is status.py."""
 
 from __future__ import annotations
 

@@ -203,9 +203,7 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
                 f"{env_args['env_name']} ('{named}'); set task.name: {named} or leave it out"
             )
         task = replace(task, name=named)
-    if (
-        isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS
-    ):  # a preset: its keys for this task
+    if isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS:  # a preset's name
         task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
     lc = cfg.learner_config()
     q_range = cfg.q_range

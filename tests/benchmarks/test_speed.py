@@ -409,12 +409,12 @@ def test_runner_throughput_two_workers_vs_one(benchmark, tmp_path):
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "HARNESS_CACHE": str(tmp_path / "cache")}
     cmd = [sys.executable, "-m", "harness.cli", "run", str(root / "suites" / "smoke.yaml")]
-    subprocess.run(
+    subprocess.run(  # a first run, so the datasets are cached
         [*cmd, "--runs-dir", str(tmp_path / "warm"), "--workers", "2"],
         env=env,
         check=True,
         capture_output=True,
-    )  # datasets cached
+    )
     results = {}
     for workers in (1, 2):
         runs = tmp_path / f"w{workers}"
