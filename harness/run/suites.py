@@ -44,7 +44,7 @@ from harness.config import (
 from harness.errors import HarnessError
 from harness.run.executors import STALL_SECONDS
 from harness.train.budgets import Budget
-from harness.train.cell_config import TrainConfig, resolve
+from harness.train.cell_config import ResolvedConfig, TrainConfig, resolve
 
 SEED_KEY = "seed"
 
@@ -100,7 +100,7 @@ class SuiteFile:
 class Cell:
     id: str
     keys: dict[str, Any]  # the matrix/include values that define it
-    config: TrainConfig  # resolved
+    config: ResolvedConfig
     learner_set: dict[str, Any] = field(default_factory=dict)
     """The learner keys the suite sets on this cell (base, matrix, include; a preset-scoped key
     only on its preset) to other values than its preset's: the report's label names them beside
@@ -397,7 +397,7 @@ def _varying_keys(sf: SuiteFile, combos: list[dict]) -> list[str]:
 
 def _cell_config(
     sf: SuiteFile, combo: dict, where_path: tuple, loc: _Located
-) -> tuple[TrainConfig, dict[str, Any]]:
+) -> tuple[ResolvedConfig, dict[str, Any]]:
     """base, the suite budget and the combo's keys, checked and resolved; and the learner keys
     they set away from the preset's defaults."""
     mapping = _deep_copy(sf.base)

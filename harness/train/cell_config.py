@@ -5,6 +5,7 @@ is the run's only input (harness/train/training.py runs it)."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -161,6 +162,21 @@ class TrainConfig:
         return from_mapping(spec.config, {**base, **self.learner}, where=f"{where}.learner")
 
 
+@dataclass(frozen=True)
+class ResolvedConfig(TrainConfig):
+    """A TrainConfig after resolve(), or read back from a run folder: the settings resolution
+    always fills are no longer optional, so the loop reads them as they are."""
+
+    start_steps: int = field(kw_only=True)
+    """Resolved start_steps: 0 with demonstrations, Spinning Up's 10000 online only."""
+    update_after: int = field(kw_only=True)
+    """Resolved update_after: 0 with demonstrations, Spinning Up's 1000 online only."""
+    updates_per_step: float = field(kw_only=True)
+    """Resolved updates_per_step: the cell's, else its learner's, else 1."""
+    q_bound: float = field(kw_only=True)
+    """Resolved q_bound: the cell's, else 100 x the largest |Q| in q_range, else 1e4."""
+
+
 def check_device(device: str) -> None:
     """cpu, cuda or cuda:N; a missing GPU is found before any run folder is made (see train)."""
     if not re.fullmatch(r"cpu|cuda(:\d+)?", device):
@@ -185,7 +201,7 @@ def resolve_dataset_path(cfg: TrainConfig) -> Path | None:
     return resolve_dataset(cfg.dataset, cfg.dataset_demos, cfg.dataset_seed)
 
 
-def resolve(cfg: TrainConfig) -> TrainConfig:
+def resolve(cfg: TrainConfig) -> ResolvedConfig:
     """The fully explicit config: learner settings in full, task name from the dataset (read
     from a file's env_args, or known for a generated name, so nothing is generated here), and
     the step engine that will really run (`robosuite` where the fast step does not cover the
@@ -233,15 +249,37 @@ def resolve(cfg: TrainConfig) -> TrainConfig:
         if cfg.update_after is not None
         else (SPINUP_UPDATE_AFTER if online_only else 0)
     )
-    return replace(
+    return _resolved_config(
         cfg,
-        task=resolve_engine(task, env_args),
-        learner=to_mapping(lc),
         start_steps=start_steps,
         update_after=update_after,
-        q_range=q_range,
-        q_bound=q_bound,
         updates_per_step=updates_per_step,
+        q_bound=q_bound,
+        task=resolve_engine(task, env_args),
+        learner=to_mapping(lc),
+        q_range=q_range,
+    )
+
+
+def _resolved_config(
+    cfg: TrainConfig,
+    *,
+    start_steps: int,
+    update_after: int,
+    updates_per_step: float,
+    q_bound: float,
+    **changes: Any,
+) -> ResolvedConfig:
+    """cfg as a ResolvedConfig with the four settings resolution fills, and other changes."""
+    filled = ("start_steps", "update_after", "updates_per_step", "q_bound")
+    settings = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(TrainConfig)}
+    kept = {k: v for k, v in settings.items() if k not in filled}
+    return ResolvedConfig(
+        **{**kept, **changes},
+        start_steps=start_steps,
+        update_after=update_after,
+        updates_per_step=updates_per_step,
+        q_bound=q_bound,
     )
 
 
@@ -258,11 +296,11 @@ def resolve_updates_per_step(cfg: TrainConfig, lc: Any) -> float:
     return cfg.updates_per_step
 
 
-def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
+def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> ResolvedConfig:
     """A run folder written before a setting existed ran as the code did then: robosuite's own
     step, no warm-up, the critics in the task's reward units (reward_units; its preset's
-    binary_reward_units then change nothing). Its resume keeps that, rather than taking today's
-    defaults."""
+    binary_reward_units then change nothing), one update per env step and the default q_bound
+    where the file has none. Its resume keeps that, rather than taking today's defaults."""
     if "engine" not in (raw.get("task") or {}):
         cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
     learner = raw.get("learner") or {}
@@ -272,12 +310,16 @@ def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> TrainConfig:
     if "binary_reward_units" in keys and "binary_reward_units" not in learner:
         preset = to_mapping(cfg.learner_config())["binary_reward_units"]
         cfg = replace(cfg, learner={**cfg.learner, "binary_reward_units": preset})
-    return replace(
-        cfg, start_steps=raw.get("start_steps", 0), update_after=raw.get("update_after", 0)
+    return _resolved_config(
+        cfg,
+        start_steps=raw.get("start_steps") or 0,
+        update_after=raw.get("update_after") or 0,
+        updates_per_step=1 if cfg.updates_per_step is None else cfg.updates_per_step,
+        q_bound=default_q_bound(cfg.q_range) if cfg.q_bound is None else cfg.q_bound,
     )
 
 
-def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
+def read_run_config(config_path: str | None, run_dir: Path) -> ResolvedConfig:
     """The resolved config: read back (a resume) or resolved from CONFIG (a new run; nothing is
     written yet, so a bad config, device or dataset leaves no half-made run folder)."""
     stored = run_dir / store.CONFIG
@@ -299,7 +341,7 @@ def read_run_config(config_path: str | None, run_dir: Path) -> TrainConfig:
     return _resolved(config_path)
 
 
-def _resolved(config_path: str) -> TrainConfig:
+def _resolved(config_path: str) -> ResolvedConfig:
     """CONFIG loaded and resolved; a resolve error names the file."""
     cfg = load_config(config_path)
     try:

@@ -12,13 +12,12 @@ import torch
 
 from harness import store
 from harness.env.tasks import ROBOSUITE_TASKS
-from harness.train.cell_config import TrainConfig
+from harness.train.cell_config import ResolvedConfig
 from harness.train.evaluation import EvalEpisode
 from harness.train.heap import release_freed_memory
 from harness.train.metrics import MetricsWriter
 from harness.train.progress import PartTimes, Reporter
 from harness.train.resume import Counters
-from harness.value_range import default_q_bound
 
 
 class CellLog:
@@ -26,7 +25,7 @@ class CellLog:
 
     def __init__(
         self,
-        cfg: TrainConfig,
+        cfg: ResolvedConfig,
         run_dir: Path,
         pretrain_steps: int,
         times: PartTimes,
@@ -46,7 +45,7 @@ class CellLog:
             cfg.budget.env_steps,
             has_success=cfg.task.name in ROBOSUITE_TASKS,
         )
-        self.q_bound = cfg.q_bound if cfg.q_bound is not None else default_q_bound(cfg.q_range)
+        self.q_bound = cfg.q_bound
         self.times, self.elapsed = times, elapsed
 
     def status(self, status: str, counters: Counters, **extra) -> None:

@@ -39,7 +39,7 @@ from harness.env.tasks import make_task
 from harness.errors import HarnessError
 from harness.train.cell_config import (
     EVAL_SEED_OFFSET,
-    TrainConfig,
+    ResolvedConfig,
     check_device,
     read_run_config,
     resolve_dataset_path,
@@ -65,7 +65,7 @@ def _startup_seconds() -> float:
 class Trainer:
     """Runs one cell in `run_dir`; `run()` returns the final status."""
 
-    def __init__(self, cfg: TrainConfig, run_dir: Path, demos: Demonstrations | None):
+    def __init__(self, cfg: ResolvedConfig, run_dir: Path, demos: Demonstrations | None):
         self.cfg = cfg
         torch.set_num_threads(cfg.threads)
         env_args = demos.env_args if demos is not None else None
@@ -266,19 +266,18 @@ class Trainer:
         """Uniform random actions for the first start_steps env steps (a function of the step
         index, so a resume draws the same), then the noisy policy."""
         env_step = self.counters.env_step
-        if env_step < (self.cfg.start_steps or 0):
+        if env_step < self.cfg.start_steps:
             rng = np.random.default_rng([self.cfg.seed, RANDOM_ACTION_SEED, env_step])
             return rng.uniform(-1.0, 1.0, self.task.act_dim)
         return self.agent.act(obs, explore=True)
 
     def _learn(self) -> str | None:
         """The online gradient steps due at this env step; a divergence reason, if any."""
-        after, every = self.cfg.update_after or 0, self.cfg.update_every
+        after, every = self.cfg.update_after, self.cfg.update_every
         env_step = self.counters.env_step
         if not self.agent.learns_online or env_step <= after or env_step % every:
             return None
-        per_step = self.cfg.updates_per_step if self.cfg.updates_per_step is not None else 1
-        for _ in range(block_updates(env_step, per_step, every, after)):
+        for _ in range(block_updates(env_step, self.cfg.updates_per_step, every, after)):
             reason = self._update("online")
             if reason:
                 return reason
@@ -337,7 +336,7 @@ class Trainer:
 
 
 def build_agent(
-    cfg: TrainConfig, obs_dim: int, act_dim: int, demos: Demonstrations | None
+    cfg: ResolvedConfig, obs_dim: int, act_dim: int, demos: Demonstrations | None
 ) -> Agent:
     """The cell's learner, normalised by the demos' statistics and given their box (if any)."""
     mean: np.ndarray | None = None
@@ -361,7 +360,7 @@ def build_agent(
 
 
 def build_buffer(
-    cfg: TrainConfig, obs_dim: int, act_dim: int, demos: Demonstrations | None
+    cfg: ResolvedConfig, obs_dim: int, act_dim: int, demos: Demonstrations | None
 ) -> ReplayBuffer:
     """An empty replay buffer with rows for the demos and replay_capacity online rows."""
     n_demo = len(demos.transitions) if demos is not None else 0
@@ -400,6 +399,7 @@ def block_updates(env_step: int, per_step: float, every: int, after: int) -> int
 def train(run_dir: str | Path, config_path: str | None = None, device: str | None = None) -> str:
     """Run (or resume) the cell in `run_dir`, holding its lock; returns its final status."""
     run_dir = Path(run_dir)
+    resuming = (run_dir / store.CONFIG).exists()  # the config is the folder's, read back
     cfg = read_run_config(config_path, run_dir)
     if device is not None:
         try:
@@ -424,14 +424,14 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
         if not (run_dir / store.CONFIG).exists():
             write_yaml(run_dir / store.CONFIG, cfg)
-        if demos is not None and source is not None and not (run_dir / store.DATASET).exists():
-            store.write_json(run_dir / store.DATASET, dataset_facts(demos, source))
-        elif replace(read_run_config(None, run_dir), device=cfg.device) != cfg:
-            # another run began here meanwhile
+        elif not resuming and replace(read_run_config(None, run_dir), device=cfg.device) != cfg:
+            # another run began here between reading CONFIG and taking the lock
             raise HarnessError(
                 f"{run_dir} holds a run of a different config; "
                 "give a new --out, or omit CONFIG to resume it"
             )
+        if demos is not None and source is not None and not (run_dir / store.DATASET).exists():
+            store.write_json(run_dir / store.DATASET, dataset_facts(demos, source))
         previous = store.read_status(run_dir)
         if previous.get("status") in store.FINISHED:
             print(
