@@ -121,7 +121,7 @@ def _check_finite(path: Path, name: str, arr: np.ndarray) -> None:
 
 # What h5py raises on a file whose structure a flipped byte broke (a bad B-tree, a heap offset
 # out of range, a name that no longer decodes): each becomes one line naming the file.
-_MALFORMED = (
+MALFORMED_ERRORS = (
     OSError,
     RuntimeError,
     KeyError,
@@ -143,11 +143,11 @@ def load_demonstrations(
         return _load(path, tuple(obs_keys), filter_key)
     except HarnessError:
         raise
-    except _MALFORMED as err:
-        raise _malformed(path, err) from None
+    except MALFORMED_ERRORS as err:
+        raise malformed_error(path, err) from None
 
 
-def _malformed(path: Path, err: Exception) -> HarnessError:
+def malformed_error(path: Path, err: Exception) -> HarnessError:
     return HarnessError(
         f"{path}: corrupted or not a robomimic file ({err.__class__.__name__}: {str(err)[:200]}); "
         "if we generated it, delete it and generate it again"
@@ -338,8 +338,8 @@ def read_obs_keys(path: str | Path) -> list[str]:
             return list(f["data"][names[0]]["obs"])
     except HarnessError:
         raise
-    except _MALFORMED as err:
-        raise _malformed(path, err) from None
+    except MALFORMED_ERRORS as err:
+        raise malformed_error(path, err) from None
 
 
 @dataclass
@@ -439,8 +439,8 @@ def source_digest(path: str | Path) -> str:
     try:
         with open_file(path) as f:
             digest = f["data"].attrs.get(DIGEST_ATTR) if "data" in f else None
-    except _MALFORMED as err:
-        raise _malformed(path, err) from None
+    except MALFORMED_ERRORS as err:
+        raise malformed_error(path, err) from None
     if digest is not None:
         return f"content:{digest.decode() if isinstance(digest, bytes) else digest}"
     h = hashlib.sha256()

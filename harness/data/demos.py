@@ -567,7 +567,7 @@ def cache_path(name: str, demos: int | None, seed: int) -> Path:
 
 
 @contextlib.contextmanager
-def _file_lock(path: Path):
+def file_lock(path: Path):
     """An flock beside `path`: released by the kernel if its holder dies."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_name(path.name + ".lock"), "w") as fh:
@@ -588,7 +588,7 @@ def make_dataset(
         return (
             path  # written whole by tmp + rename: reading it needs no lock (nor a writable cache)
         )
-    with _file_lock(path):
+    with file_lock(path):
         if path.exists() and out is None:
             return path
         partial = partial_dir(path)

@@ -23,15 +23,15 @@ import h5py
 import numpy as np
 
 from harness.data.datasets import (
-    _MALFORMED,
     COMPLETE_ATTR,
     DIGEST_ATTR,
+    MALFORMED_ERRORS,
     Episode,
-    _malformed,
+    malformed_error,
     read_obs_keys,
     write_dataset,
 )
-from harness.data.demos import _file_lock, cache_dir
+from harness.data.demos import cache_dir, file_lock
 from harness.data.robomimic_file import demo_names, env_args_of, open_file, read_array
 from harness.env.observations import DERIVED
 from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env
@@ -69,8 +69,8 @@ def _must_recompute(source: Path, obs_keys: tuple[str, ...]) -> list[str]:
     try:
         with open_file(source) as f:
             ours = _SOURCE_ATTR in f["data"].attrs if "data" in f else False
-    except _MALFORMED as err:
-        raise _malformed(source, err) from None
+    except MALFORMED_ERRORS as err:
+        raise malformed_error(source, err) from None
     return [k for k in obs_keys if k not in stored or (k in DERIVED and not ours)]
 
 
@@ -96,7 +96,7 @@ def with_obs_keys(
     out = derived_path(source, obs_keys, env_kwargs)
     if out.exists():
         return out  # written whole by tmp + rename: reading it needs no lock (nor a writable cache)
-    with _file_lock(out):
+    with file_lock(out):
         if not out.exists():
             print(
                 f"dataset: {source.name}: obs keys {', '.join(why)} "

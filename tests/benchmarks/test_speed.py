@@ -409,12 +409,12 @@ def test_runner_throughput_two_workers_vs_one(benchmark, tmp_path):
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "HARNESS_CACHE": str(tmp_path / "cache")}
     cmd = [sys.executable, "-m", "harness.cli", "run", str(root / "suites" / "smoke.yaml")]
-    subprocess.run(
+    subprocess.run(  # a first run, so the datasets are cached
         [*cmd, "--runs-dir", str(tmp_path / "warm"), "--workers", "2"],
         env=env,
         check=True,
         capture_output=True,
-    )  # datasets cached
+    )
     results = {}
     for workers in (1, 2):
         runs = tmp_path / f"w{workers}"
@@ -821,7 +821,7 @@ def test_resident_memory_over_btd3_updates_with_the_polyak_step_recorded_or_not(
     """RSS of a fresh process over 6,000 BTD3 updates (obs 32, act 7, batch 100), the heap
     released every 500 as the loop does, with the target update as it was before the fix
     (in grad mode: every call chained an autograd node onto each target parameter) and as it
-    is (algorithms/td3.py polyak_update, under no_grad)."""
+    is (algorithms/critics.py polyak_update, under no_grad; td3.py's name for it is patched)."""
     probe = """
 import sys, torch
 sys.path.insert(0, "tests/benchmarks")
