@@ -55,6 +55,13 @@ def _seed(text: str) -> int:
     return value
 
 
+def _force(parser: argparse.ArgumentParser, what: str) -> None:
+    """--force: the one way past the output guard's refusal of a path the command did not make."""
+    parser.add_argument(
+        "--force", action="store_true", help=f"write over {what} not made by this command"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harness",
@@ -77,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     make.add_argument("--seed", type=_seed, default=0, help="generator seed (same seed, same data)")
     make.add_argument("--out", default=None, help="output file (default: the dataset cache)")
+    _force(make, "an existing --out file")
     make.set_defaults(handler=_lazy("harness.data.demos", "make_dataset_cli"))
     info = demos_sub.add_parser("info", help="summarise a robomimic HDF5 file")
     info.add_argument("file", help="a robomimic low-dim HDF5 file or a generated dataset name")
@@ -107,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("config", nargs="?", default=None, help="config YAML (omit to resume --out)")
     train.add_argument("--out", required=True, help="run folder; an existing one is resumed")
     train.add_argument("--device", default=None, help="cpu or cuda (default: the config's)")
+    _force(train, "a metrics.csv, checkpoint.pt, ... in --out")
     train.set_defaults(handler=_lazy("harness.train.training", "train_cli"))
 
     run = sub.add_parser("run", help="run a suite: every cell of its matrix, under budgets")
@@ -188,6 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument(
         "--scores", metavar="FILE.csv", help="one row per cell: final success, env steps to 50%%"
     )
+    _force(export, "an existing --scores file")
     export.set_defaults(handler=_lazy("reports.export", "export_cli"))
 
     view = sub.add_parser(
@@ -200,6 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="write the merged recording to FILE instead of opening it",
     )
+    _force(view, "an existing --save file")
     view.add_argument(
         "--web",
         action="store_true",

@@ -38,6 +38,15 @@ import yaml
 
 from harness import store
 from harness.errors import HarnessError
+from harness.output_guard import (
+    FOLDER,
+    Output,
+    check_output,
+    marked,
+    remove_ours,
+    starts_with,
+    swap_in,
+)
 from reports.runstore import SuiteRun, read_suite_run
 from reports.tables import per_cell
 from reports.variants import flatten
@@ -54,6 +63,12 @@ SCORE_COLUMNS = [
     "cell",
     "status",
 ]
+SCORES_OUTPUT = Output(
+    "--scores",
+    "harness export",
+    starts_with((",".join(SCORE_COLUMNS) + "\n").encode()),
+    "a score table: its header line is " + ",".join(SCORE_COLUMNS),
+)
 HPARAM_METRICS = {  # tag -> (per_cell column, what the hparams dashboard calls it)
     "hparams/final_success": ("final_success", "final test success"),
     "hparams/env_steps_to_50": ("env_steps_to_50", "env steps to 50% test success"),
@@ -180,47 +195,19 @@ def read_cells(run: SuiteRun) -> list[Cell]:
 
 
 def _check_folder(out: Path, run: SuiteRun, flag: str) -> None:
-    target, suite = out.resolve(), run.dir.resolve()
-    cells = {(suite / c).resolve() for c in run.cells["cell"]}
-    if target == suite or target in cells or any(p in cells for p in target.parents):
-        raise HarnessError(
-            f"{flag} {out}: is the suite's run folder or inside one of its cells; "
-            f"give a new folder (e.g. {run.dir / 'export' / flag.lstrip('-')})"
-        )
-    if target in suite.parents or target in (Path.home().resolve(), Path.cwd().resolve()):
-        raise HarnessError(
-            f"{flag} {out}: holds the run store (or is your home or current folder); "
-            "give a new folder"
-        )
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise HarnessError(f"{flag} {out}: exists and is not a folder; give another")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARK).is_file():
-        raise HarnessError(
-            f"{flag} {out}: not empty and not made by `harness export` (no {MARK}); "
-            "give a new or empty folder, or remove it yourself"
-        )
-
-
-def _remove_ours(path: Path) -> None:
-    if path.is_symlink() or (path.exists() and not (path / MARK).is_file()):
-        raise HarnessError(f"{path}: in the way of the export and not made by it; move it")
-    if path.exists():
-        shutil.rmtree(path)
+    folder = Output(flag, "harness export", marked(MARK), f"a folder with {MARK}", kind=FOLDER)
+    check_output(out, folder, store_dir=run.dir)
 
 
 @contextlib.contextmanager
 def _staged(out: Path, what: str) -> Iterator[Path]:
     """A fresh folder beside `out`, swapped in with renames once the block succeeds."""
-    new, old = out.with_name(out.name + ".new"), out.with_name(out.name + ".old")
-    _remove_ours(new)  # a half-made export of a killed run
+    new = out.with_name(out.name + ".new")
+    remove_ours(new, MARK, "harness export")  # a half-made export of a killed run
     new.mkdir(parents=True)
     (new / MARK).write_text(f"{what}; `harness export` rewrites this folder whole\n")
     yield new
-    _remove_ours(old)
-    if out.exists():
-        out.rename(old)
-    new.rename(out)
-    _remove_ours(old)
+    swap_in(new, out, MARK, "harness export")
 
 
 def _need(module: str, extra: str) -> Any:
@@ -459,7 +446,9 @@ def export(
     tensorboard: str | Path | None = None,
     wandb: str | Path | None = None,
     scores: str | Path | None = None,
+    force: bool = False,
 ) -> dict[str, Path]:
+    """`force`: write --scores over a file that is not a score table."""
     if tensorboard is None and wandb is None and scores is None:
         raise HarnessError(
             "nothing to export: give --tensorboard DIR, --wandb DIR and/or --scores FILE.csv"
@@ -485,7 +474,7 @@ def export(
             extra,
         )
     if scores is not None:
-        _check_scores(Path(os.path.abspath(scores)), run)
+        scores = check_output(scores, SCORES_OUTPUT, force)
     written: dict[str, Path] = {}
     cells = read_cells(run) if folders else []
     if "--tensorboard" in folders:
@@ -493,23 +482,14 @@ def export(
     if "--wandb" in folders:
         written["wandb"] = write_wandb(run, folders["--wandb"], cells)
     if scores is not None:
-        written["scores"] = write_scores(run, Path(os.path.abspath(scores)))
+        written["scores"] = write_scores(run, Path(scores))
     return written
 
 
-def _check_scores(path: Path, run: SuiteRun) -> None:
-    target, suite = path.resolve(), run.dir.resolve()
-    cells = {(suite / c).resolve() for c in run.cells["cell"]}
-    if any(p in cells for p in target.parents) or target == suite / store.MANIFEST:
-        raise HarnessError(
-            f"--scores {path}: inside the run store's cells or its manifest; give another file"
-        )
-    if path.is_dir() or (path.exists() and not path.is_file()):
-        raise HarnessError(f"--scores {path}: is a folder; give a file name (e.g. scores.csv)")
-
-
 def export_cli(args) -> int:
-    written = export(args.suite_dir, args.tensorboard, args.wandb, args.scores)
+    written = export(
+        args.suite_dir, args.tensorboard, args.wandb, args.scores, getattr(args, "force", False)
+    )
     if "tensorboard" in written:
         tb = written["tensorboard"]
         print(f"tensorboard: {tb}  (view: tensorboard --logdir {tb})")

@@ -9,13 +9,12 @@ from __future__ import annotations
 import base64
 import html
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from harness.errors import HarnessError
+from harness.output_guard import FOLDER, Output, check_output, marked, remove_ours, swap_in
 from reports.figures import draw_across_datasets, draw_all
 from reports.findings import findings
 from reports.runstore import read_suite_run
@@ -288,48 +287,9 @@ def _tables_html(summ: pd.DataFrame) -> list[str]:
 MARK = ".harness-report"  # in every folder the report writer made: the only folders it replaces
 
 
-def _check_out(out: Path, run) -> None:
-    """Refuse, in one line, any --out whose replacement could lose something the writer did not
-    make."""
-    target, suite = out.resolve(), run.dir.resolve()
-    cells = {(suite / c).resolve() for c in run.cells["cell"]}
-    if target == suite or target in cells or any(p in cells for p in target.parents):
-        raise HarnessError(
-            f"{out}: is the suite's run folder or one of its cells; "
-            f"give --out a new folder (default: {run.dir / 'report'})"
-        )
-    if target in suite.parents or target == Path.home().resolve() or target == Path.cwd().resolve():
-        raise HarnessError(
-            f"{out}: holds the run store (or is your home or current folder); "
-            "give --out a new folder"
-        )
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise HarnessError(f"{out}: exists and is not a folder; give another --out")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARK).is_file():
-        raise HarnessError(
-            f"{out}: not empty and not a report folder (no {MARK}); "
-            "give a new or empty folder, or remove it yourself"
-        )
-
-
-def _swap_in(staging: Path, out: Path) -> None:
-    """Replace `out` by `staging` with renames only: killed at any moment, one whole report
-    (old or new) is at `out`, or the old one is at `<out>.old` beside it."""
-    old = out.with_name(out.name + ".old")
-    _remove_ours(old)
-    if out.exists():
-        out.rename(old)
-    staging.rename(out)
-    _remove_ours(old)
-
-
-def _remove_ours(path: Path) -> None:
-    if path.is_symlink() or (path.exists() and not (path / MARK).is_file()):
-        raise HarnessError(
-            f"{path}: in the way of the report and not made by it; move it, then rerun"
-        )
-    if path.exists():
-        shutil.rmtree(path)
+REPORT_OUTPUT = Output(
+    "--out", "harness report", marked(MARK), f"a report folder, with {MARK}", FOLDER
+)
 
 
 ACROSS_NOTE = (
@@ -385,7 +345,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     out = Path(os.path.abspath(run.dir / "report" if out is None else out))
     old = out.with_name(out.name + ".old")
     if not out.exists() and (old / MARK).is_file():
-        # killed between the two renames of _swap_in: the previous report comes back
+        # killed between the two renames of swap_in: the previous report comes back
         old.rename(out)
     if (
         default
@@ -395,10 +355,10 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     ):
         # the default report folder is ours
         (out / MARK).write_text("made by an earlier harness version\n")
-    _check_out(out, run)
+    check_output(out, REPORT_OUTPUT, store_dir=run.dir)
     final = out
     out = final.with_name(final.name + ".new")
-    _remove_ours(out)  # a half-made report of a killed run
+    remove_ours(out, MARK, "harness report")  # a half-made report of a killed run
     out.mkdir(parents=True)
     (out / MARK).write_text(
         f"report of suite {run.manifest.get('suite')} at {run.dir}; "
@@ -548,7 +508,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         f"<body>{''.join(parts)}</body></html>"
     )
     (out / "index.html").write_text(page)
-    _swap_in(out, final)
+    swap_in(out, final, MARK, "harness report")
     return final
 
 

@@ -22,11 +22,14 @@ import yaml
 
 from harness import store
 from harness.errors import HarnessError
+from harness.output_guard import Output, check_output, starts_with
 from harness.panels import APP_ID, blueprint
 from reports.runstore import cell_configs
 from reports.variants import dataset_labels
 
 OTHER = "other"  # the tab of cells whose config cannot be read
+RRD_MAGIC = b"RRF2"  # the first bytes of every .rrd file rerun-sdk 0.41 writes
+RECORDING_OUTPUT = Output("--save", "harness view", starts_with(RRD_MAGIC), "a Rerun recording")
 
 
 def _rerun_cli() -> str:
@@ -132,14 +135,15 @@ def web_url(web_port: int, grpc_port: int) -> str:
 
 def view_cli(args) -> int:
     target = Path(args.target)
+    save = args.save and check_output(args.save, RECORDING_OUTPUT, getattr(args, "force", False))
     files = recordings(target)
     tabs = layout_tabs(target, files)
-    if args.save:
-        if not Path(args.save).parent.is_dir():
+    if save:
+        if not save.parent.is_dir():
             raise HarnessError(
-                f"--save {args.save}: no folder {Path(args.save).parent}; create it or give another"
+                f"--save {args.save}: no folder {save.parent}; create it or give another"
             )
-        out = merge(files, Path(args.save), tabs)
+        out = merge(files, save, tabs)
         print(f"merged {len(files)} recordings into {out}")
         return 0
     if (

@@ -290,7 +290,7 @@ def test_an_export_refuses_folders_it_did_not_make(tiny, tmp_path, capsys):
     assert "not made by `harness export`" in capsys.readouterr().err
     assert (tmp_path / "mine" / "notes.txt").read_text() == "keep me"
     assert main(["export", str(tiny), "--tensorboard", str(tiny / PENDING)]) == 2
-    assert "inside one of its cells" in capsys.readouterr().err
+    assert "is one of the run store's cells" in capsys.readouterr().err
     assert (
         main(
             ["export", str(tiny), "--tensorboard", str(tmp_path / "x"), "--wandb"]

@@ -26,7 +26,9 @@ import numpy as np
 
 from algorithms.agent import Box
 from harness.errors import HarnessError
+from harness.output_guard import Output
 
+GENERATOR_ATTR = "harness_generator"  # on the `data` group of every file our generator wrote
 COMPLETE_ATTR = "harness_complete"  # written last by our writer: a file without it is half-written
 DIGEST_ATTR = "harness_sha256"  # our writer's digest of everything else in the file
 _REQUIRED = ("actions", "rewards", "dones")
@@ -238,7 +240,7 @@ def _check_file(path: Path, f: h5py.File) -> dict:
     if "data" not in f:
         raise HarnessError(f"{path}: missing group 'data' (not a robomimic dataset)")
     data = f["data"]
-    if "harness_generator" in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
+    if GENERATOR_ATTR in data.attrs and not data.attrs.get(COMPLETE_ATTR, False):
         raise HarnessError(
             f"{path}: incomplete (its writer was stopped); delete it and generate it again"
         )
@@ -463,6 +465,23 @@ def write_dataset(
         os.fsync(fh.fileno())
     os.replace(tmp, path)
     return path
+
+
+def made_by_generator(path: Path) -> bool:
+    """A file `harness demos make` wrote (its `data` group names our generator), whole or cut."""
+    try:
+        with h5py.File(path, "r") as f:
+            return "data" in f and GENERATOR_ATTR in f["data"].attrs
+    except _MALFORMED:
+        return False
+
+
+DATASET_OUTPUT = Output(
+    "--out",
+    "harness demos make",
+    made_by_generator,
+    f"an HDF5 file with data.attrs {GENERATOR_ATTR}",
+)
 
 
 def summarize(demos: Demonstrations) -> dict:

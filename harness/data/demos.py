@@ -570,6 +570,11 @@ def make_dataset_cli(args) -> int:
                 flush=True,
             )
 
+    if args.out is not None:  # the cache is ours; a named file is checked before any work
+        from harness.data.datasets import DATASET_OUTPUT
+        from harness.output_guard import check_output
+
+        check_output(args.out, DATASET_OUTPUT, args.force)
     path = make_dataset(args.name, args.demos, args.seed, args.out, progress)
     print(path)
     return 0

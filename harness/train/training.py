@@ -39,6 +39,7 @@ from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrat
 from harness.data.replay import ReplayBuffer
 from harness.env.tasks import ROBOSUITE_TASKS, make_task
 from harness.errors import HarnessError
+from harness.output_guard import CELL_FILES, RUN_OUTPUT, check_output, run_folder_ours
 from harness.train.cell_config import (
     EVAL_SEED_OFFSET,
     TrainConfig,
@@ -580,8 +581,10 @@ def _memory_limit(run_dir: Path) -> str:
 
 def train_cli(args) -> int:
     run_dir = Path(args.out)
-    if run_dir.exists() and not run_dir.is_dir():
-        raise HarnessError(f"--out {run_dir}: a file, not a run folder; give a folder")
+    check_output(run_dir, RUN_OUTPUT, getattr(args, "force", False))
+    if run_dir.is_dir() and not run_folder_ours(run_dir):  # --force: what was there goes
+        for name in CELL_FILES:
+            (run_dir / name).unlink(missing_ok=True)
     try:
         status = train(run_dir, args.config, args.device)
     except store.FolderInUse:
