@@ -12,6 +12,7 @@ RUNS/<suite>/<cell>/recording.rrd   the Rerun recording
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import json
 import os
@@ -94,29 +95,74 @@ def wait_for_release(cell_dir: Path, seconds: float) -> str | None:
     return holder
 
 
-def process_gone(status: dict) -> bool:
-    """True where a "running" cell's process is known dead: it recorded its pid on this host and
-    no such process exists (a SIGKILL, the OOM killer, a reboot: no chance to say so). Read-only,
-    never the cell's lock, so asking cannot race a cell that is starting."""
-    pid = status.get("pid")
-    if status.get("status") != "running" or not isinstance(pid, int):
-        return False
+def process_gone(status: dict) -> str | None:
+    """Why a "running" cell has no live process, where it is known dead on this host: the pid
+    it recorded, or before it recorded one the runner that started it (`runner_pid`), no
+    longer exists or is a zombie (exited, not yet reaped: it will never write again). A SIGKILL,
+    the OOM killer, a reboot give no chance to say so. None where it may be alive or runs
+    elsewhere. Read-only, never the cell's lock, so asking cannot race a cell that is starting."""
+    if status.get("status") != "running":
+        return None
     if status.get("host") != socket.gethostname():  # another node's, or a file from before host
-        return False
+        return None
+    pid, runner = status.get("pid"), status.get("runner_pid")
+    if isinstance(pid, int):
+        return None if process_alive(pid) else f"pid {pid} gone"
+    if isinstance(runner, int) and not process_alive(runner):
+        return f"its runner, pid {runner}, gone before the cell started"
+    return None
+
+
+def process_alive(pid: int) -> bool:
+    """The process exists and is not a zombie (signal 0 still finds a zombie)."""
     try:
         os.kill(pid, 0)  # signal 0: only asks whether it exists
     except ProcessLookupError:
-        return True
+        return False
     except PermissionError:  # alive, another user's
         pass
-    return False
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            stat = fh.read()
+    except FileNotFoundError:
+        return not Path("/proc/self").exists()  # gone since; or no /proc here: as kill said
+    except OSError:
+        return True
+    # "pid (comm) S ...": comm may hold spaces and parentheses, the state follows the last ")"
+    return stat[stat.rindex(b")") + 2 : stat.rindex(b")") + 3] not in (b"Z", b"X")
 
 
 def write_json(path: Path, data: dict) -> None:
-    """Atomic JSON write: readers never see half a file."""
+    """Atomic JSON write: readers never see half a file. On a full disk, where a new file has no
+    room, the new text goes over the old file's own blocks instead, so a cell can still say it
+    stopped ("interrupted") rather than stay "running"."""
+    text = json.dumps(data, indent=1, sort_keys=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True))
+    try:
+        tmp.write_text(text)
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if err.errno != errno.ENOSPC or not _overwrite_in_place(path, text.encode()):
+            raise
+        return
     os.replace(tmp, path)
+
+
+def _overwrite_in_place(path: Path, text: bytes) -> bool:
+    """Write `text` over `path` where it fits the blocks the file already holds, padded with
+    spaces (JSON's whitespace) to the old length so the file never grows; False where not."""
+    try:
+        st = path.stat()
+        if len(text) > max(st.st_size, st.st_blocks * 512):
+            return False
+        with open(path, "r+b") as fh:
+            fh.write(text.ljust(st.st_size, b" "))
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError:
+        return False
+    return True
 
 
 def read_status(cell_dir: str | Path) -> dict:
@@ -158,9 +204,10 @@ def _status_shape_error(status) -> str | None:
     for key in _STATUS_NUMBERS:
         if status.get(key) is not None and not _is_number(status[key]):
             return f"{key} {status[key]!r} is not a number"
-    pid = status.get("pid")
-    if pid is not None and not (isinstance(pid, int) and 0 < pid < 2**31):
-        return f"pid {pid!r} is not a process id"
+    for key in ("pid", "runner_pid"):
+        pid = status.get(key)
+        if pid is not None and not (isinstance(pid, int) and 0 < pid < 2**31):
+            return f"{key} {pid!r} is not a process id"
     for key in _STATUS_NUMBER_MAPS:
         value = status.get(key)
         if value is None:

@@ -242,6 +242,9 @@ def settle_status(result: CellResult, memory_mb: int | None) -> dict:
         fields = {"status": "interrupted", "stop_reason": "its previous process still held it"}
     elif memory_mb and any(m in tail for m in _MEMORY_MARKERS):
         fields = {"status": "budget_exceeded", "stop_reason": "memory_mb"}
+    elif result.returncode == 3:  # `harness train` stopped on a full disk and could not say so
+        reason = store.NO_SPACE if store.NO_SPACE in tail else "stopped, exit code 3"
+        fields = {"status": "interrupted", "stop_reason": reason}
     elif result.returncode is not None and result.returncode < 0:
         # Killed from outside (OOM killer, a lost node, kill -9): resumable from its checkpoint.
         fields = {
@@ -295,7 +298,7 @@ class LocalExecutor:
     def map(
         self,
         jobs: Iterable[Job],
-        on_start: Callable[[Job], None],
+        on_start: Callable[[Job], bool],  # False: not to be started (its status unwritable)
         on_done: Callable[[Job, CellResult], None],
         tick: Callable[[], None],
     ) -> None:
@@ -306,7 +309,8 @@ class LocalExecutor:
             while queue or pending:
                 while queue and len(pending) < self.workers and not self.stop.is_set():
                     job = queue.pop(0)
-                    on_start(job)
+                    if not on_start(job):
+                        continue
                     pending[
                         pool.submit(
                             run_cell_process,
@@ -379,8 +383,8 @@ class RayExecutor:
             ] = job
 
         for job in jobs:
-            on_start(job)
-            submit(job)
+            if on_start(job):
+                submit(job)
         while refs:
             if self.stop.is_set():
                 for ref in refs:

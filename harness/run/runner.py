@@ -623,11 +623,18 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> boo
         disk_full.set()
         executor.stop.set()
 
-    def on_start(job: Job) -> None:
-        view.start(Path(job.cell_dir).name)
+    def on_start(job: Job) -> bool:
         try:
-            # the last run's reason and process no longer apply; the cell writes its own
-            store.write_status(job.cell_dir, status="running", stop_reason=None, pid=None)
+            # The last run's reason and process no longer apply; the cell writes its own pid.
+            # Until it does, the runner's pid says whether anyone will (`harness status`).
+            store.write_status(
+                job.cell_dir,
+                status="running",
+                stop_reason=None,
+                pid=None,
+                runner_pid=os.getpid(),
+                host=socket.gethostname(),
+            )
         except OSError as err:  # the cell itself will fail on it; the other cells go on
             print(
                 f"harness: {job.cell_dir}: cannot write its status ({err.strerror})",
@@ -635,6 +642,9 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> boo
             )
             if err.errno == errno.ENOSPC:
                 on_disk_full(job.cell_dir)
+                return False  # never started: its status stays what it was (pending)
+        view.start(Path(job.cell_dir).name)
+        return True
 
     def on_done(job: Job, result) -> None:
         reason = None

@@ -134,8 +134,9 @@ def status_cli(args) -> int:
         prog = cell_progress(d)[0] if d.exists() else "-"
         ev = st.get("last_eval") or {}
         last = f"return {ev['eval_return']:.2f}, success {ev['eval_success']:.0%}" if ev else "-"
-        if store.process_gone(st):  # a rerun resumes it from its last checkpoint
-            st = {**st, "status": "stopped", "stop_reason": f"pid {st['pid']} gone"}
+        gone = store.process_gone(st)
+        if gone:  # a rerun resumes it from its last checkpoint
+            st = {**st, "status": "stopped", "stop_reason": gone}
         reason = (
             f" ({st['stop_reason']})"
             if st.get("stop_reason") and st.get("status") != "done"
