@@ -15,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -339,11 +340,16 @@ class ProgressView:
         sys.stderr.flush()
 
 
-def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
+def prepare_datasets(
+    cells: list[Cell], suite_dir: Path, workers: int, stop: threading.Event | None = None
+) -> set[str]:
     """Generate the cells' generated datasets up front, then recompute the obs of those whose
     files lack a cell's obs keys, `workers` at a time, so that no cell waits on another's work
-    (cells would serialise on the cache locks otherwise)."""
+    (cells would serialise on the cache locks otherwise). Stopped (`stop` set: a signal), the
+    ids of the cells whose dataset job was under way; else none."""
     from harness.data.demos import DATASET_NAMES, cache_path, dataset_file
+
+    users: dict[str, set[str]] = {}  # a job's label -> the cells waiting on it
 
     specs = {
         (c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
@@ -356,13 +362,17 @@ def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
     jobs = []
     for name, demos, seed in queue:
         cmd = [sys.executable, "-m", "harness.cli", "demos", "make", name, "--seed", str(seed)]
-        jobs.append(
-            (
-                f"dataset {name} ({demos if demos is not None else 'full size'})",
-                cmd + ([] if demos is None else ["--demos", str(demos)]),
-            )
-        )
-    _run_before_cells(jobs, workers, suite_dir / "datasets.log", "generating")
+        label = f"dataset {name} ({demos if demos is not None else 'full size'})"
+        jobs.append((label, cmd + ([] if demos is None else ["--demos", str(demos)])))
+        users[label] = {
+            c.id
+            for c in cells
+            if (c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
+            == (name, demos, seed)
+        }
+    started = _run_before_cells(jobs, workers, suite_dir / "datasets.log", "generating", stop)
+    if stop is not None and stop.is_set():
+        return {c for label in started for c in users[label]}
 
     from harness.data.obs_from_states import needs_recompute
 
@@ -382,6 +392,7 @@ def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
         try:
             if path.exists() and needs_recompute(path, c.config.task.obs_keys):
                 recompute[(str(path), c.config.task.obs_keys)] = path.name
+                users.setdefault(f"obs of {path.name} from its states", set()).add(c.id)
         except HarnessError as err:  # a damaged file: its cells fail on it, the others go on
             print(f"harness: {err}", file=sys.stderr)
     jobs = [
@@ -391,7 +402,8 @@ def prepare_datasets(cells: list[Cell], suite_dir: Path, workers: int) -> None:
         )
         for (path, keys), label in sorted(recompute.items())
     ]
-    _run_before_cells(jobs, workers, suite_dir / "datasets.log", "recomputing")
+    started = _run_before_cells(jobs, workers, suite_dir / "datasets.log", "recomputing", stop)
+    return {c for label in started for c in users[label]}
 
 
 class _BeforeCellsJob:
@@ -445,13 +457,19 @@ class _BeforeCellsJob:
 
 
 def _run_before_cells(
-    jobs: list[tuple[str, list[str]]], workers: int, log_path: Path, doing: str
-) -> None:
+    jobs: list[tuple[str, list[str]]],
+    workers: int,
+    log_path: Path,
+    doing: str,
+    stop: threading.Event | None = None,
+) -> list[str]:
     """Run (label, command) jobs `workers` at a time, output to `log_path`, each job's latest
     progress shown every 30 s; the first failure stops the rest and is one line naming its
-    reason."""
+    reason. `stop` set (a signal) stops them as the cell phase stops cells: each job gets
+    SIGTERM (a generation keeps the demos it saved) and the labels of those under way are
+    returned; [] once all are done."""
     if not jobs:
-        return
+        return []
     print(
         f"harness: {doing} before the cells start: {', '.join(label for label, _ in jobs)}",
         file=sys.stderr,
@@ -462,15 +480,17 @@ def _run_before_cells(
     shown = time.monotonic()
     with open(log_path, "ab") as log:
         while queue or running:
-            while queue and len(running) < workers:
+            while queue and len(running) < workers and not (stop and stop.is_set()):
                 running.append(_BeforeCellsJob(*queue.pop(0), log, lock))
             time.sleep(0.2)
+            if stop is not None and stop.is_set():
+                _stop_jobs(running)
+                return [job.label for job in running]
             for job in [j for j in running if j.finished() is not None]:
                 running.remove(job)
                 code = job.proc.returncode
                 if code != 0:
-                    for other in running:
-                        other.proc.terminate()
+                    _stop_jobs(running)
                     why = (
                         f": {job.last.removeprefix('harness: error: ')}"
                         if job.last
@@ -483,6 +503,43 @@ def _run_before_cells(
                 for job in running:
                     if line := job.progress():
                         print(f"harness: {line}", file=sys.stderr)
+    return []
+
+
+def _stop_jobs(jobs: list[_BeforeCellsJob], grace_seconds: float = 30.0) -> None:
+    """SIGTERM each job, then SIGKILL what is left after the grace: none outlives the runner."""
+    for job in jobs:
+        job.proc.terminate()
+    deadline = time.monotonic() + grace_seconds
+    for job in jobs:
+        try:
+            job.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            job.proc.kill()
+            job.proc.wait()
+
+
+@contextlib.contextmanager
+def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP (a closed terminal) set `stop`, said in one line, in the
+    preparation as in the cell phase: what runs checkpoints and a later `harness run` goes on."""
+
+    def on_signal(_sig, _frame) -> None:
+        if not stop.is_set():
+            print(
+                "\nharness: stopping; cells checkpoint and a later `harness run` continues them",
+                file=sys.stderr,
+            )
+        stop.set()
+
+    handlers = {
+        s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    }
+    try:
+        yield
+    finally:
+        for s, old in handlers.items():
+            signal.signal(s, old)
 
 
 def run_suite(args) -> int:
@@ -521,9 +578,19 @@ def run_suite(args) -> int:
             retry_exceeded=getattr(args, "retry_exceeded", False),
         )
         view = ProgressView(suite_dir, [c.id for c in cells], len(cells), skipped)
-        if todo and kind == "local":
-            prepare_datasets(cells, suite_dir, workers)
-        disk_full = _execute(executor, todo, view, workers)
+        disk_full = False
+        with _stop_on_signals(executor.stop):
+            if todo and kind == "local":
+                waiting = prepare_datasets(cells, suite_dir, workers, executor.stop)
+                for job in todo:
+                    if Path(job.cell_dir).name in waiting:
+                        store.write_status(
+                            job.cell_dir,
+                            status="interrupted",
+                            stop_reason="runner stopped while preparing its dataset",
+                        )
+            if not executor.stop.is_set():
+                disk_full = _execute(executor, todo, view, workers)
         _write_manifest(
             suite, suite_dir, last_ended=_now(), wall_seconds=round(time.monotonic() - view.t0, 3)
         )
@@ -607,8 +674,8 @@ def _cells_to_run(
 
 
 def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> bool:
-    """Run the jobs; each settles its status as it ends. SIGINT, SIGTERM and SIGHUP (a closed
-    terminal) stop the executor: cells checkpoint and a later `harness run` continues them.
+    """Run the jobs; each settles its status as it ends. A signal (`_stop_on_signals`) stops
+    the executor: cells checkpoint and a later `harness run` continues them.
     So does a full disk (True): a cell started on it would only fail, so none is."""
     disk_full = threading.Event()
 
@@ -663,19 +730,5 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> boo
             status = f"unrecorded ({err})"
         view.done(Path(job.cell_dir).name, status, reason)
 
-    def on_sigint(_sig, _frame) -> None:
-        print(
-            "\nharness: stopping; cells checkpoint and a later `harness run` continues them",
-            file=sys.stderr,
-        )
-        executor.stop.set()
-
-    handlers = {
-        s: signal.signal(s, on_sigint) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-    }
-    try:
-        executor.map(todo, on_start, on_done, lambda: view.tick(workers))
-    finally:
-        for s, old in handlers.items():
-            signal.signal(s, old)
+    executor.map(todo, on_start, on_done, lambda: view.tick(workers))
     return disk_full.is_set()

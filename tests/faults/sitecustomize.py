@@ -26,3 +26,18 @@ if os.environ.get("HARNESS_FAULTS") == "1":
         return _run(self)
 
     training.Trainer.run = run
+
+if os.environ.get("HARNESS_DEMOS_GATE"):  # `harness demos make` waits until this file exists
+    import harness.data.demos as demos
+
+    _make_dataset = demos.make_dataset
+
+    def make_dataset(*args, **kwargs):
+        import time
+
+        print("  waiting at the test's gate", flush=True)
+        while not os.path.exists(os.environ["HARNESS_DEMOS_GATE"]):
+            time.sleep(0.05)
+        return _make_dataset(*args, **kwargs)
+
+    demos.make_dataset = make_dataset
