@@ -95,6 +95,23 @@ matrix:
             r":2: duplicate cells: \{algorithm: td3, seed: 0\} is the same run as",
         ),
         (("name: t", "name: t\nexclude: [{seed: 0}]"), r"the suite has no cells"),
+        (
+            ("  seed: [0]", "  seed: [0, 0, 1]"),
+            r":6: matrix.seed: 0 is given twice \(items 1 and 2\)",
+        ),
+        (
+            ("  seed: [0]", "  seed:\n    - 0\n    - 1\n    - 0"),
+            r":9: matrix.seed: 0 is given twice \(items 1 and 3\); give each value once",
+        ),
+        (
+            ("name: t", "name: t\nexclude:\n  - {algorithm: td3, seed: 1}"),
+            r":3: exclude\[0\]: no cell has seed 1, so the rule drops none; give one of "
+            r"matrix.seed: 0$",
+        ),
+        (
+            ("name: t", "name: t\nexclude: [{dataset: lift-mh}]"),
+            r":2: exclude\[0\]: dataset is not a matrix key, so the rule drops no cell",
+        ),
         (("name: t", "name: 'a/b'"), r":1: name 'a/b' must start"),
         (("  seed: [0]", "  seed: [0\n"), r"not valid YAML"),
         (("name: t", "name: !!python/object/apply:os.system ['echo pwned']"), r"not valid YAML"),

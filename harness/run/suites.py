@@ -341,6 +341,13 @@ def _check_keys(sf: SuiteFile, loc: _Located) -> None:
             raise loc.error(("matrix", key), f"matrix: {reason}")
         if not values:
             raise loc.error(("matrix", key), f"matrix.{key} is empty: give at least one value")
+        for i, value in enumerate(values):
+            if value in values[:i]:  # the same cell twice: one run, not two
+                raise loc.error(
+                    ("matrix", key, i),
+                    f"matrix.{key}: {printable(repr(value))} is given twice "
+                    f"(items {values.index(value) + 1} and {i + 1}); give each value once",
+                )
     for section in ("include", "exclude"):
         for i, rule in enumerate(getattr(sf, section)):
             for key in rule:
@@ -372,6 +379,8 @@ def _combos(sf: SuiteFile, loc: _Located) -> list[dict]:
         if matrix_keys
         else ([] if sf.include else [{}])
     )
+    for i, rule in enumerate(sf.exclude):
+        _check_exclude(rule, ("exclude", i), sf.matrix, loc)
     combos = [
         c
         for c in combos
@@ -384,6 +393,26 @@ def _combos(sf: SuiteFile, loc: _Located) -> list[dict]:
             "the suite has no cells: give a matrix (or include rules) that some cell survives",
         )
     return combos
+
+
+def _check_exclude(rule: dict, where: tuple, matrix: dict, loc: _Located) -> None:
+    """An exclude rule drops matrix cells by their matrix keys: one that names a key or value
+    no matrix cell has drops nothing, a typo (seed 51 for 15) that would run what it meant to
+    leave out. (Include rules add cells: a value no matrix cell has is what they are for.)"""
+    for key, value in rule.items():
+        if key not in matrix:
+            raise loc.error(
+                (*where, key),
+                f"{where[0]}[{where[1]}]: {key} is not a matrix key, so the rule drops no cell; "
+                f"give it by the matrix's keys ({', '.join(matrix) or 'none'})",
+            )
+        if value not in matrix[key]:
+            shown = ", ".join(printable(repr(v)) for v in matrix[key])
+            raise loc.error(
+                (*where, key),
+                f"{where[0]}[{where[1]}]: no cell has {key} {printable(repr(value))}, so the "
+                f"rule drops none; give one of matrix.{key}: {shown}",
+            )
 
 
 def _varying_keys(sf: SuiteFile, combos: list[dict]) -> list[str]:
