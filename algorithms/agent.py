@@ -39,6 +39,9 @@ MAX_WIDTH = 65_536
 """Widest layer a config may ask for (a 65,536-wide pair of layers is 4.3e9 weights, 17 GB)."""
 MAX_COUNT = 2**24
 """Most samples per batch or per set of random pairs a config may ask for (16,777,216)."""
+MAX_CRITICS = 1024
+"""Most critics an ensemble may have (REDQ's 10 and the like are far below; 1e9 is a typo that
+would allocate a billion networks at the first update)."""
 
 
 def check_sizes(cfg) -> None:
@@ -54,6 +57,9 @@ def check_sizes(cfg) -> None:
         value = getattr(cfg, name, None)
         if value is not None and value > MAX_COUNT:
             raise ValueError(f"{name} must be <= {MAX_COUNT:,}, got {value:,}")
+    n_critics = getattr(cfg, "n_critics", None)
+    if n_critics is not None and n_critics > MAX_CRITICS:
+        raise ValueError(f"n_critics must be <= {MAX_CRITICS:,}, got {n_critics:,}")
 
 
 class Agent(Protocol):

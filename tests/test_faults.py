@@ -68,6 +68,8 @@ def one_line_error(code: int, out: str, *needles: str) -> None:
         ("base: {learner: {batch_size: 1e30}}", "batch_size must be <= 16,777,216"),
         ("base: {learner: {n_random: 1e24}}", "n_random must be <= 16,777,216"),
         ("base: {learner: {diag_pairs: 1e24}}", "diag_pairs must be <= 16,777,216"),
+        ("base: {learner: {n_critics: 1e9}}", "n_critics must be <= 1,024"),
+        ("base: {algorithm: sac, learner: {n_critics: 1e30}}", "n_critics must be <= 1,024"),
         ("base: {threads: 1e30}", "threads must be <= 4096"),
         ("base: {device: tpu}", "device must be cpu, cuda or cuda:N"),
         ("name: '..'", "must start with a letter or digit"),
