@@ -144,7 +144,7 @@ def recompute(
         obs_keys=obs_keys,
         env_kwargs=dict(env_kwargs or {}),
     )
-    task = make_task(config, env_args)
+    task = make_task(config, env_args, str(source))
     assert isinstance(task, RobosuiteTask)  # env_args name a robosuite env
     episodes = []
     worst: dict[str, float] = {}

@@ -215,7 +215,8 @@ def env_name_for(task_name: str) -> str:
 class RobosuiteTask:
     """A robosuite manipulation env with the thesis' sparse reward and episode rules."""
 
-    def __init__(self, config: TaskConfig, env_args: dict | None = None):
+    def __init__(self, config: TaskConfig, env_args: dict | None = None, source: str | None = None):
+        """`source`: the file env_args came from, named in a build error."""
         robosuite = import_robosuite()
         from robosuite.utils.errors import robosuiteError as robosuite_error
 
@@ -245,6 +246,8 @@ class RobosuiteTask:
                     "env_args.env_kwargs with task.env_kwargs over them): "
                     f"{err or type(err).__name__}; fix the value in task.env_kwargs"
                 ) from None
+            except KeyError as err:  # a key robosuite looks up and the kwargs lack (mangled)
+                raise _missing_key(err, self.env_name, kwargs, source) from None
         self.env_kwargs = kwargs
         self.obs_keys = preset_keys(config.obs_keys, task_name_for_env(self.env_name))
         self._derived = {k: d for k, d in derived_for(self.env_name).items() if k in self.obs_keys}
@@ -479,9 +482,28 @@ class GymTask:
         self.env.close()
 
 
-def make_task(config: TaskConfig, env_args: dict | None = None) -> RobosuiteTask | GymTask:
-    """Build a task; with a dataset's `env_args`, the robosuite env is the one it was
-    recorded in."""
+def _missing_key(err: KeyError, env_name: str, kwargs: dict, source: str | None) -> HarnessError:
+    """One line for a KeyError inside robosuite.make: the file, the key, and the settings line
+    (controller_differences) that names where it went missing."""
+    from harness.env.controller_differences import controller_differences
+
+    key = str(err.args[0]) if err.args else "?"
+    lines = controller_differences({"env_name": env_name, "env_kwargs": kwargs})
+    near = [ln for ln in lines if f".{key}:" in ln or f" {key}," in ln or f" {key})" in ln]
+    where = f"{source}: " if source else ""
+    hint = f" ({near[0]})" if near else ""
+    return HarnessError(
+        f"{where}robosuite {env_name} cannot be built from its env_args: it looks up key "
+        f"'{key}', which env_kwargs lacks{hint}; fix the file's env_args or set the key with "
+        "task.env_kwargs"
+    )
+
+
+def make_task(
+    config: TaskConfig, env_args: dict | None = None, source: str | None = None
+) -> RobosuiteTask | GymTask:
+    """Build a task; with a dataset's `env_args` (from the file `source`), the robosuite env is
+    the one it was recorded in."""
     if env_args is not None:
         expected = ROBOSUITE_TASKS.get(config.name)
         if expected is not None and env_args.get("env_name") != expected:
@@ -489,7 +511,7 @@ def make_task(config: TaskConfig, env_args: dict | None = None) -> RobosuiteTask
                 f"task '{config.name}' is {expected}, but the dataset was recorded in "
                 f"{env_args.get('env_name')}: set task.name to match the dataset"
             )
-        return RobosuiteTask(config, env_args)
+        return RobosuiteTask(config, env_args, source)
     if config.name in ROBOSUITE_TASKS:
         return RobosuiteTask(config)
     return GymTask(config)

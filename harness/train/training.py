@@ -37,6 +37,7 @@ from harness.checkpoint import load_checkpoint, previous_path, save_checkpoint
 from harness.config import write_yaml
 from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
 from harness.data.replay import ReplayBuffer
+from harness.env.controller_differences import controller_differences
 from harness.env.tasks import ROBOSUITE_TASKS, make_task
 from harness.errors import HarnessError
 from harness.output_guard import CELL_FILES, RUN_OUTPUT, check_output, run_folder_ours
@@ -89,6 +90,16 @@ def _startup_seconds() -> float:
         return 0.0
 
 
+def log_controller_differences(env_args: dict, dataset: str | None) -> None:
+    """The dataset's controller settings where they differ from robosuite's default, a line
+    each (stdout: the cell's train.log under `harness run`)."""
+    lines = controller_differences(env_args)
+    if lines:
+        print(f"dataset {dataset}: controller settings unlike robosuite's default:", flush=True)
+        for line in lines:
+            print(f"  {line}", flush=True)
+
+
 class Trainer:
     """Runs one cell in `run_dir`; `run()` returns the final status."""
 
@@ -96,8 +107,10 @@ class Trainer:
         self.cfg, self.dir = cfg, run_dir
         torch.set_num_threads(cfg.threads)
         env_args = demos.env_args if demos is not None else None
-        self.task = make_task(cfg.task, env_args)
-        self.eval_task = make_task(cfg.task, env_args)
+        if env_args is not None:  # into train.log: what no error would show
+            log_controller_differences(env_args, cfg.dataset)
+        self.task = make_task(cfg.task, env_args, cfg.dataset)
+        self.eval_task = make_task(cfg.task, env_args, cfg.dataset)
         obs_dim, act_dim = self.task.obs_dim, self.task.act_dim
         lc = cfg.learner_config()
         mean: np.ndarray | None = None
