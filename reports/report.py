@@ -27,6 +27,7 @@ from reports.tables import (
     rule_tests,
     summary,
 )
+from reports.variants import value_text
 
 FLOAT = "%.6g"
 STATUS_VIEW = [
@@ -212,6 +213,15 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
         f"variants {', '.join(dict.fromkeys(cells['label']))}; "
         f"datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
         f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",
+        *(
+            [
+                "Every cell's learner: "
+                + ", ".join(f"{k}={value_text(v)}" for k, v in sorted(run.shared_learner.items()))
+                + " (said here once, in no label)."
+            ]
+            if run.shared_learner
+            else []
+        ),
         "Budget per cell: " + budgets + ".",
         f"Code: {_code_line(m)}; host {m.get('host')}; versions: {versions}.",
         "Aggregates over seeds: mean and sd (ddof 1); "

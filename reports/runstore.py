@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
@@ -13,7 +13,7 @@ import yaml
 from harness import store
 from harness.errors import HarnessError
 from harness.store import METRIC_COLUMNS, PHASES
-from reports.variants import dataset_labels, series_label, variant_labels
+from reports.variants import dataset_labels, series_label, shared_learner_keys, variant_labels
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,8 @@ class SuiteRun:
     metrics: pd.DataFrame
     # cell -> its resolved config as stored (cell_configs), read once for every reader
     configs: dict[str, dict]
+    # learner keys the suite set on every cell alike: said once, in no label (reports/variants.py)
+    shared_learner: dict = field(default_factory=dict)
 
 
 # what every aggregate keeps apart (reports/variants.py)
@@ -140,11 +142,8 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
     configs = cell_configs(suite_dir, manifest, order)
     datasets = dataset_labels(configs)
-    variants = variant_labels(
-        configs,
-        datasets,
-        {c: manifest["cells"].get(c, {}).get("learner_set") or {} for c in order},
-    )
+    learner_set = {c: manifest["cells"].get(c, {}).get("learner_set") or {} for c in order}
+    variants = variant_labels(configs, datasets, learner_set)
     cell_rows, frames = [], []
     for cell in order:
         d, config = suite_dir / cell, configs[cell]
@@ -196,4 +195,5 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
         "value",
     ]
     metrics = pd.concat(frames, ignore_index=True)[cols]
-    return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics, configs)
+    shared = shared_learner_keys(learner_set)
+    return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics, configs, shared)

@@ -37,11 +37,11 @@ def flatten(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _value_text(value: Any) -> str:
+def value_text(value: Any) -> str:
     """A value as a suite writes it: lists in brackets (`target_bounds=[0.0, 1.0]`, not a
     product-like 0.0x1.0)."""
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_value_text(v) for v in value) + "]"
+        return "[" + ", ".join(value_text(v) for v in value) + "]"
     return str(value)
 
 
@@ -101,14 +101,30 @@ def identity(config: dict) -> str:
     return json.dumps(flat, sort_keys=True, default=str)
 
 
+def shared_learner_keys(learner_set: dict[str, dict]) -> dict[str, Any]:
+    """The learner keys the suite set on every cell, to one value (`learner_set`: cell ->
+    {key: value}): a report says them once, in its header, and no label repeats them."""
+    sets = list(learner_set.values())
+    if not sets:
+        return {}
+
+    def same(key: str) -> bool:
+        texts = {json.dumps(s[key], default=str) if key in s else None for s in sets}
+        return len(texts) == 1 and None not in texts
+
+    return {k: v for k, v in sets[0].items() if same(k)}
+
+
 def variant_labels(
     configs: dict[str, dict],
     datasets: dict[str, str],
     learner_set: dict[str, dict] | None = None,
 ) -> dict[str, str]:
     """cell -> the keys that set its variant apart within its algorithm x dataset, and the
-    learner keys its suite set (`learner_set`: cell -> {key: value}) ('' if none)."""
+    learner keys its suite set (`learner_set`: cell -> {key: value}) but on every cell alike
+    (`shared_learner_keys`) ('' if none)."""
     learner_set = learner_set or {}
+    shared = shared_learner_keys({c: learner_set.get(c) or {} for c in configs})
     flats = {cell: flatten(cfg) for cell, cfg in configs.items()}
     groups: dict[tuple[str, str], list[str]] = {}
     for cell, cfg in configs.items():
@@ -116,7 +132,9 @@ def variant_labels(
     out: dict[str, str] = {}
     for cells in groups.values():
         keys = sorted({k for c in cells for k in flats[c]})
-        set_here = {f"learner.{k}" for c in cells for k in learner_set.get(c) or {}}
+        set_here = {
+            f"learner.{k}" for c in cells for k in learner_set.get(c) or {} if k not in shared
+        }
         shown = [
             k
             for k in keys
@@ -128,7 +146,7 @@ def variant_labels(
         short = _short_names(shown)
         labelled: dict[str, list[str]] = {}  # label -> the identities that read as it
         for c in cells:
-            out[c] = ",".join(f"{short[k]}={_value_text(flats[c].get(k))}" for k in shown)
+            out[c] = ",".join(f"{short[k]}={value_text(flats[c].get(k))}" for k in shown)
             seen, ident = labelled.setdefault(out[c], []), identity(configs[c])
             if ident not in seen:
                 seen.append(ident)

@@ -192,3 +192,23 @@ def test_a_learner_key_every_cell_shares_is_in_the_label(tmp_path):
         "btd3__seed0": "bc_alpha=2.5",
         "btd3__seed0__1": "bc_alpha=None",
     }
+
+
+def test_a_learner_key_set_alike_on_every_cell_is_said_once_in_the_header(tmp_path):
+    """`hidden: [64, 64]` in base.learner sets every cell apart from its preset alike: the
+    report's header says it once and no label repeats it; a key set on some cells only stays
+    in theirs."""
+    from reports.report import _describe
+
+    text = SHARED.replace("learner: {bc_alpha: 2.5}", "learner: {bc_alpha: 2.5, hidden: [64, 64]}")
+    (tmp_path / "s.yaml").write_text(text)
+    suite = load_suite(tmp_path / "s.yaml")
+    suite_dir, _ = _fake_run(suite, tmp_path / "runs")
+    run = read_suite_run(suite_dir)
+    assert run.shared_learner == {"hidden": [64, 64]}
+    labels = run.cells.set_index("cell")["label"].to_dict()
+    assert labels["td3__seed0"] == "td3[bc_alpha=2.5]"  # not td3[bc_alpha=2.5,hidden=[64, 64]]
+    assert labels["btd3__seed0__1"] == "btd3[bc_alpha=None]"
+    assert "Every cell's learner: hidden=[64, 64] (said here once, in no label)." in _describe(
+        run, run.cells
+    )
