@@ -60,6 +60,15 @@ SPEED_VIEW = [
     "env_steps_to_100_median",
 ]
 CRITIC_VIEW = ["label", "dataset", "learned", "not_pretrained", "unstable_online"]
+FIRST_VIEW = [
+    "label",
+    "final_success_iqm_ci",
+    "learned",
+    "not_pretrained",
+    "unstable_online",
+    "env_steps_to_50_median",
+]
+"""The first screen's table, one per dataset: what a variant reached and how its critic held."""
 SUMMARY_VIEWS = (RESULT_VIEW, SPEED_VIEW, CRITIC_VIEW, STATUS_VIEW)
 HEADERS = {
     "batch_q_min_text": "batch Q min",
@@ -294,6 +303,24 @@ def _tables_html(summ: pd.DataFrame) -> list[str]:
     ]
 
 
+def _first_screen(summ: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """Per dataset one compact table of its variants (FIRST_VIEW), markdown and HTML."""
+    md: list[str] = []
+    parts: list[str] = []
+    for ds, g in summ.groupby("dataset", sort=False):
+        view = _view(g, FIRST_VIEW)
+        md += [f"### {ds}", "", markdown_table(view), ""]
+        parts += [f"<h3>{html.escape(str(ds))}</h3>", _html_table(view)]
+    return md, parts
+
+
+def _folded(title: str, parts: list[str]) -> list[str]:
+    """A long section below the first screen, folded: its title opens it."""
+    if not parts:
+        return []
+    return [f"<details><summary><b>{html.escape(title)}</b></summary>", *parts, "</details>"]
+
+
 MARK = ".harness-report"  # in every folder the report writer made: the only folders it replaces
 
 
@@ -443,16 +470,29 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
             f"<p>{html.escape(PRETRAIN_NOTE)}</p>",
             _html_table(_view(pre, PRETRAIN_VIEW)),
         ]
+    first_md, first_html = _first_screen(summ)
+    figures_md, figures_html = ["## Figures", ""], ["<h2>Figures</h2>"]
+    for label, spec, files in figures:
+        png = next(f for f in files if f.endswith(".png"))
+        caption = (
+            spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
+        )
+        figures_md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
+        figures_html.append(_img(out, png, caption))
     md = [
         "# Report: " + str(run.manifest.get("suite")),
         "",
+        *[f"{d}  " for d in desc],
+        "",
+        "## Per dataset",
+        "",
+        *first_md,
         "## Findings",
         "",
         *[f"- {f}" for f in found],
         "",
-        *[f"{d}  " for d in desc],
-        "",
         *([] if online else pre_md),
+        *figures_md,
         "## Summary per variant x dataset",
         "",
         *_tables_md(summ),
@@ -471,32 +511,29 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     md += pre_md if online else []
     if not data.empty:
         md += ["## Datasets", "", DATA_NOTE, "", markdown_table(data), ""]
-    md += ["## Figures", ""]
     parts = [
         f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>",
+        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+        "<h2>Per dataset</h2>",
+        *first_html,
         "<h2>Findings</h2>",
         "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>",
-        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
         *([] if online else pre_html),
-        "<h2>Summary per variant x dataset</h2>",
-        *_tables_html(summ),
-        *across_html,
-        *tests_html,
-        "<h2>Cells</h2>",
-        _html_table(cells, CELL_VIEW),
-        _glossary_html("cells.csv's other columns", CELL_COLUMNS),
+        *figures_html,
+        *_folded("Summary per variant x dataset", _tables_html(summ)),
+        *_folded("Across datasets", across_html[1:]),
+        *_folded("Rule counts, tested", tests_html[1:]),
+        *_folded(
+            "Cells",
+            [
+                _html_table(cells, CELL_VIEW),
+                _glossary_html("cells.csv's other columns", CELL_COLUMNS),
+            ],
+        ),
     ]
-    parts += pre_html if online else []
+    parts += _folded("Pretraining (demonstrations only)", pre_html[1:]) if online else []
     if not data.empty:
-        parts += ["<h2>Datasets</h2>", f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data)]
-    parts.append("<h2>Figures</h2>")
-    for label, spec, files in figures:
-        png = next(f for f in files if f.endswith(".png"))
-        caption = (
-            spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
-        )
-        md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
-        parts.append(_img(out, png, caption))
+        parts += _folded("Datasets", [f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data)])
     md += [
         "## Files",
         "",

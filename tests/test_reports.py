@@ -591,3 +591,24 @@ def test_a_pretraining_only_report_leads_with_pretraining_and_draws_no_empty_cur
     assert html_page.index("Pretraining (demonstrations only)") < html_page.index(
         "Summary per variant x dataset"
     )
+
+
+def test_the_first_screen_is_one_compact_table_per_dataset_then_the_figures(suite_run, tmp_path):
+    """The header says once what every cell shares (base.learner's hidden), then per dataset
+    one table of its variants, the findings and the figures; the long tables come after (in
+    index.html folded)."""
+    out = write_report(suite_run, tmp_path / "r")
+    md = (out / "report.md").read_text()
+    heads = ["## Per dataset", "### lift-ph", "## Findings", "## Figures", "## Summary per"]
+    at = [md.index(h) for h in heads]
+    assert at == sorted(at), at
+    assert "Every cell's learner: hidden=[32, 32] (said here once, in no label)." in md
+    first = md[md.index("### lift-ph") : md.index("## Findings")]
+    header = first.splitlines()[2]
+    assert header == (
+        "| label | final success IQM [95% CI] | learned | could not be pretrained "
+        "| unstable online | env steps to 50% (median) |"
+    ), header
+    assert [ln.split(" | ")[0] for ln in first.splitlines()[4:6]] == ["| td3", "| ubtd3"]
+    page = (out / "index.html").read_text()
+    assert page.index("<h2>Figures</h2>") < page.index("<details><summary><b>Cells</b></summary>")
