@@ -40,13 +40,20 @@ def test_a_signal_while_datasets_are_made_stops_like_the_cell_phase(tmp_path, si
     proc = harness("run", str(suite), "--runs-dir", str(runs), env=env, wait=False)
     log = runs / "prep" / "datasets.log"
     t0 = time.time()
-    while not (log.exists() and "waiting at the test's gate" in log.read_text()):
-        assert time.time() - t0 < 120 and proc.poll() is None
-        time.sleep(0.05)
-    jobs = _children(proc.pid)
-    assert jobs  # the dataset job, held at the gate
-    proc.send_signal(sig)
-    out = proc.communicate(timeout=120)[0].decode()
+    try:
+        while not (log.exists() and "waiting at the test's gate" in log.read_text()):
+            assert time.time() - t0 < 120 and proc.poll() is None
+            time.sleep(0.05)
+        jobs = _children(proc.pid)
+        assert jobs  # the dataset job, held at the gate
+        proc.send_signal(sig)
+        out = proc.communicate(timeout=120)[0].decode()
+    finally:  # a failed check leaves no runner (nor cells waiting at the gate) behind
+        gate.touch()
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=60)
+    gate.unlink()
     assert proc.returncode == 130, out
     assert "Traceback" not in out and out.count("harness: stopping") == 1, out
     assert not any(store.process_alive(pid) for pid in jobs), out  # none outlives the runner
