@@ -9,13 +9,12 @@ from __future__ import annotations
 import base64
 import html
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from harness.errors import HarnessError
+from harness.output_guard import FOLDER, Output, check_output, marked, remove_ours, swap_in
 from reports.figures import draw_across_datasets, draw_all
 from reports.findings import findings
 from reports.runstore import read_suite_run
@@ -29,6 +28,7 @@ from reports.tables import (
     rule_tests,
     summary,
 )
+from reports.variants import value_text
 
 FLOAT = "%.6g"
 STATUS_VIEW = [
@@ -61,6 +61,15 @@ SPEED_VIEW = [
     "env_steps_to_100_median",
 ]
 CRITIC_VIEW = ["label", "dataset", "learned", "not_pretrained", "unstable_online"]
+FIRST_VIEW = [
+    "label",
+    "final_success_iqm_ci",
+    "learned",
+    "not_pretrained",
+    "unstable_online",
+    "env_steps_to_50_median",
+]
+"""The first screen's table, one per dataset: what a variant reached and how its critic held."""
 SUMMARY_VIEWS = (RESULT_VIEW, SPEED_VIEW, CRITIC_VIEW, STATUS_VIEW)
 HEADERS = {
     "batch_q_min_text": "batch Q min",
@@ -217,6 +226,15 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
         f"variants {', '.join(dict.fromkeys(cells['label']))}; "
         f"datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
         f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",
+        *(
+            [
+                "Every cell's learner: "
+                + ", ".join(f"{k}={value_text(v)}" for k, v in sorted(run.shared_learner.items()))
+                + " (said here once, in no label)."
+            ]
+            if run.shared_learner
+            else []
+        ),
         "Budget per cell: " + budgets + ".",
         f"Code: {_code_line(m)}; host {m.get('host')}; versions: {versions}.",
         "Aggregates over seeds: mean and sd (ddof 1); "
@@ -289,51 +307,30 @@ def _tables_html(summ: pd.DataFrame) -> list[str]:
     ]
 
 
+def _first_screen(summ: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """Per dataset one compact table of its variants (FIRST_VIEW), markdown and HTML."""
+    md: list[str] = []
+    parts: list[str] = []
+    for ds, g in summ.groupby("dataset", sort=False):
+        view = _view(g, FIRST_VIEW)
+        md += [f"### {ds}", "", markdown_table(view), ""]
+        parts += [f"<h3>{html.escape(str(ds))}</h3>", _html_table(view)]
+    return md, parts
+
+
+def _folded(title: str, parts: list[str]) -> list[str]:
+    """A long section below the first screen, folded: its title opens it."""
+    if not parts:
+        return []
+    return [f"<details><summary><b>{html.escape(title)}</b></summary>", *parts, "</details>"]
+
+
 MARK = ".harness-report"  # in every folder the report writer made: the only folders it replaces
 
 
-def _check_out(out: Path, run) -> None:
-    """Refuse, in one line, any --out whose replacement could lose something the writer did not
-    make."""
-    target, suite = out.resolve(), run.dir.resolve()
-    cells = {(suite / c).resolve() for c in run.cells["cell"]}
-    if target == suite or target in cells or any(p in cells for p in target.parents):
-        raise HarnessError(
-            f"{out}: is the suite's run folder or one of its cells; "
-            f"give --out a new folder (default: {run.dir / 'report'})"
-        )
-    if target in suite.parents or target == Path.home().resolve() or target == Path.cwd().resolve():
-        raise HarnessError(
-            f"{out}: holds the run store (or is your home or current folder); "
-            "give --out a new folder"
-        )
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise HarnessError(f"{out}: exists and is not a folder; give another --out")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARK).is_file():
-        raise HarnessError(
-            f"{out}: not empty and not a report folder (no {MARK}); "
-            "give a new or empty folder, or remove it yourself"
-        )
-
-
-def _swap_in(staging: Path, out: Path) -> None:
-    """Replace `out` by `staging` with renames only: killed at any moment, one whole report
-    (old or new) is at `out`, or the old one is at `<out>.old` beside it."""
-    old = out.with_name(out.name + ".old")
-    _remove_ours(old)
-    if out.exists():
-        out.rename(old)
-    staging.rename(out)
-    _remove_ours(old)
-
-
-def _remove_ours(path: Path) -> None:
-    if path.is_symlink() or (path.exists() and not (path / MARK).is_file()):
-        raise HarnessError(
-            f"{path}: in the way of the report and not made by it; move it, then rerun"
-        )
-    if path.exists():
-        shutil.rmtree(path)
+REPORT_OUTPUT = Output(
+    "--out", "harness report", marked(MARK), f"a report folder, with {MARK}", FOLDER
+)
 
 
 ACROSS_NOTE = (
@@ -389,7 +386,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     out = Path(os.path.abspath(run.dir / "report" if out is None else out))
     old = out.with_name(out.name + ".old")
     if not out.exists() and (old / MARK).is_file():
-        # killed between the two renames of _swap_in: the previous report comes back
+        # killed between the two renames of swap_in: the previous report comes back
         old.rename(out)
     if (
         default
@@ -399,10 +396,10 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
     ):
         # the default report folder is ours
         (out / MARK).write_text("made by an earlier harness version\n")
-    _check_out(out, run)
+    check_output(out, REPORT_OUTPUT, store_dir=run.dir)
     final = out
     out = final.with_name(final.name + ".new")
-    _remove_ours(out)  # a half-made report of a killed run
+    remove_ours(out, MARK, "harness report")  # a half-made report of a killed run
     out.mkdir(parents=True)
     (out / MARK).write_text(
         f"report of suite {run.manifest.get('suite')} at {run.dir}; "
@@ -478,16 +475,29 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
             f"<p>{html.escape(PRETRAIN_NOTE)}</p>",
             _html_table(_view(pre, PRETRAIN_VIEW)),
         ]
+    first_md, first_html = _first_screen(summ)
+    figures_md, figures_html = ["## Figures", ""], ["<h2>Figures</h2>"]
+    for label, spec, files in figures:
+        png = next(f for f in files if f.endswith(".png"))
+        caption = (
+            spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
+        )
+        figures_md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
+        figures_html.append(_img(out, png, caption))
     md = [
         "# Report: " + str(run.manifest.get("suite")),
         "",
+        *[f"{d}  " for d in desc],
+        "",
+        "## Per dataset",
+        "",
+        *first_md,
         "## Findings",
         "",
         *[f"- {f}" for f in found],
         "",
-        *[f"{d}  " for d in desc],
-        "",
         *([] if online else pre_md),
+        *figures_md,
         "## Summary per variant x dataset",
         "",
         *_tables_md(summ),
@@ -508,34 +518,36 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         md += ["## Datasets", "", DATA_NOTE, "", markdown_table(data), ""]
         for title, card in cards:
             md += [f"**{title}**", "", markdown_table(card), ""]
-    md += ["## Figures", ""]
     parts = [
         f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>",
+        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+        "<h2>Per dataset</h2>",
+        *first_html,
         "<h2>Findings</h2>",
         "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>",
-        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
         *([] if online else pre_html),
-        "<h2>Summary per variant x dataset</h2>",
-        *_tables_html(summ),
-        *across_html,
-        *tests_html,
-        "<h2>Cells</h2>",
-        _html_table(cells, CELL_VIEW),
-        _glossary_html("cells.csv's other columns", CELL_COLUMNS),
+        *figures_html,
+        *_folded("Summary per variant x dataset", _tables_html(summ)),
+        *_folded("Across datasets", across_html[1:]),
+        *_folded("Rule counts, tested", tests_html[1:]),
+        *_folded(
+            "Cells",
+            [
+                _html_table(cells, CELL_VIEW),
+                _glossary_html("cells.csv's other columns", CELL_COLUMNS),
+            ],
+        ),
     ]
-    parts += pre_html if online else []
+    parts += _folded("Pretraining (demonstrations only)", pre_html[1:]) if online else []
     if not data.empty:
-        parts += ["<h2>Datasets</h2>", f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data)]
-        for title, card in cards:
-            parts += [f"<h3>{html.escape(title)}</h3>", _html_table(card)]
-    parts.append("<h2>Figures</h2>")
-    for label, spec, files in figures:
-        png = next(f for f in files if f.endswith(".png"))
-        caption = (
-            spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
+        card_html = [
+            html_part
+            for title, card in cards
+            for html_part in (f"<h3>{html.escape(title)}</h3>", _html_table(card))
+        ]
+        parts += _folded(
+            "Datasets", [f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data), *card_html]
         )
-        md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
-        parts.append(_img(out, png, caption))
     md += [
         "## Files",
         "",
@@ -557,7 +569,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         f"<body>{''.join(parts)}</body></html>"
     )
     (out / "index.html").write_text(page)
-    _swap_in(out, final)
+    swap_in(out, final, MARK, "harness report")
     return final
 
 

@@ -35,8 +35,10 @@ from harness import store
 from harness.config import write_yaml
 from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
 from harness.data.replay import ReplayBuffer
+from harness.env.controller_differences import controller_differences
 from harness.env.tasks import make_task
 from harness.errors import HarnessError
+from harness.output_guard import CELL_FILES, RUN_OUTPUT, check_output, run_folder_ours
 from harness.train.cell_config import (
     EVAL_SEED_OFFSET,
     ResolvedConfig,
@@ -62,6 +64,16 @@ def _startup_seconds() -> float:
         return 0.0
 
 
+def log_controller_differences(env_args: dict, dataset: str | None) -> None:
+    """The dataset's controller settings where they differ from robosuite's default, a line
+    each (stdout: the cell's train.log under `harness run`)."""
+    lines = controller_differences(env_args)
+    if lines:
+        print(f"dataset {dataset}: controller settings unlike robosuite's default:", flush=True)
+        for line in lines:
+            print(f"  {line}", flush=True)
+
+
 class Trainer:
     """Runs one cell in `run_dir`; `run()` returns the final status."""
 
@@ -69,8 +81,10 @@ class Trainer:
         self.cfg = cfg
         torch.set_num_threads(cfg.threads)
         env_args = demos.env_args if demos is not None else None
-        self.task = make_task(cfg.task, env_args)
-        self.eval_task = make_task(cfg.task, env_args)
+        if env_args is not None:  # into train.log: what no error would show
+            log_controller_differences(env_args, cfg.dataset)
+        self.task = make_task(cfg.task, env_args, cfg.dataset)
+        self.eval_task = make_task(cfg.task, env_args, cfg.dataset)
         self.agent = build_agent(cfg, self.task.obs_dim, self.task.act_dim, demos)
         self.buffer = build_buffer(cfg, self.task.obs_dim, self.task.act_dim, demos)
         if demos is not None:
@@ -459,8 +473,10 @@ def _memory_limit(run_dir: Path) -> str:
 
 def train_cli(args) -> int:
     run_dir = Path(args.out)
-    if run_dir.exists() and not run_dir.is_dir():
-        raise HarnessError(f"--out {run_dir}: a file, not a run folder; give a folder")
+    check_output(run_dir, RUN_OUTPUT, getattr(args, "force", False))
+    if run_dir.is_dir() and not run_folder_ours(run_dir):  # --force: what was there goes
+        for name in CELL_FILES:
+            (run_dir / name).unlink(missing_ok=True)
     try:
         status = train(run_dir, args.config, args.device)
     except store.FolderInUse:
