@@ -237,7 +237,8 @@ class ScriptedPicker:
         if self.phase == "approach":
             target = obj + np.r_[self.aim + self.grasp_offset, above]
             yaw = turn
-            if np.linalg.norm(target - eef) < 0.015 and abs(turn) < 0.1:
+            aligned = abs(turn) < 0.1 or not s.turn_gain  # a policy that never turns: no wait
+            if np.linalg.norm(target - eef) < 0.015 and aligned:
                 if np.linalg.norm(self.aim) > 0:  # the overshoot/misaim is seen and corrected
                     self.aim = np.zeros(2)
                 else:
