@@ -174,3 +174,23 @@ def test_upright_correction_points_the_gripper_back_down_and_grasp_turn_is_conti
     assert grasp_turn(0.3) == pytest.approx(0.3) and grasp_turn(np.pi / 4) == pytest.approx(0.0)
     xs = np.linspace(-np.pi / 4, np.pi / 4, 2001)
     assert np.abs(np.diff([grasp_turn(x) for x in xs])).max() < 0.01
+
+
+def test_the_best_mg_checkpoint_lifts_cubes_it_never_turns_to():
+    """mg policies never turn the gripper; they must not wait for the cube's yaw to line up
+    (v4's first draft did, and its lift-mg hovered over 6 of 6 of these cubes)."""
+    from harness.data.demos import MG_LENGTH, checkpoint_style, rollout
+    from harness.env.tasks import TaskConfig, default_env_args, make_task
+
+    task = make_task(
+        TaskConfig(name="lift", horizon=10_000, hold_steps=10_000), default_env_args("Lift")
+    )
+    rng = np.random.default_rng(0)
+    task.reset(seed=3)
+    ok = []
+    for i in range(6):
+        if i:
+            task.reset()
+        ok.append(rollout(task, checkpoint_style(4, 5), rng, MG_LENGTH, fixed_length=True)[1])
+    task.close()
+    assert all(ok)
