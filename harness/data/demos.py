@@ -185,6 +185,10 @@ class ScriptedPicker:
         self.pause_left = 0
         self.tremor = np.zeros(6)
         self.fingers = 0.0  # the last finger position seen (robot0_gripper_qpos[0])
+        # On Can the operator leaves the orientation to the controller: righting the gripper
+        # (tuned on Lift) while it carries the can made 3 of 4 can-ph attempts fail.
+        self.upright = 0.0 if self.is_can else style.upright_gain
+        self.wobble = 0.0 if self.is_can else style.wobble
         # Can's carry is long: a person moves faster there than over Lift's few centimetres
         # (robomimic publishes no can lengths; this keeps can demos well inside its horizon).
         self.speed = style.speed * (CAN_PACE if self.is_can and style.turn_gain else 1.0)
@@ -285,7 +289,7 @@ class ScriptedPicker:
                 self._next_phase("approach")
 
         pos = self._goto(eef, target)
-        rot = np.clip(np.r_[s.upright_gain * tilt, s.turn_gain * yaw], -self.speed, self.speed)
+        rot = np.clip(np.r_[self.upright * tilt, s.turn_gain * yaw], -self.speed, self.speed)
         if self.pause_left > 0:
             self.pause_left -= 1
             pos, rot = np.zeros(3), np.zeros(3)
@@ -296,7 +300,7 @@ class ScriptedPicker:
             action[:6] = s.smoothing * self.prev[:6] + (1.0 - s.smoothing) * action[:6]
         if s.noise_corr:  # a person's tremor: slow, on the hand's position and its tilt
             rho = s.noise_corr
-            std = np.r_[s.noise, s.noise, s.noise, s.wobble, s.wobble]
+            std = np.r_[s.noise, s.noise, s.noise, self.wobble, self.wobble]
             self.tremor[:5] = rho * self.tremor[:5] + self.rng.normal(0.0, 1.0, 5) * std * np.sqrt(
                 1.0 - rho * rho
             )
