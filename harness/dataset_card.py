@@ -122,6 +122,12 @@ def _lengths(mean, sd, lo, hi) -> str:
     return f"mean {mean:.1f}{spread}{span}"
 
 
+def _public_lengths(p: PublicDataset) -> str:
+    if p.mean_length is None and p.samples is not None:  # its mean, not its spread, is known
+        return f"mean {p.samples / p.demos:.1f} (samples / demos; spread not published)"
+    return _lengths(p.mean_length, p.length_sd, p.length_min, p.length_max)
+
+
 def _tiers(tiers: dict | None) -> str:
     if not tiers:
         return "one source"
@@ -166,7 +172,7 @@ def card_rows(
                 facts.get("length_min"),
                 facts.get("length_max"),
             ),
-            _lengths(p.mean_length, p.length_sd, p.length_min, p.length_max) if p else "",
+            _public_lengths(p) if p else "",
         ),
         (
             "success rate",
