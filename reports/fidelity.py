@@ -55,7 +55,11 @@ def fidelity_table(suite_dir: str | Path) -> pd.DataFrame:
         done = g[g["status"].isin(FINISHED) & g["best_success"].notna()]
         public = PUBLIC.get(str(ds))
         mean = float(done["best_success"].mean()) if len(done) else np.nan
-        gap = 100 * mean - public.bc if public is not None and len(done) else np.nan
+        # Table 1's figure is robomimic's protocol (success at its first step); the thesis'
+        # (held 20 steps) sits beside it without a gap
+        gap = np.nan
+        if public is not None and len(done) and hold == 1:
+            gap = 100 * mean - public.bc
         out.append(
             {
                 "dataset": ds,

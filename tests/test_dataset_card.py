@@ -194,3 +194,43 @@ def test_the_best_mg_checkpoint_lifts_cubes_it_never_turns_to():
         ok.append(rollout(task, checkpoint_style(4, 5), rng, MG_LENGTH, fixed_length=True)[1])
     task.close()
     assert all(ok)
+
+
+def test_fidelity_evidence_keeps_robomimics_protocol_rows_and_the_card_reads_them(tmp_path):
+    import pandas as pd
+
+    from reports.fidelity import write_evidence
+
+    table = pd.DataFrame(
+        [
+            {
+                "dataset": "lift-mh",
+                "protocol": "horizon 500, success held 1",
+                "version": 4,
+                "seeds": "2/3",
+                "best_success_per_seed": "0.88 / 0.92",
+                "mean": 0.9,
+            },
+            {
+                "dataset": "lift-mh",
+                "protocol": "horizon 200, success held 20",
+                "version": 4,
+                "seeds": "3/3",
+                "best_success_per_seed": "0.5 / 0.6 / 0.7",
+                "mean": 0.6,
+            },
+            {
+                "dataset": "can-mg",
+                "protocol": "horizon 400, success held 1",
+                "version": None,
+                "seeds": "0/3",
+                "best_success_per_seed": "–",
+                "mean": float("nan"),
+            },
+        ]
+    )
+    path = write_evidence(table, tmp_path / "fid", "suites/dataset-fidelity.yaml")
+    entry = measured_bc(path, "lift-mh", 4)
+    assert entry["success"] == 0.9 and entry["seeds"] == 2  # the thesis' protocol is not Table 1's
+    assert measured_bc(path, "can-mg", None) is None  # nothing finished: no figure
+    assert (tmp_path / "fid" / "fidelity.csv").read_text().count("\n") == 4
