@@ -187,7 +187,8 @@ def card_rows(
         ("filter keys", ours_keys, public_keys if p else ""),
     ]
     if bc is not None:
-        ours_bc = f"{bc['success']:.1%} ({bc['seeds']} seeds; {bc['source']})"
+        seeds = f"{bc['seeds']} seed{'s' if bc['seeds'] != 1 else ''}"
+        ours_bc = f"{bc['success']:.1%} ({seeds}; {bc['source']})"
     else:
         ours_bc = "not measured"
     public_bc = ""

@@ -139,6 +139,8 @@ def test_card_cli_prints_the_card_and_refuses_a_foreign_public_name(small_mh):
     assert "beside the public robomimic lift-mh" in out.stdout
     assert "2 of 2 successful demos succeed again" in out.stdout
     assert "better: 4 demos" in out.stdout
+    # the controller as recorded beside robosuite's default (the public v1.5 files: world frame)
+    assert 'input_ref_frame: "world" (robosuite\'s default: "base")' in out.stdout
     bad = subprocess.run(
         [*run[:5], str(path), "--like", "lift-xx"], capture_output=True, text=True, timeout=300
     )

@@ -9,7 +9,9 @@ from pathlib import Path
 from harness.data.action_replay import replay_actions
 from harness.data.datasets import dataset_facts, load_demonstrations, read_obs_keys
 from harness.data.demos import DATASET_NAMES, resolve_dataset
+from harness.data.robomimic_file import read_env_args
 from harness.dataset_card import PUBLIC, card_rows, measured_bc, render
+from harness.env.controller_differences import controller_differences
 from harness.errors import HarnessError
 
 # The fidelity suite's measured BC success per generated dataset (docs/datasets.md).
@@ -42,7 +44,16 @@ def dataset_card(
     title = f"{path}  ({made}; {facts['env']})"
     if public is not None:
         title += f"\n  beside the public robomimic {name} (robomimic's docs and paper, Table 1)"
-    return render(title, card_rows(facts, public, bc, replayed), public is not None)
+    rows = card_rows(facts, public, bc, replayed)
+    differences = controller_differences(read_env_args(path))
+    rows.append(
+        (
+            "controller",
+            "; ".join(differences) if differences else "robosuite's default for its robot",
+            "",
+        )
+    )
+    return render(title, rows, public is not None)
 
 
 def card_cli(args) -> int:
