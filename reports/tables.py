@@ -407,7 +407,8 @@ def dataset_cards(run) -> list[tuple[str, pd.DataFrame]]:
         public = _public(ds, facts)
         version = facts.get("generator_version")
         made = f"generated v{version}" if version is not None else "a file"
-        title = f"{ds} ({made}, {len(g)} cells, digest {str(digest)[:20]})"
+        cells = f"{len(g)} cell{'s' if len(g) != 1 else ''}"
+        title = f"{ds} ({made}, {cells}, digest {str(digest)[:20]})"
         rows = card_rows(facts, public, with_bc=False)
         cards.append((title, pd.DataFrame(rows, columns=["figure", "this file", "public file"])))
     return cards
