@@ -146,6 +146,27 @@ def _wait_for(predicate, timeout=120):
         time.sleep(0.05)
 
 
+def _kill_when(cfg: str, cut, metric: str, count: int, sig=signal.SIGKILL) -> None:
+    """Start `harness train CFG --out CUT` and kill it once its metrics.csv holds `count` rows of
+    `metric`."""
+    proc = _harness("train", cfg, "--out", str(cut))
+    _wait_for(
+        lambda: (
+            (cut / "metrics.csv").exists()
+            and (cut / "metrics.csv").read_text().count(metric) >= count
+        )
+    )
+    proc.send_signal(sig)
+    proc.wait(timeout=60)
+
+
+def _resume(cut) -> None:
+    """Resume a killed cell to its end; it must finish cleanly."""
+    resumed = _harness("train", "--out", str(cut))
+    out = resumed.communicate(timeout=300)[0].decode()
+    assert resumed.returncode == 0, out
+
+
 @pytest.mark.parametrize(
     "sig, extra",
     [
@@ -495,18 +516,8 @@ def test_a_peer_learner_gets_its_batches_and_resumes_exactly(
         assert {"cql_loss", "calql_floor_frac"} <= names
 
     cut = tmp_path / "cut"
-    proc = _harness("train", cfg, "--out", str(cut))
-    _wait_for(
-        lambda: (
-            (cut / "metrics.csv").exists()
-            and (cut / "metrics.csv").read_text().count("train_return") >= 2
-        )
-    )
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=60)
-    resumed = _harness("train", "--out", str(cut))
-    out = resumed.communicate(timeout=300)[0].decode()
-    assert resumed.returncode == 0, out
+    _kill_when(cfg, cut, "train_return", 2)
+    _resume(cut)
     assert rows(cut) == rows(straight)
     assert store.read_status(cut)["status"] == "done" and store.read_status(cut)["resumed"] is True
     if algorithm == "calql":
@@ -587,16 +598,6 @@ def test_pretraining_evaluations_fall_on_multiples_and_a_kill_resumes_to_the_sam
         evals = [int(r["grad_step"]) for r in csv.DictReader(fh) if r["metric"] == "eval_success"]
     assert evals == [50, 100, 150, 200]
     cut = tmp_path / "cut"
-    proc = _harness("train", cfg, "--out", str(cut))
-    _wait_for(
-        lambda: (
-            (cut / "metrics.csv").exists()
-            and (cut / "metrics.csv").read_text().count("eval_success") >= 3
-        )
-    )
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=60)
-    resumed = _harness("train", "--out", str(cut))
-    out = resumed.communicate(timeout=300)[0].decode()
-    assert resumed.returncode == 0, out
+    _kill_when(cfg, cut, "eval_success", 3)
+    _resume(cut)
     assert rows(cut) == rows(straight)
