@@ -9,7 +9,6 @@ from pathlib import Path
 from harness.data.action_replay import replay_actions
 from harness.data.datasets import dataset_facts, load_demonstrations, read_obs_keys
 from harness.data.demos import DATASET_NAMES, resolve_dataset
-from harness.data.robomimic_file import read_env_args
 from harness.dataset_card import PUBLIC, card_rows, measured_bc, render
 from harness.env.controller_differences import controller_differences
 from harness.errors import HarnessError
@@ -34,7 +33,8 @@ def dataset_card(
     keys = tuple(read_obs_keys(path))
     if not keys:
         raise HarnessError(f"{path}: its first demo has no obs group (not a robomimic dataset)")
-    facts = dataset_facts(load_demonstrations(path, keys), path)
+    loaded = load_demonstrations(path, keys)
+    facts = dataset_facts(loaded, path)
     name = like or facts.get("generator") or (spec if spec in DATASET_NAMES else None)
     public = PUBLIC.get(name) if name else None
     bc = measured_bc(BC_EVIDENCE, name, facts.get("generator_version")) if name else None
@@ -45,7 +45,7 @@ def dataset_card(
     if public is not None:
         title += f"\n  beside the public robomimic {name} (robomimic's docs and paper, Table 1)"
     rows = card_rows(facts, public, bc, replayed)
-    differences = controller_differences(read_env_args(path))
+    differences = controller_differences(loaded.env_args)
     rows.append(
         (
             "controller",
