@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from harness.data import demos as demos_mod
+from harness.data.catalogue import generator_version
 from harness.data.datasets import Episode, load_demonstrations, write_dataset
-from harness.data.demos import GENERATOR_VERSION, generate, make_dataset
+from harness.data.demos import generate, make_dataset
 from harness.env.tasks import DEFAULT_OBS_KEYS, TaskConfig, default_env_args, make_task
 from harness.errors import HarnessError
 
@@ -413,7 +414,7 @@ def test_cache_generates_once_even_when_asked_concurrently(tmp_path, monkeypatch
     assert len(calls) == 1 and len(set(paths)) == 1 and paths[0].exists()
     assert (
         paths[0].parent == tmp_path / "datasets"
-        and f"lift-ph-v{GENERATOR_VERSION}-n1-s0" in paths[0].name
+        and f"lift-ph-v{generator_version('lift-ph')}-n1-s0" in paths[0].name
     )
     assert not any(p.name.endswith(".tmp") for p in paths[0].parent.iterdir())
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from harness.cli import main
-from harness.data.demos import DATASET_NAMES, make_dataset
+from harness.data.catalogue import DATASET_NAMES
+from harness.data.demos import make_dataset
 from harness.data.obs_check import check_observations
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from harness import store
-from harness.data.demos import GENERATOR_VERSION
+from harness.data.catalogue import generator_version
 from harness.errors import HarnessError
 
 FAULTS = str(Path(__file__).parent / "faults")
@@ -352,7 +352,7 @@ def test_generated_datasets_are_made_once_before_the_cells_start(tmp_path):
     # then the thesis cell's obs, recomputed from the file's states, also once and before the cells
     assert (
         "harness: recomputing before the cells start: obs of "
-        f"lift-ph-v{GENERATOR_VERSION}-n1-s7.hdf5 from its states" in out
+        f"lift-ph-v{generator_version('lift-ph')}-n1-s7.hdf5 from its states" in out
     ), out
     assert "recomputing every obs" not in "".join(
         p.read_text() for p in (tmp_path / "runs" / "d").glob("*/train.log")

@@ -7,8 +7,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from harness.data.action_replay import replay_actions
+from harness.data.catalogue import DATASET_NAMES
 from harness.data.datasets import dataset_facts, load_demonstrations, read_obs_keys
-from harness.data.demos import DATASET_NAMES, resolve_dataset
+from harness.data.demos import resolve_dataset
 from harness.dataset_card import PUBLIC, card_rows, measured_bc, render
 from harness.env.controller_differences import controller_differences
 from harness.errors import HarnessError

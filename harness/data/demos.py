@@ -1,4 +1,4 @@
-"""Scripted demonstrators that write robomimic-format datasets, and the dataset cache.
+"""Scripted demonstrators that write robomimic-format datasets into the cache (catalogue.py).
 
 The public robomimic files cannot be downloaded here, so `harness demos make` builds their
 local counterparts with scripted pick(-and-place) controllers acting through robosuite's
@@ -23,9 +23,6 @@ discarded and counted (`attempts` attribute).
 from __future__ import annotations
 
 import collections
-import contextlib
-import fcntl
-import os
 import shutil
 import time
 from dataclasses import dataclass
@@ -33,11 +30,22 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.data.catalogue import (
+    DATASET_NAMES,
+    GENERATOR_VERSIONS,
+    cache_path,
+    dataset_file,
+    default_size,
+    file_lock,
+    generator_version,
+    parse_name,
+)
 from harness.data.datasets import Episode, write_dataset
 from harness.data.robomimic_file import demo_sort_key
 from harness.env.tasks import TaskConfig, default_env_args, make_task
 from harness.errors import HarnessError
 
+# Generator versions (files of every version still read; results name the version they used).
 # 2: the fast step (harness/env/fast_step.py), and Can observations that match `states` (each
 # observation is recomputed from the state after the step, with a fresh observation cache).
 # 3: the fast step's controller inverts by Cholesky instead of LAPACK's inv/SVD (the same torques
@@ -47,9 +55,7 @@ from harness.errors import HarnessError
 # state-consistent human traits (pace, smoothing, correlated tremor, hesitation at phase changes,
 # corrected misaims; no perception delay, no white noise on the rotation dims), and every file
 # carries robomimic's filter keys in `mask/`.
-GENERATOR_VERSION = 4
-# Public sizes: demos per dataset (mg: checkpoints x rollouts).
-DEFAULT_SIZES = {"ph": 200, "mh": 300, "mg_lift": 1500, "mg_can": 3900}
+# Since 4 each kind has its own version (harness/data/catalogue.py: GENERATOR_VERSIONS).
 MG_CHECKPOINTS = {"lift": 5, "can": 13}
 MG_LENGTH = 150
 DEMO_HORIZON = 400  # a ph/mh attempt still unfinished here is discarded
@@ -352,26 +358,6 @@ def rollout(
     return ep, (success_steps >= tail) if not fixed_length else ever
 
 
-DATASET_NAMES = ("lift-ph", "lift-mh", "lift-mg", "can-ph", "can-mh", "can-mg")
-
-
-def _parse(name: str) -> tuple[str, str]:
-    if name not in DATASET_NAMES:
-        from harness.config import nearest
-
-        raise HarnessError(
-            f"unknown dataset '{name}'{nearest(name, DATASET_NAMES)}; "
-            f"generated datasets: {', '.join(DATASET_NAMES)}"
-        )
-    task, kind = name.split("-")
-    return task, kind
-
-
-def default_size(name: str) -> int:
-    task, kind = _parse(name)
-    return DEFAULT_SIZES[f"mg_{task}"] if kind == "mg" else DEFAULT_SIZES[kind]
-
-
 def generate(
     name: str,
     demos: int | None,
@@ -386,13 +372,14 @@ def generate(
     every `save_every_s` seconds, and a later call with the same folder continues from them: a
     full-size can-mg (3,900 demos, over an hour) survives a kill, and gives the same episodes
     as one uninterrupted call (tests/test_datasets.py)."""
-    task_name, kind = _parse(name)
+    task_name, kind = parse_name(name)
+    version = generator_version(name)
     n = default_size(name) if demos is None else demos
     if n < 1:
         raise HarnessError(f"--demos must be at least 1, got {n}")
     env_args = default_env_args("Lift" if task_name == "lift" else "PickPlaceCan")
     task = make_task(TaskConfig(name=task_name, horizon=10_000, hold_steps=10_000), env_args)
-    rng = np.random.default_rng([GENERATOR_VERSION, seed])
+    rng = np.random.default_rng([version, seed])
     task.reset(seed=int(rng.integers(2**31)))
     episodes: list[Episode] = []
     attempts = steps = 0
@@ -452,7 +439,7 @@ def generate(
         task.close()
     attrs = {
         "harness_generator": name,
-        "harness_generator_version": GENERATOR_VERSION,
+        "harness_generator_version": version,
         "harness_seed": seed,
         "attempts": attempts,
         "steps_per_second": steps / max(elapsed_before + time.perf_counter() - t0, 1e-9),
@@ -469,7 +456,7 @@ def filter_masks(kind: str, operators: list[str], seed: int) -> dict[str, list[s
     `train`/`valid` (90/10), `20_percent` and `50_percent` (each with `_train`/`_valid`), and for
     mh the operator tiers (`better`, `okay`, `worse`), their pairs (`worse_okay`, ...) and each
     operator (`better_operator_1`, ...). Their own RNG stream: the demos do not move with them."""
-    rng = np.random.default_rng([GENERATOR_VERSION, seed, 1])
+    rng = np.random.default_rng([GENERATOR_VERSIONS[kind], seed, 1])
     names = [f"demo_{i}" for i in range(len(operators))]
 
     def split(key: str, subset: list[str]) -> dict[str, list[str]]:
@@ -558,37 +545,12 @@ def partial_dir(path: Path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
-def cache_dir() -> Path:
-    """Generated datasets live here: $HARNESS_CACHE, else ~/.cache/o2o-harness."""
-    root = os.environ.get("HARNESS_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "o2o-harness"
-    )
-    return Path(root) / "datasets"
-
-
-def cache_path(name: str, demos: int | None, seed: int) -> Path:
-    n = default_size(name) if demos is None else demos
-    return cache_dir() / f"{name}-v{GENERATOR_VERSION}-n{n}-s{seed}.hdf5"
-
-
-@contextlib.contextmanager
-def file_lock(path: Path):
-    """An flock beside `path`: released by the kernel if its holder dies."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.with_name(path.name + ".lock"), "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
 def make_dataset(
     name: str, demos: int | None = None, seed: int = 0, out: str | Path | None = None, progress=None
 ) -> Path:
     """Generate `name` into `out` (default the cache) once; concurrent callers wait and reuse it."""
     path = Path(out) if out is not None else cache_path(name, demos, seed)
-    _parse(name)
+    parse_name(name)
     if out is None and path.exists():
         return (
             path  # written whole by tmp + rename: reading it needs no lock (nor a writable cache)
@@ -599,7 +561,7 @@ def make_dataset(
         partial = partial_dir(path)
         episodes, env_args, attrs = generate(name, demos, seed, progress, partial)
         operators = [str(e.attrs["operator"]) for e in episodes]
-        masks = filter_masks(_parse(name)[1], operators, seed)
+        masks = filter_masks(parse_name(name)[1], operators, seed)
         write_dataset(path, episodes, env_args, attrs, masks)
         shutil.rmtree(partial, ignore_errors=True)
         return path
@@ -620,18 +582,8 @@ def resolve_dataset(
         return path
     path = dataset_file(spec)
     if path.suffix not in (".hdf5", ".h5") and not path.exists():
-        _parse(spec)  # a mistyped generated name gets the nearest-name hint
+        parse_name(spec)  # a mistyped generated name gets the nearest-name hint
     return path
-
-
-def dataset_file(spec: str) -> Path:
-    """A dataset given as a path, `~` and `~user` expanded; a user with no home is one line."""
-    try:
-        return Path(spec).expanduser()
-    except RuntimeError as err:  # "Could not determine home directory."
-        raise HarnessError(
-            f"dataset '{spec}': {str(err).rstrip('.')}; give the path in full"
-        ) from None
 
 
 def dataset_env_args(spec: str) -> dict:

@@ -22,6 +22,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from harness.data.catalogue import cache_dir, file_lock
 from harness.data.datasets import (
     COMPLETE_ATTR,
     DIGEST_ATTR,
@@ -31,7 +32,6 @@ from harness.data.datasets import (
     read_obs_keys,
     write_dataset,
 )
-from harness.data.demos import cache_dir, file_lock
 from harness.data.robomimic_file import demo_names, env_args_of, open_file, read_array
 from harness.env.observations import DERIVED
 from harness.env.tasks import RobosuiteTask, TaskConfig, make_task, task_name_for_env

@@ -349,7 +349,7 @@ def prepare_datasets(
     files lack a cell's obs keys, `workers` at a time, so that no cell waits on another's work
     (cells would serialise on the cache locks otherwise). Stopped (`stop` set: a signal), the
     ids of the cells whose dataset job was under way; else none."""
-    from harness.data.demos import DATASET_NAMES, cache_path, dataset_file
+    from harness.data.catalogue import DATASET_NAMES, cache_path, dataset_file
 
     users: dict[str, set[str]] = {}  # a job's label -> the cells waiting on it
 

@@ -470,7 +470,7 @@ def _deep_copy(d: Any) -> Any:
 
 
 def _check_dataset(cfg: TrainConfig, loc: _Located, where: tuple) -> None:
-    from harness.data.demos import DATASET_NAMES, dataset_file
+    from harness.data.catalogue import DATASET_NAMES, dataset_file
 
     spec = cfg.dataset
     if spec is None or spec in DATASET_NAMES:
