@@ -78,7 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--version", action=_VersionAction, help="package version and git commit, and exit"
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_demos(sub)
+    _add_train(sub)
+    _add_run(sub)
+    _add_store_readers(sub)
+    return parser
 
+
+def _add_demos(sub: argparse._SubParsersAction) -> None:
+    """`harness demos ACTION`: make, read and check datasets."""
     demos = sub.add_parser("demos", help="make or inspect robomimic-format demonstration datasets")
     demos_sub = demos.add_subparsers(dest="demos_command", required=True, metavar="ACTION")
     make = demos_sub.add_parser("make", help="generate a dataset with scripted demonstrators")
@@ -147,6 +155,8 @@ def build_parser() -> argparse.ArgumentParser:
     obs.add_argument("--keys", required=True, help="obs keys, comma-separated, in order")
     obs.set_defaults(handler=_lazy("harness.data.obs_from_states", "recompute_cli"))
 
+
+def _add_train(sub: argparse._SubParsersAction) -> None:
     train = sub.add_parser("train", help="train one cell (pretrain on demos, then online)")
     train.add_argument("config", nargs="?", default=None, help="config YAML (omit to resume --out)")
     train.add_argument("--out", required=True, help="run folder; an existing one is resumed")
@@ -154,6 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     _force(train, "a metrics.csv, checkpoint.pt, ... in --out")
     train.set_defaults(handler=_lazy("harness.train.training", "train_cli"))
 
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
     run = sub.add_parser("run", help="run a suite: every cell of its matrix, under budgets")
     run.add_argument("suite", help="suite YAML (see suites/)")
     run.add_argument(
@@ -204,6 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.set_defaults(handler=_lazy("harness.run.runner", "run_suite"))
 
+
+def _add_store_readers(sub: argparse._SubParsersAction) -> None:
+    """The commands that read a run store: status, report, export, view."""
     status = sub.add_parser(
         "status", help="show every cell of a suite run: status, progress, last evaluation"
     )
@@ -259,7 +274,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="also stream the suite's running cells into the viewer as they train",
     )
     view.set_defaults(handler=_lazy("reports.view", "view_cli"))
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

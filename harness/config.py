@@ -14,7 +14,7 @@ import math
 import re
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
 
@@ -43,20 +43,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is Any:
         return value
     if origin in (Union, types.UnionType):
-        args = get_args(tp)
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for arg in args:
-            if arg is type(None):
-                continue
-            try:
-                return _coerce(value, arg, where)
-            except HarnessError as err:
-                errors.append(str(err))
-        raise HarnessError(
-            errors[0] if len(errors) == 1 else f"{where}: {value!r} is not {_type_name(tp)}"
-        )
+        return _coerce_union(value, tp, where)
     if origin is Literal:
         if value in get_args(tp):
             return value
@@ -81,31 +68,67 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         if isinstance(value, tp):
             return value
         return from_mapping(tp, value, where=where)
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-        raise HarnessError(f"{where}: expected true or false, got {value!r}")
-    if tp is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
-            return int(value)
-        raise HarnessError(f"{where}: expected a whole number, got {value!r}")
-    if tp is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            # .nan would switch a bound off silently (nan > x is False); a 400-digit int too
-            if not math.isfinite(float(value) if abs(value) < 1e308 else math.inf):
-                raise HarnessError(
-                    f"{where}: expected a finite number, got {value!r} "
-                    "(use null where the key allows no bound)"
-                )
-            return float(value)
-        raise HarnessError(f"{where}: expected a number, got {value!r}")
-    if tp is str:
-        if isinstance(value, str):
-            return value
-        raise HarnessError(f"{where}: expected text, got {value!r}")
+    if tp in _SCALARS:
+        return _SCALARS[tp](value, where)
     raise TypeError(f"config.py cannot check annotation {tp!r} at {where}")  # programming error
+
+
+def _coerce_union(value: Any, tp: Any, where: str) -> Any:
+    """The first member of the union `value` fits; the one member's error where there is one."""
+    args = get_args(tp)
+    if value is None and type(None) in args:
+        return None
+    errors = []
+    for arg in args:
+        if arg is type(None):
+            continue
+        try:
+            return _coerce(value, arg, where)
+        except HarnessError as err:
+            errors.append(str(err))
+    raise HarnessError(
+        errors[0] if len(errors) == 1 else f"{where}: {value!r} is not {_type_name(tp)}"
+    )
+
+
+def _coerce_bool(value: Any, where: str) -> bool:
+    if isinstance(value, bool):
+        return value
+    raise HarnessError(f"{where}: expected true or false, got {value!r}")
+
+
+def _coerce_int(value: Any, where: str) -> int:
+    if isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+        return int(value)
+    raise HarnessError(f"{where}: expected a whole number, got {value!r}")
+
+
+def _coerce_float(value: Any, where: str) -> float:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        # .nan would switch a bound off silently (nan > x is False); a 400-digit int too
+        if not math.isfinite(float(value) if abs(value) < 1e308 else math.inf):
+            raise HarnessError(
+                f"{where}: expected a finite number, got {value!r} "
+                "(use null where the key allows no bound)"
+            )
+        return float(value)
+    raise HarnessError(f"{where}: expected a number, got {value!r}")
+
+
+def _coerce_str(value: Any, where: str) -> str:
+    if isinstance(value, str):
+        return value
+    raise HarnessError(f"{where}: expected text, got {value!r}")
+
+
+_SCALARS: dict[Any, Callable[[Any, str], Any]] = {
+    bool: _coerce_bool,
+    int: _coerce_int,
+    float: _coerce_float,
+    str: _coerce_str,
+}
 
 
 def printable(key: Any) -> str:

@@ -147,6 +147,38 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     """Refuse to mix a changed suite into an existing run folder (unless --force-new). A cell
     that never started has no results to mix: it takes the suite's config as it is now; one
     whose budget alone grew goes on to it (_extend)."""
+    mismatched, replanned, extended = _compare_cells(suite, suite_dir, force_new)
+    manifest = suite_dir / store.MANIFEST
+    stale = []
+    if manifest.exists():
+        old = store.read_manifest(suite_dir).get("cells", {})
+        stale = [c for c in old if c not in {cell.id for cell in suite.cells}]
+    if not (mismatched or stale):
+        _take_changes(suite_dir, replanned, extended)
+        return
+    if not force_new:
+        what = (
+            f"cell {mismatched[0].id} has a different stored config"
+            if mismatched
+            else f"cell {stale[0]} is no longer in the suite"
+        )
+        raise HarnessError(
+            f"{suite_dir}: the suite changed since these runs ({what}); "
+            "use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
+        )
+    aside = suite_dir.with_name(f"{suite_dir.name}.old-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    for entry in list(suite_dir.iterdir()):
+        if entry.name != LOCK:
+            aside.mkdir(exist_ok=True)
+            shutil.move(str(entry), aside / entry.name)
+    print(f"harness: earlier runs moved to {aside}", file=sys.stderr)
+
+
+def _compare_cells(
+    suite: Suite, suite_dir: Path, force_new: bool
+) -> tuple[list[Cell], list[Cell], list[tuple[Cell, dict, dict]]]:
+    """The started cells whose stored config differs from the suite's, split into those that
+    never ran (replanned), those whose budget alone grew (extended) and the rest (mismatched)."""
     mismatched: list[Cell] = []
     replanned: list[Cell] = []
     extended: list[tuple[Cell, dict, dict]] = []
@@ -172,40 +204,24 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
             extended.append((cell, stored, new))
         elif changed:
             mismatched.append(cell)
-    manifest = suite_dir / store.MANIFEST
-    stale = []
-    if manifest.exists():
-        old = store.read_manifest(suite_dir).get("cells", {})
-        stale = [c for c in old if c not in {cell.id for cell in suite.cells}]
-    if not (mismatched or stale):
-        for cell in replanned:
-            write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
-        for cell, stored, new in extended:
-            _extend(cell, suite_dir / cell.id, stored, new)
-        for group, what in (
-            (replanned, "not started yet take the suite's changed config"),
-            ([c for c, _, _ in extended], "go on to the suite's longer budget"),
-        ):
-            if group:
-                names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
-                print(f"harness: {len(group)} cells {what} ({names})", file=sys.stderr)
-        return
-    if not force_new:
-        what = (
-            f"cell {mismatched[0].id} has a different stored config"
-            if mismatched
-            else f"cell {stale[0]} is no longer in the suite"
-        )
-        raise HarnessError(
-            f"{suite_dir}: the suite changed since these runs ({what}); "
-            "use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
-        )
-    aside = suite_dir.with_name(f"{suite_dir.name}.old-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-    for entry in list(suite_dir.iterdir()):
-        if entry.name != LOCK:
-            aside.mkdir(exist_ok=True)
-            shutil.move(str(entry), aside / entry.name)
-    print(f"harness: earlier runs moved to {aside}", file=sys.stderr)
+    return mismatched, replanned, extended
+
+
+def _take_changes(
+    suite_dir: Path, replanned: list[Cell], extended: list[tuple[Cell, dict, dict]]
+) -> None:
+    """Cells never started take the suite's config; cells whose budget grew go on to it."""
+    for cell in replanned:
+        write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
+    for cell, stored, new in extended:
+        _extend(cell, suite_dir / cell.id, stored, new)
+    for group, what in (
+        (replanned, "not started yet take the suite's changed config"),
+        ([c for c, _, _ in extended], "go on to the suite's longer budget"),
+    ):
+        if group:
+            names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
+            print(f"harness: {len(group)} cells {what} ({names})", file=sys.stderr)
 
 
 def _commit_history(old: dict) -> list[dict]:

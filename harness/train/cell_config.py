@@ -118,6 +118,13 @@ class TrainConfig:
                 f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}"
                 f"{nearest(self.algorithm, LEARNERS)}"
             )
+        self._check_counts()
+        self._check_schedule()
+        self._check_ranges()
+        check_device(self.device)
+
+    def _check_counts(self) -> None:
+        """Counts that must be at least 1."""
         for name in (
             "eval_episodes",
             "log_every",
@@ -130,6 +137,9 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.threads > MAX_THREADS:
             raise ValueError(f"threads must be <= {MAX_THREADS}, got {self.threads:,}")
+
+    def _check_schedule(self) -> None:
+        """The online schedule: updates, evaluations, warm-up."""
         if self.updates_per_step is not None and self.updates_per_step < 0:
             raise ValueError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
         if self.update_every < 1:
@@ -142,6 +152,9 @@ class TrainConfig:
         for name in ("start_steps", "update_after"):
             if getattr(self, name) is not None and getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+    def _check_ranges(self) -> None:
+        """Seeds, the dataset's size and the Q settings."""
         for name, top in (("seed", 2**32 - EVAL_SEED_OFFSET), ("dataset_seed", 2**32)):
             if not 0 <= getattr(self, name) < top:  # numpy's seeds; evaluation adds its offset
                 raise ValueError(f"{name} must be in [0, {top}), got {getattr(self, name)}")
@@ -157,7 +170,6 @@ class TrainConfig:
             raise ValueError(
                 f"q_range must be [low, high] with low < high, got {list(self.q_range)}"
             )
-        check_device(self.device)
 
     def learner_config(self, where: str = "config") -> Any:
         spec = LEARNERS[self.algorithm]
