@@ -20,7 +20,7 @@ from algorithms.sac import SAC
 from algorithms.sac import preset as sac_preset
 from harness.errors import HarnessError
 from harness.train.cell_config import TrainConfig, resolve_updates_per_step
-from harness.train.training import block_updates, due_updates
+from harness.train.update_schedule import block_updates, due_updates
 
 T = lambda *x: torch.tensor(x, dtype=torch.float32)  # noqa: E731
 OBS, ACT = 5, 2

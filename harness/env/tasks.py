@@ -108,6 +108,40 @@ class TaskConfig:
             preset_keys(self.obs_keys, self.name)  # an unknown preset fails here, at load
 
 
+@dataclass(frozen=True)
+class ResolvedTaskConfig(TaskConfig):
+    """A TaskConfig after resolve_task (or read back from a run folder): `obs_keys` the key list
+    itself (a preset's, for a robosuite task) and `engine` the step that really runs, so a task
+    builds from it as it is."""
+
+    obs_keys: tuple[str, ...] = DEFAULT_OBS_KEYS
+    """The observation keys, in order (a preset resolved to its list)."""
+
+
+def resolved_obs_keys(config: TaskConfig) -> tuple[str, ...]:
+    """The key list `obs_keys` stands for: a robosuite task's preset resolved; a Gymnasium task
+    ignores the keys, so a preset name there stands for the defaults."""
+    if config.name in ROBOSUITE_TASKS:
+        return preset_keys(config.obs_keys, config.name)
+    return DEFAULT_OBS_KEYS if isinstance(config.obs_keys, str) else tuple(config.obs_keys)
+
+
+def as_resolved(config: TaskConfig, **changes: Any) -> ResolvedTaskConfig:
+    """`config` (with `changes`) as a ResolvedTaskConfig, its engine taken as it is: for a task
+    resolve_task made, or one read back from a run folder, where the engine is the one it ran."""
+    fields = {f.name: getattr(config, f.name) for f in dataclasses.fields(TaskConfig)}
+    fields.update(changes)
+    return ResolvedTaskConfig(**{**fields, "obs_keys": resolved_obs_keys(config)})
+
+
+def resolve_task(config: TaskConfig, env_args: dict | None = None) -> ResolvedTaskConfig:
+    """The task as it will run: its obs keys listed and its step engine decided (resolve_engine)
+    for the env `env_args` records (None: robosuite's default env for the task)."""
+    if isinstance(config, ResolvedTaskConfig):
+        return config
+    return as_resolved(resolve_engine(config, env_args))
+
+
 class Task(Protocol):
     """The contract a training loop relies on."""
 
@@ -215,15 +249,17 @@ def env_name_for(task_name: str) -> str:
 class RobosuiteTask:
     """A robosuite manipulation env with the thesis' sparse reward and episode rules."""
 
-    def __init__(self, config: TaskConfig, env_args: dict | None = None, source: str | None = None):
-        """`source`: the file env_args came from, named in a build error."""
+    def __init__(
+        self, config: ResolvedTaskConfig, env_args: dict | None = None, source: str | None = None
+    ):
+        """`source`: the file env_args came from, named in a build error. make_task resolves a
+        TaskConfig first."""
         robosuite = import_robosuite()
         from robosuite.utils.errors import robosuiteError as robosuite_error
 
         if env_args is None:
             env_args = default_env_args(env_name_for(config.name))
         self.env_name = env_args["env_name"]
-        config = resolve_engine(config, env_args)
         self.config = config
         kwargs = robosuite_kwargs(config, env_args)
         # Placement and joint noise in robosuite 1.5.1 draw from the global numpy RNG; the task
@@ -249,7 +285,7 @@ class RobosuiteTask:
             except KeyError as err:  # a key robosuite looks up and the kwargs lack (mangled)
                 raise _missing_key(err, self.env_name, kwargs, source) from None
         self.env_kwargs = kwargs
-        self.obs_keys = preset_keys(config.obs_keys, task_name_for_env(self.env_name))
+        self.obs_keys = config.obs_keys
         self._derived = {k: d for k, d in derived_for(self.env_name).items() if k in self.obs_keys}
         self._robosuite_keys = self._resolve_keys(self.obs_keys)
         self._switch_off_unused_observables()
@@ -514,7 +550,8 @@ def make_task(
     config: TaskConfig, env_args: dict | None = None, source: str | None = None
 ) -> RobosuiteTask | GymTask:
     """Build a task; with a dataset's `env_args` (from the file `source`), the robosuite env is
-    the one it was recorded in."""
+    the one it was recorded in. A TaskConfig not yet resolved is resolved here (resolve_task);
+    a ResolvedTaskConfig (a cell's) builds as it is."""
     if env_args is not None:
         expected = ROBOSUITE_TASKS.get(config.name)
         if expected is not None and env_args.get("env_name") != expected:
@@ -522,9 +559,9 @@ def make_task(
                 f"task '{config.name}' is {expected}, but the dataset was recorded in "
                 f"{env_args.get('env_name')}: set task.name to match the dataset"
             )
-        return RobosuiteTask(config, env_args, source)
+        return RobosuiteTask(resolve_task(config, env_args), env_args, source)
     if config.name in ROBOSUITE_TASKS:
-        return RobosuiteTask(config)
+        return RobosuiteTask(resolve_task(config))
     return GymTask(config)
 
 

@@ -14,11 +14,11 @@ from typing import Any
 from algorithms.registry import LEARNERS, learner_keys
 from harness import store
 from harness.config import from_mapping, nearest, read_yaml, to_mapping
-from harness.env.observations import preset_keys
 from harness.env.tasks import (
-    ROBOSUITE_TASKS,
+    ResolvedTaskConfig,
     TaskConfig,
-    resolve_engine,
+    as_resolved,
+    resolve_task,
     reward_range,
     task_name_for_env,
 )
@@ -190,6 +190,8 @@ class ResolvedConfig(TrainConfig):
     """Resolved updates_per_step: the cell's, else its learner's, else 1."""
     q_bound: float = field(kw_only=True)
     """Resolved q_bound: the cell's, else 100 x the largest |Q| in q_range, else 1e4."""
+    task: ResolvedTaskConfig = field(default_factory=ResolvedTaskConfig)
+    """Resolved task: its obs keys listed, its step engine the one that runs."""
 
 
 def check_device(device: str) -> None:
@@ -234,8 +236,6 @@ def resolve(cfg: TrainConfig) -> ResolvedConfig:
                 f"{env_args['env_name']} ('{named}'); set task.name: {named} or leave it out"
             )
         task = replace(task, name=named)
-    if isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS:  # a preset's name
-        task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
     lc = cfg.learner_config()
     q_range = cfg.q_range
     soft = getattr(lc, "soft_value", False)  # a soft value's range is not the return's
@@ -270,7 +270,7 @@ def resolve(cfg: TrainConfig) -> ResolvedConfig:
         update_after=update_after,
         updates_per_step=updates_per_step,
         q_bound=q_bound,
-        task=resolve_engine(task, env_args),
+        task=resolve_task(task, env_args),
         learner=to_mapping(lc),
         q_range=q_range,
     )
@@ -289,8 +289,11 @@ def _resolved_config(
     filled = ("start_steps", "update_after", "updates_per_step", "q_bound")
     settings = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(TrainConfig)}
     kept = {k: v for k, v in settings.items() if k not in filled}
+    merged = {**kept, **changes}
+    if not isinstance(merged["task"], ResolvedTaskConfig):  # read back: the engine it ran
+        merged["task"] = as_resolved(merged["task"])
     return ResolvedConfig(
-        **{**kept, **changes},
+        **merged,
         start_steps=start_steps,
         update_after=update_after,
         updates_per_step=updates_per_step,

@@ -4,11 +4,13 @@
     -> episodes with exploration noise, updates_per_step updates per env step,
        evaluate every eval_every episodes -> stop at the first budget bound
 
-The run folder is the contract (harness/store.py): the resolved config is written first and is
+`Trainer` reads top to bottom as build, pretraining, online, lifecycle; the rest is beside it:
+the run folder is the contract (harness/store.py): the resolved config is written first and is
 the run's only input; metrics are appended and flushed at every log interval (cell_log.py); a
-checkpoint holds everything needed to continue exactly (resume.py). Online checkpoints are taken
-at episode boundaries, so a SIGTERM lets the current episode finish (at most `horizon` steps)
-before the cell checkpoints and exits.
+checkpoint holds everything needed to continue exactly (resume.py); the wall clock and stop
+signals are clock.py's, the evaluation call's bookkeeping evaluator.py's, the online update
+schedule update_schedule.py's. Online checkpoints are taken at episode boundaries, so a SIGTERM
+lets the current episode finish (at most `horizon` steps) before the cell checkpoints and exits.
 """
 
 from __future__ import annotations
@@ -16,9 +18,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import errno
-import math
 import os
-import signal
 import socket
 import sys
 import time
@@ -47,36 +47,19 @@ from harness.train.cell_config import (
     resolve_dataset_path,
 )
 from harness.train.cell_log import CellLog
-from harness.train.evaluation import eval_episode, evaluation_row
+from harness.train.clock import CellClock
+from harness.train.evaluator import Evaluator
 from harness.train.progress import PartTimes
 from harness.train.resume import CellParts, Counters, resume_cell, resume_task, save_cell
+from harness.train.update_schedule import block_updates
 
 RANDOM_ACTION_SEED = 7_000_001  # start_steps' uniform actions: a stream of their own
-STARTED_ENV = "HARNESS_CELL_STARTED"  # the runner's time.time() when it started this process
-
-
-def _startup_seconds() -> float:
-    """Seconds since the runner started this process (imports, dataset, env build), so that a
-    cell's wall budget and the runner's outside limit count the same time."""
-    try:
-        return max(0.0, time.time() - float(os.environ[STARTED_ENV]))
-    except (KeyError, ValueError):
-        return 0.0
-
-
-def log_controller_differences(env_args: dict, dataset: str | None) -> None:
-    """The dataset's controller settings where they differ from robosuite's default, a line
-    each (stdout: the cell's train.log under `harness run`)."""
-    lines = controller_differences(env_args)
-    if lines:
-        print(f"dataset {dataset}: controller settings unlike robosuite's default:", flush=True)
-        for line in lines:
-            print(f"  {line}", flush=True)
 
 
 class Trainer:
     """Runs one cell in `run_dir`; `run()` returns the final status."""
 
+    # -- build ----------------------------------------------------------------------------------
     def __init__(self, cfg: ResolvedConfig, run_dir: Path, demos: Demonstrations | None):
         self.cfg = cfg
         torch.set_num_threads(cfg.threads)
@@ -96,79 +79,49 @@ class Trainer:
         self.box_from_replay = self.agent.box_from_replay or demos is None
         self.counters = Counters()
         self.times = PartTimes()
+        self.clock = CellClock(cfg.budget.wall_seconds)  # the wall budget counts start-up too
         pretrain_steps = cfg.budget.pretrain_steps if demos is not None else 0
-        self.log = CellLog(cfg, run_dir, pretrain_steps, self.times, self._elapsed)
+        self.log = CellLog(cfg, run_dir, pretrain_steps, self.times, self.clock.elapsed)
+        self.evaluate = Evaluator(cfg, self.agent, self.eval_task, self.log, self.times, self.clock)
         self.parts = CellParts(self.agent, self.buffer, self.task, self.eval_task, self.log.metrics)
-        self.stop_signal: str | None = None
-        self._eval_cut = False  # an evaluation was cut short by a stop or the wall budget
         self._pending_task_rng: dict | None = None  # the env RNG of a checkpoint being resumed
-        self._t0 = time.monotonic() - _startup_seconds()  # the wall budget counts start-up too
-        self._elapsed0 = 0.0
         self._ckpt_path = run_dir / store.CHECKPOINT
 
-    # -- bookkeeping --------------------------------------------------------------------------
-    def _elapsed(self) -> float:
-        return self._elapsed0 + time.monotonic() - self._t0
-
-    def _wall_exceeded(self) -> bool:
-        w = self.cfg.budget.wall_seconds
-        return w is not None and self._elapsed() >= w
-
-    def _interrupt(self) -> tuple[str, str]:
-        """Stop on a signal with a checkpoint here, unless an evaluation was cut short: then the
-        last checkpoint stands and the evaluation runs again on resume, so the resume is exact."""
-        if not self._eval_cut:
-            self._checkpoint()
-        return "interrupted", str(self.stop_signal)
-
-    def _on_signal(self, signum, _frame) -> None:
-        self.stop_signal = signal.Signals(signum).name
-
-    def _checkpoint(self) -> None:
+    # -- pretraining ----------------------------------------------------------------------------
+    def _pretrain(self) -> tuple[str, str] | None:
+        cfg, c, clock = self.cfg, self.counters, self.clock
+        total = cfg.budget.pretrain_steps if self.buffer.size > 0 else 0
+        if cfg.budget.grad_steps is not None:
+            total = min(total, cfg.budget.grad_steps)
         t0 = time.perf_counter()
-        self.counters.elapsed = self._elapsed()
-        save_cell(self._ckpt_path, self.parts, self.counters)
-        self.times.checkpoint += time.perf_counter() - t0
+        while c.grad_step < total:
+            if clock.stop_signal:
+                self._checkpoint()
+                return "interrupted", clock.stop_signal
+            if clock.wall_exceeded():
+                return "budget_exceeded", "wall_seconds"
+            reason = self._update("pretrain")
+            if reason:
+                return "diverged", reason
+            every = cfg.pretrain_eval_every
+            due = every and c.grad_step % every == 0 and c.grad_step < total
+            if due and self.evaluate(c) is None:  # cut short: the last checkpoint stands
+                if clock.stop_signal:
+                    return self._interrupt()
+                return "budget_exceeded", "wall_seconds"
+            if c.grad_step % cfg.pretrain_checkpoint_every == 0:
+                self._checkpoint()
+        self.times.pretrain += time.perf_counter() - t0
+        c.pretrain_done = True
+        self.evaluate(c)
+        if clock.stop_signal:
+            return self._interrupt()
+        if not self.evaluate.cut:
+            self._checkpoint()
+        if cfg.budget.grad_steps is not None and c.grad_step >= cfg.budget.grad_steps:
+            return "done", "grad_steps"
+        return None
 
-    def _restore(self) -> bool:
-        """Continue from the newest usable checkpoint (resume.py), else start over."""
-        fresh_eval_seed = self.cfg.seed + EVAL_SEED_OFFSET if self.cfg.eval_fresh_starts else None
-        resumed = resume_cell(self._ckpt_path, self.parts, fresh_eval_seed)
-        if resumed is None:
-            return False
-        self.counters, self._pending_task_rng = resumed.counters, resumed.task_rng
-        self.log.after_resume()
-        self._elapsed0 = float(self.counters.elapsed)
-        return True
-
-    # -- evaluation -----------------------------------------------------------------------------
-    def evaluate(self) -> dict[str, float] | None:
-        """The eval_episodes test episodes and their row; None, logging nothing, where a stop
-        signal or the wall budget cuts them short (checked every few env steps)."""
-        cfg, episodes, t0 = self.cfg, [], time.perf_counter()
-        stop = lambda: self.stop_signal is not None or self._wall_exceeded()  # noqa: E731
-        for i in range(cfg.eval_episodes):
-            # Fixed starts: every evaluation reseeds. Fresh: the first seeds one stream, the rest
-            # continue it.
-            seeded = i == 0 and (not cfg.eval_fresh_starts or self.counters.evaluations == 0)
-            seed = cfg.seed + EVAL_SEED_OFFSET if seeded else None
-            episode = (
-                None
-                if stop()
-                else eval_episode(self.agent, self.eval_task, cfg.task.hold_steps, seed, stop)
-            )
-            if episode is None:
-                self._eval_cut = True  # the eval env has moved on: no checkpoint may follow
-                return None
-            episodes.append(episode)
-        self.times.eval += time.perf_counter() - t0
-        self.times.eval_steps += sum(len(e.rewards) for e in episodes)
-        row = evaluation_row(episodes)
-        self.counters.evaluations += 1
-        self.log.write_evaluation(row, episodes, self.counters)
-        return row
-
-    # -- phases ---------------------------------------------------------------------------------
     def _update(self, phase: str) -> str | None:
         """One gradient step of the phase; a divergence reason, if its logged row shows one."""
         want_metrics = (self.counters.grad_step + 1) % self.cfg.log_every == 0
@@ -196,40 +149,7 @@ class Trainer:
             times.log += time.perf_counter() - t2
         return reason
 
-    def _pretrain(self) -> tuple[str, str] | None:
-        cfg, c = self.cfg, self.counters
-        total = cfg.budget.pretrain_steps if self.buffer.size > 0 else 0
-        if cfg.budget.grad_steps is not None:
-            total = min(total, cfg.budget.grad_steps)
-        t0 = time.perf_counter()
-        while c.grad_step < total:
-            if self.stop_signal:
-                self._checkpoint()
-                return "interrupted", self.stop_signal
-            if self._wall_exceeded():
-                return "budget_exceeded", "wall_seconds"
-            reason = self._update("pretrain")
-            if reason:
-                return "diverged", reason
-            every = cfg.pretrain_eval_every
-            due = every and c.grad_step % every == 0 and c.grad_step < total
-            if due and self.evaluate() is None:  # cut short: the last checkpoint stands
-                if self.stop_signal:
-                    return self._interrupt()
-                return "budget_exceeded", "wall_seconds"
-            if c.grad_step % cfg.pretrain_checkpoint_every == 0:
-                self._checkpoint()
-        self.times.pretrain += time.perf_counter() - t0
-        c.pretrain_done = True
-        self.evaluate()
-        if self.stop_signal:
-            return self._interrupt()
-        if not self._eval_cut:
-            self._checkpoint()
-        if cfg.budget.grad_steps is not None and c.grad_step >= cfg.budget.grad_steps:
-            return "done", "grad_steps"
-        return None
-
+    # -- online ---------------------------------------------------------------------------------
     def _online(self) -> tuple[str, str]:
         """Spinning Up's loop: act, step, store, learn; at each episode's end log it, evaluate
         and checkpoint. Returns (status, reason) at the first budget bound, signal or divergence."""
@@ -240,7 +160,7 @@ class Trainer:
             planned = cfg.budget.planned_stop(c.env_step, c.grad_step)
             if planned:
                 return "done", planned
-            if self._wall_exceeded():
+            if self.clock.wall_exceeded():
                 return "budget_exceeded", "wall_seconds"
             # Act and step; `term` is success, the done of the TD target (a horizon cut is not).
             t0 = time.perf_counter()
@@ -262,14 +182,14 @@ class Trainer:
                 return "diverged", reason
             obs = next_obs
             if cfg.eval_every_steps and c.env_step % cfg.eval_every_steps == 0:
-                self.evaluate()  # its own env: the training episode goes on where it was
+                self.evaluate(c)  # its own env: the training episode goes on where it was
             if not info["episode_over"]:
                 continue
             # The episode is over (success held for hold_steps, or the horizon).
             self._end_episode(ep_return, ep_len, info, time.perf_counter() - ep_t0)
-            if self.stop_signal:
+            if self.clock.stop_signal:
                 return self._interrupt()
-            if c.episode % cfg.checkpoint_every == 0 and not self._eval_cut:
+            if c.episode % cfg.checkpoint_every == 0 and not self.evaluate.cut:
                 self._checkpoint()
             obs, _ = self.task.reset()
             ep_return, ep_len, ep_t0 = 0.0, 0, time.perf_counter()
@@ -321,38 +241,61 @@ class Trainer:
         if self.box_from_replay:
             self.agent.set_box(*self.buffer.box())
         if self.cfg.eval_every and self.counters.episode % self.cfg.eval_every == 0:
-            self.evaluate()
+            self.evaluate(self.counters)
 
+    # -- lifecycle ------------------------------------------------------------------------------
     def run(self) -> str:
-        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
-            resumed = self._restore()
-            self.log.status(
-                "running",
-                self.counters,
-                phase="pretrain",
-                resumed=resumed,
-                stop_reason=None,
-                pid=os.getpid(),
-                host=socket.gethostname(),
-            )
-            result = None if self.counters.pretrain_done else self._pretrain()
-            if result is None:
-                if self.box_from_replay and self.buffer.size > 0:
-                    self.agent.set_box(*self.buffer.box())
-                result = self._online()
-            status, reason = result
-            if status != "interrupted":
-                self._checkpoint()  # the final state, for users who want the trained policy
-            self.log.metrics.flush()
-            self.log.status(status, self.counters, stop_reason=reason)
-            return status
+            with self.clock.catching_signals():
+                resumed = self._restore()
+                self.log.status(
+                    "running",
+                    self.counters,
+                    phase="pretrain",
+                    resumed=resumed,
+                    stop_reason=None,
+                    pid=os.getpid(),
+                    host=socket.gethostname(),
+                )
+                result = None if self.counters.pretrain_done else self._pretrain()
+                if result is None:
+                    if self.box_from_replay and self.buffer.size > 0:
+                        self.agent.set_box(*self.buffer.box())
+                    result = self._online()
+                status, reason = result
+                if status != "interrupted":
+                    self._checkpoint()  # the final state, for users who want the trained policy
+                self.log.metrics.flush()
+                self.log.status(status, self.counters, stop_reason=reason)
+                return status
         finally:
-            for s, h in old.items():
-                signal.signal(s, h)
             self.log.close()
             self.task.close()
             self.eval_task.close()
+
+    def _restore(self) -> bool:
+        """Continue from the newest usable checkpoint (resume.py), else start over."""
+        fresh_eval_seed = self.cfg.seed + EVAL_SEED_OFFSET if self.cfg.eval_fresh_starts else None
+        resumed = resume_cell(self._ckpt_path, self.parts, fresh_eval_seed)
+        if resumed is None:
+            return False
+        self.counters, self._pending_task_rng = resumed.counters, resumed.task_rng
+        self.log.after_resume()
+        self.clock.resume_from(self.counters.elapsed)
+        return True
+
+    def _checkpoint(self) -> None:
+        t0 = time.perf_counter()
+        self.counters.elapsed = self.clock.elapsed()
+        save_cell(self._ckpt_path, self.parts, self.counters)
+        self.times.checkpoint += time.perf_counter() - t0
+
+    def _interrupt(self) -> tuple[str, str]:
+        """Stop on a signal with a checkpoint here, unless an evaluation was cut short: then the
+        last checkpoint stands and the evaluation runs again on resume, so the resume is exact."""
+        if not self.evaluate.cut:
+            self._checkpoint()
+        return "interrupted", str(self.clock.stop_signal)
 
 
 def build_agent(
@@ -395,25 +338,14 @@ def build_buffer(
         ) from None
 
 
-def updates_by(env_step: int, per_step: float) -> int:
-    """Gradient steps the schedule owes by the end of online env step n: floor(n u). A function
-    of the step index alone, so a resume continues the same schedule."""
-    eps = 1e-9  # n u a hair below an integer in floating point still counts it
-    return math.floor(env_step * per_step + eps)
-
-
-def due_updates(env_step: int, per_step: float) -> int:
-    """Gradient steps due at online env step n (1-based): floor(n u) - floor((n - 1) u), so the
-    first n steps get floor(n u) in all: u for an integer u; 2, 3, 2, 3, ... for 2.5."""
-    return updates_by(env_step, per_step) - updates_by(env_step - 1, per_step)
-
-
-def block_updates(env_step: int, per_step: float, every: int, after: int) -> int:
-    """Gradient steps due at env step n, the end of a block of `every` steps: those
-    due_updates gives the block's steps past `after`, so a block schedule runs as many updates
-    by its end as the per-step one."""
-    first = min(max(env_step - every, after), env_step)  # none due up to update_after
-    return updates_by(env_step, per_step) - updates_by(first, per_step)
+def log_controller_differences(env_args: dict, dataset: str | None) -> None:
+    """The dataset's controller settings where they differ from robosuite's default, a line
+    each (stdout: the cell's train.log under `harness run`)."""
+    lines = controller_differences(env_args)
+    if lines:
+        print(f"dataset {dataset}: controller settings unlike robosuite's default:", flush=True)
+        for line in lines:
+            print(f"  {line}", flush=True)
 
 
 def train(run_dir: str | Path, config_path: str | None = None, device: str | None = None) -> str:
