@@ -285,9 +285,9 @@ def read_yaml(path: str | Path) -> Any:
     return parse_yaml(read_text(path), path)
 
 
-def write_yaml(path: str | Path, data: Any) -> None:
-    """Write YAML atomically (a reader never sees half a config)."""
+def write_yaml(path: str | Path, data: Any, header: str = "") -> None:
+    """Write YAML atomically (a reader never sees half a config), after `header` (comments)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(yaml.safe_dump(to_mapping(data), sort_keys=False))
+    tmp.write_text(header + yaml.safe_dump(to_mapping(data), sort_keys=False))
     tmp.replace(path)

@@ -7,6 +7,13 @@ RUNS/<suite>/<cell>/metrics.csv     tidy metrics (see harness/train/metrics.py)
 RUNS/<suite>/<cell>/train.log       the cell's stdout and stderr
 RUNS/<suite>/<cell>/checkpoint.pt   the latest checkpoint
 RUNS/<suite>/<cell>/recording.rrd   the Rerun recording
+
+The files a run writes and later reads back carry their layout's version: config.yaml in its
+first line (a comment, so that every reader of the YAML sees the settings alone), the checkpoint
+and manifest.json under `schema`. A file without one is version 0, written before versions
+existed. Each file takes one upgrade step to today's layout where it is read, and the branches
+for older files live there alone: config.yaml in train/cell_config.py (upgrade_config), the
+checkpoint in train/resume.py (upgrade_checkpoint), the manifest in read_manifest below.
 """
 
 from __future__ import annotations
@@ -16,11 +23,13 @@ import errno
 import fcntl
 import json
 import os
+import re
 import socket
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from harness.config import write_yaml
 from harness.errors import HarnessError
 
 STATUSES = ("pending", "running", "done", "failed", "diverged", "budget_exceeded", "interrupted")
@@ -41,6 +50,40 @@ LOG = "train.log"
 RECORDING = "recording.rrd"
 CELL_LOCK = ".cell.lock"  # held by the one `harness train` writing the cell
 LIVE_FILE = ".live-viewer"  # in a suite folder while `harness view --live` runs: where to stream
+
+SCHEMA_KEY = "schema"  # the checkpoint's and the manifest's layout version
+CONFIG_SCHEMA = 1  # 1: every setting resolution fills is in the file (engine, reward units, ...)
+CHECKPOINT_SCHEMA = 1  # 1: counters.evaluations and the buffer's mc_return column
+MANIFEST_SCHEMA = 1  # 1: git_history
+_CONFIG_HEADER = "# o2o-harness run config, schema "
+
+
+def write_config(cell_dir: str | Path, config) -> None:
+    """A cell's config.yaml, its first line its schema version."""
+    write_yaml(Path(cell_dir) / CONFIG, config, header=f"{_CONFIG_HEADER}{CONFIG_SCHEMA}\n")
+
+
+def config_schema(cell_dir: str | Path) -> int:
+    """The schema version of a cell's config.yaml: its first line's, 0 where it has none."""
+    path = Path(cell_dir) / CONFIG
+    try:
+        with open(path, "rb") as fh:
+            first = fh.readline()
+    except OSError as err:
+        raise HarnessError(f"{path}: cannot be read ({err.strerror or err})") from None
+    m = re.fullmatch(rb"# o2o-harness run config, schema (\d+)\s*", first)
+    version = int(m.group(1)) if m else 0
+    check_schema(path, version, CONFIG_SCHEMA)
+    return version
+
+
+def check_schema(path: Path, version: int, known: int) -> None:
+    """A file of a layout newer than this code knows is one line, not a misreading."""
+    if version > known:
+        raise HarnessError(
+            f"{path}: written by a newer o2o-harness (schema {version}; this one reads up to "
+            f"{known}); update o2o-harness to read it"
+        )
 
 
 class FolderInUse(HarnessError):
@@ -237,7 +280,18 @@ def read_manifest(suite_dir: str | Path) -> dict:
             f"{path}: not a suite manifest ({wrong}); delete it and rerun "
             "`harness run SUITE.yaml` to write it again (the cells' folders are kept and resume)"
         )
-    return manifest
+    return upgrade_manifest(path, manifest)
+
+
+def upgrade_manifest(path: Path, manifest: dict) -> dict:
+    """The manifest in today's layout. Version 0 (no `schema`): a manifest from before the
+    commit history holds its one commit as `git_commit`, first run at `first_started`."""
+    version = manifest.get(SCHEMA_KEY, 0)
+    check_schema(path, version, MANIFEST_SCHEMA)
+    if version == 0 and not manifest.get("git_history") and manifest.get("git_commit"):
+        since = manifest.get("first_started")
+        manifest = {**manifest, "git_history": [{"commit": manifest["git_commit"], "since": since}]}
+    return {**manifest, SCHEMA_KEY: MANIFEST_SCHEMA}
 
 
 def _manifest_shape_error(manifest) -> str | None:
@@ -256,6 +310,8 @@ def _manifest_shape_error(manifest) -> str | None:
         return "a cell's name is not a folder name"
     if not isinstance(manifest.get("git_history", []), list):
         return "git_history is not a list"
+    if type(manifest.get(SCHEMA_KEY, 0)) is not int:
+        return f"{SCHEMA_KEY} is not a whole number"
     return None
 
 

@@ -509,3 +509,77 @@ def test_byte_flip_sweep_over_a_dataset_without_a_digest_is_never_a_traceback(tm
         counts["changed elsewhere" if changed else "same"] += 1
     print(f"{len(data)} bytes, {sum(counts.values())} flips: {counts}")
     assert counts["refused"] > 0
+
+
+def _as_version_0(cell: Path) -> None:
+    """The cell's files as written before schema versions: config.yaml without its first line,
+    the checkpoints without `schema` and without the buffer's mc_return column."""
+    from harness.checkpoint import save_checkpoint
+
+    text = (cell / store.CONFIG).read_text()
+    assert text.startswith("# o2o-harness run config, schema 1\n")
+    (cell / store.CONFIG).write_text(text.split("\n", 1)[1])
+    for p in (cell / store.CHECKPOINT, previous_path(cell / store.CHECKPOINT)):
+        state = load_checkpoint(p)
+        del state[store.SCHEMA_KEY], state["buffer"]["mc_return"]
+        tmp = p.with_name("old.pt")
+        save_checkpoint(tmp, state)
+        tmp.replace(p)
+
+
+def test_a_cell_of_schema_version_0_resumes_to_the_straight_runs_metrics(cells, tmp_path):
+    straight, cut = cells
+    assert store.config_schema(straight) == store.CONFIG_SCHEMA
+    assert load_checkpoint(straight / store.CHECKPOINT)[store.SCHEMA_KEY] == 1
+    cell, _ = resume(cut, tmp_path, "v0", _as_version_0)
+    assert store.config_schema(cell) == 0  # read, not rewritten
+    assert metrics(cell) == metrics(straight)
+
+
+def test_a_version_0_checkpoint_upgrades_to_todays_layout(tmp_path):
+    from harness.train.resume import upgrade_checkpoint
+
+    old = {"counters": {"grad_step": 3}, "buffer": {"rew": torch.ones(4)}, "agent": {}}
+    new = upgrade_checkpoint(tmp_path / "c.pt", old)
+    assert new[store.SCHEMA_KEY] == store.CHECKPOINT_SCHEMA
+    assert new["counters"] == {"evaluations": 0, "grad_step": 3}
+    assert torch.equal(new["buffer"]["mc_return"], torch.zeros(4))
+    assert "mc_return" not in old["buffer"]  # the state read is left as it was
+
+
+def test_files_of_a_newer_schema_are_one_line_each(tmp_path):
+    from harness.train.resume import upgrade_checkpoint
+
+    (tmp_path / store.CONFIG).write_text("# o2o-harness run config, schema 9\nseed: 0\n")
+    with pytest.raises(
+        HarnessError, match=r"config.yaml: written by a newer o2o-harness \(schema 9"
+    ):
+        store.config_schema(tmp_path)
+    with pytest.raises(HarnessError, match=r"c.pt: written by a newer o2o-harness \(schema 9"):
+        upgrade_checkpoint(tmp_path / "c.pt", {store.SCHEMA_KEY: 9})
+    manifest = {store.SCHEMA_KEY: 9, "cells": {"a": {}}}
+    (tmp_path / store.MANIFEST).write_text(json.dumps(manifest))
+    with pytest.raises(HarnessError, match=r"manifest.json: written by a newer o2o-harness"):
+        store.read_manifest(tmp_path)
+
+
+def test_a_version_0_manifest_reads_its_one_commit_as_the_history(tmp_path):
+    old = {"cells": {"a": {}}, "git_commit": "b" * 40, "first_started": "2026-01-01T00:00:00"}
+    (tmp_path / store.MANIFEST).write_text(json.dumps(old))
+    manifest = store.read_manifest(tmp_path)
+    assert manifest["git_history"] == [{"commit": "b" * 40, "since": "2026-01-01T00:00:00"}]
+    assert manifest[store.SCHEMA_KEY] == store.MANIFEST_SCHEMA
+
+
+def test_a_schema_1_config_missing_a_resolved_setting_is_one_line(cells, tmp_path):
+    from harness.train.cell_config import read_run_config
+
+    straight, _ = cells
+    text = (straight / store.CONFIG).read_text()
+    (tmp_path / store.CONFIG).write_text(text.replace("q_bound:", "q_boundary_was:"))
+    with pytest.raises(HarnessError, match="unknown"):  # strict loading first
+        read_run_config(None, tmp_path)
+    lines = [ln for ln in text.splitlines() if not ln.startswith("q_bound:")]
+    (tmp_path / store.CONFIG).write_text("\n".join(lines) + "\n")
+    with pytest.raises(HarnessError, match=r"config.yaml: q_bound is missing or null"):
+        read_run_config(None, tmp_path)

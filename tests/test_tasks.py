@@ -153,3 +153,21 @@ def test_episode_after_a_soft_reset_does_not_depend_on_history(lift_task):
     lift_task.set_rng_state(rng)
     resumed = [lift_task.reset()[0]] + [lift_task.step(a)[0] for a in actions]
     np.testing.assert_array_equal(np.stack(straight), np.stack(resumed))
+
+
+def test_a_resolved_task_builds_as_it_is(monkeypatch):
+    """resolve_task lists a preset's keys and decides the engine once; a task built from the
+    result (a cell's: ResolvedConfig.task) reads them as they are, resolving nothing again."""
+    import harness.env.tasks as tasks
+
+    resolved = tasks.resolve_task(TaskConfig(name="lift", obs_keys="thesis"))
+    assert isinstance(resolved, tasks.ResolvedTaskConfig) and resolved.engine == "fast"
+    assert resolved.obs_keys[:2] == ("robot0_eef_quat", "cube_pos")  # the preset's list
+    assert tasks.resolve_task(resolved) is resolved
+    monkeypatch.setattr(tasks, "resolve_engine", lambda *a: pytest.fail("resolved again"))
+    monkeypatch.setattr(tasks, "preset_keys", lambda *a: pytest.fail("resolved again"))
+    task = tasks.make_task(resolved)
+    try:
+        assert task.obs_keys == resolved.obs_keys
+    finally:
+        task.close()

@@ -177,10 +177,8 @@ class ReplayBuffer:
             )
         self.size, self.ptr = int(state["size"]), int(state["ptr"])
         s = slice(self.fixed, self.size)
-        for k in ("obs", "act", "rew", "next_obs", "done"):
+        for k in ("obs", "act", "rew", "next_obs", "done", "mc_return"):
             getattr(self, k)[s] = state[k].numpy()
-        # a checkpoint from before the column: zeros (no learner then read it)
-        self.mc_return[s] = state["mc_return"].numpy() if "mc_return" in state else 0.0
         for k in ("obs_min", "obs_max", "act_min", "act_max"):
             getattr(self, k)[:] = state[k].numpy()
         self.rng.bit_generator.state = state["rng"]

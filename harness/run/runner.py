@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 from harness import store
-from harness.config import to_mapping, write_yaml
+from harness.config import to_mapping
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase, duration_text
@@ -131,7 +131,7 @@ def _extend(cell: Cell, d: Path, stored: dict, new: dict) -> None:
     length resumes from the checkpoint before its final one (the final state lies mid-episode;
     the one before, at an episode's end, is where any resume starts), so it continues to the
     metrics an uninterrupted run of the longer budget writes."""
-    write_yaml(d / store.CONFIG, cell.config)
+    store.write_config(d, cell.config)
     st = store.read_status(d)
     bound = st.get("stop_reason")
     if st.get("status") == "done" and bound in PLANNED:
@@ -212,7 +212,7 @@ def _take_changes(
 ) -> None:
     """Cells never started take the suite's config; cells whose budget grew go on to it."""
     for cell in replanned:
-        write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
+        store.write_config(suite_dir / cell.id, cell.config)
     for cell, stored, new in extended:
         _extend(cell, suite_dir / cell.id, stored, new)
     for group, what in (
@@ -228,8 +228,6 @@ def _commit_history(old: dict) -> list[dict]:
     """Every commit a `harness run` of this store ran at, oldest first, each with when it first
     did: cells resumed or started after a code change ran the newer code."""
     history = [h for h in old.get("git_history", []) if isinstance(h, dict) and "commit" in h]
-    if not history and old.get("git_commit"):  # a manifest from before the history
-        history = [{"commit": old["git_commit"], "since": old.get("first_started")}]
     commit = git_commit()
     if not history or history[-1]["commit"] != commit:
         history.append({"commit": commit, "since": _now()})
@@ -240,6 +238,7 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
     path = suite_dir / store.MANIFEST
     old = store.read_manifest(suite_dir) if path.exists() else {}
     manifest = {
+        store.SCHEMA_KEY: store.MANIFEST_SCHEMA,
         "suite": suite.name,
         "suite_file": str(suite.path),
         "suite_text": suite.text,
@@ -655,7 +654,7 @@ def _cells_to_run(
         d = suite_dir / cell.id
         d.mkdir(parents=True, exist_ok=True)
         if not (d / store.CONFIG).exists():
-            write_yaml(d / store.CONFIG, cell.config)
+            store.write_config(d, cell.config)
         if cell.id not in selected:
             continue  # planned (its folder and config), run by another --cells share
         previous = store.read_status(d)

@@ -276,6 +276,9 @@ def resolve(cfg: TrainConfig) -> ResolvedConfig:
     )
 
 
+_FILLED = ("start_steps", "update_after", "updates_per_step", "q_bound")  # always, by resolve
+
+
 def _resolved_config(
     cfg: TrainConfig,
     *,
@@ -286,9 +289,8 @@ def _resolved_config(
     **changes: Any,
 ) -> ResolvedConfig:
     """cfg as a ResolvedConfig with the four settings resolution fills, and other changes."""
-    filled = ("start_steps", "update_after", "updates_per_step", "q_bound")
     settings = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(TrainConfig)}
-    kept = {k: v for k, v in settings.items() if k not in filled}
+    kept = {k: v for k, v in settings.items() if k not in _FILLED}
     merged = {**kept, **changes}
     if not isinstance(merged["task"], ResolvedTaskConfig):  # read back: the engine it ran
         merged["task"] = as_resolved(merged["task"])
@@ -314,11 +316,22 @@ def resolve_updates_per_step(cfg: TrainConfig, lc: Any) -> float:
     return cfg.updates_per_step
 
 
-def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> ResolvedConfig:
-    """A run folder written before a setting existed ran as the code did then: robosuite's own
-    step, no warm-up, the critics in the task's reward units (reward_units; its preset's
-    binary_reward_units then change nothing), one update per env step and the default q_bound
-    where the file has none. Its resume keeps that, rather than taking today's defaults."""
+def upgrade_config(cfg: TrainConfig, raw: dict, version: int, where: str) -> ResolvedConfig:
+    """A stored config in today's layout (store.py's schema versions). Version 1 holds every
+    setting resolution fills. Version 0, a run folder written before a setting existed, ran as
+    the code did then: robosuite's own step, no warm-up, the critics in the task's reward units
+    (reward_units; its preset's binary_reward_units then change nothing: a calql cell started
+    before 065633d, an rlpd one before 031bb6d), one update per env step and the default
+    q_bound where the file has none. Its resume keeps that, rather than taking today's
+    defaults."""
+    if version >= 1:
+        missing = [k for k in _FILLED if getattr(cfg, k) is None]
+        if missing:
+            raise HarnessError(
+                f"{where}: {missing[0]} is missing or null, which a schema {version} config "
+                "always holds (a damaged file); restore it"
+            )
+        return _resolved_config(cfg, **{k: getattr(cfg, k) for k in _FILLED})
     if "engine" not in (raw.get("task") or {}):
         cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
     learner = raw.get("learner") or {}
@@ -342,10 +355,11 @@ def read_run_config(config_path: str | None, run_dir: Path) -> ResolvedConfig:
     written yet, so a bad config, device or dataset leaves no half-made run folder)."""
     stored = run_dir / store.CONFIG
     if stored.exists():
+        version = store.config_schema(run_dir)
         raw = read_yaml(stored)
         if not isinstance(raw, dict) or not raw:  # from_mapping would read empty as the defaults
             raise HarnessError(f"{stored}: empty or not a mapping of settings (a damaged file)")
-        cfg = _settings_of_older_runs(_config_from(raw, str(stored)), raw)
+        cfg = upgrade_config(_config_from(raw, str(stored)), raw, version, str(stored))
         if config_path is not None and to_mapping(_resolved(config_path)) != to_mapping(cfg):
             raise HarnessError(
                 f"{run_dir} holds a run of a different config; "

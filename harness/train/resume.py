@@ -14,6 +14,7 @@ from pathlib import Path
 import torch
 
 from algorithms.agent import Agent
+from harness import store
 from harness.checkpoint import load_checkpoint, previous_path, save_checkpoint
 from harness.data.replay import ReplayBuffer
 from harness.env.tasks import Task
@@ -65,7 +66,8 @@ class Resumed:
 
 
 def save_cell(path: Path, parts: CellParts, counters: Counters) -> None:
-    state = {  # CHECKPOINT_KEYS
+    state = {  # CHECKPOINT_KEYS and the layout's version
+        store.SCHEMA_KEY: store.CHECKPOINT_SCHEMA,
         "counters": dataclasses.asdict(counters),
         "agent": parts.agent.state_dict(),
         "buffer": parts.buffer.state_dict(),
@@ -91,6 +93,7 @@ def newest_usable(path: Path, metrics: MetricsWriter) -> dict | None:
             candidate = load_checkpoint(p)
             if not set(CHECKPOINT_KEYS) <= set(candidate):
                 raise HarnessError(f"{p}: not a checkpoint of a cell (another torch file)")
+            candidate = upgrade_checkpoint(p, candidate)
             metrics.check_covers(int(candidate["metrics_offset"]))
         except HarnessError as err:
             print(f"harness: {err}; going back to an earlier checkpoint", flush=True)
@@ -103,6 +106,23 @@ def newest_usable(path: Path, metrics: MetricsWriter) -> dict | None:
     return None
 
 
+def upgrade_checkpoint(path: Path, state: dict) -> dict:
+    """A cell's checkpoint in today's layout (store.py's schema versions). Version 0 (no
+    `schema`): the counters may lack `evaluations` (0: the fresh-starts stream not begun) and
+    the buffer its `mc_return` column (zeros: no learner then read it)."""
+    version = state.get(store.SCHEMA_KEY, 0)
+    if type(version) is not int:
+        raise HarnessError(f"{path}: not a checkpoint of a cell (its schema is {version!r})")
+    store.check_schema(path, version, store.CHECKPOINT_SCHEMA)
+    if version == 0:
+        buffer = state["buffer"]
+        if "mc_return" not in buffer:
+            buffer = {**buffer, "mc_return": torch.zeros(len(buffer["rew"]), dtype=torch.float32)}
+        counters = {"evaluations": 0, **state["counters"]}
+        state = {**state, "counters": counters, "buffer": buffer}
+    return {**state, store.SCHEMA_KEY: store.CHECKPOINT_SCHEMA}
+
+
 def resume_cell(path: Path, parts: CellParts, fresh_eval_seed: int | None) -> Resumed | None:
     """Restore the cell's parts from the newest usable checkpoint; None (metrics.csv emptied of
     rows a run killed before its first checkpoint wrote) where there is none. `fresh_eval_seed`:
@@ -113,7 +133,7 @@ def resume_cell(path: Path, parts: CellParts, fresh_eval_seed: int | None) -> Re
         return None
     parts.agent.load_state_dict(state["agent"])
     parts.buffer.load_state_dict(state["buffer"])
-    counters = Counters(**state["counters"])  # a checkpoint from before `evaluations` gets 0
+    counters = Counters(**state["counters"])
     if fresh_eval_seed is not None and counters.evaluations > 0:
         resume_task(parts.eval_task, fresh_eval_seed, state["eval_task_rng"])
     torch.set_rng_state(state["torch_rng"])

@@ -23,7 +23,6 @@ import socket
 import sys
 import time
 import traceback
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +31,7 @@ import torch
 from algorithms.agent import Agent, Box
 from algorithms.registry import LEARNERS
 from harness import store
-from harness.config import write_yaml
+from harness.config import read_yaml, to_mapping
 from harness.data.datasets import Demonstrations, dataset_facts, load_demonstrations
 from harness.data.replay import ReplayBuffer
 from harness.env.controller_differences import controller_differences
@@ -350,7 +349,15 @@ def log_controller_differences(env_args: dict, dataset: str | None) -> None:
 
 def train(run_dir: str | Path, config_path: str | None = None, device: str | None = None) -> str:
     """Run (or resume) the cell in `run_dir`, holding its lock; returns its final status."""
-    run_dir = Path(run_dir)
+    cfg, resuming = cell_config(Path(run_dir), config_path, device)
+    return run_cell(Path(run_dir), cfg, resuming)
+
+
+def cell_config(
+    run_dir: Path, config_path: str | None, device: str | None
+) -> tuple[ResolvedConfig, bool]:
+    """The cell's resolved config, read once per `harness train` (a resume reads the folder's
+    back), with --device over it; and whether the folder held a run already."""
     resuming = (run_dir / store.CONFIG).exists()  # the config is the folder's, read back
     cfg = read_run_config(config_path, run_dir)
     if device is not None:
@@ -363,20 +370,24 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
         raise HarnessError(
             f"device '{cfg.device}' asked for, but torch sees no CUDA GPU here; use --device cpu"
         )
+    return cfg, resuming
+
+
+def run_cell(run_dir: Path, cfg: ResolvedConfig, resuming: bool) -> str:
+    """Load the demos, take the cell's lock, write its config (a new run) and run it."""
     source = resolve_dataset_path(cfg)
     demos = None
     if source is not None:
         from harness.data.obs_from_states import with_obs_keys
 
-        obs_keys = tuple(cfg.task.obs_keys)  # resolved: the preset's keys for this task
         # keys the file lacks: from its states
-        demos_path = with_obs_keys(source, obs_keys, cfg.task.env_kwargs)
-        demos = load_demonstrations(demos_path, obs_keys, cfg.filter_key)
+        demos_path = with_obs_keys(source, cfg.task.obs_keys, cfg.task.env_kwargs)
+        demos = load_demonstrations(demos_path, cfg.task.obs_keys, cfg.filter_key)
     run_dir.mkdir(parents=True, exist_ok=True)
     with store.folder_lock(run_dir, store.CELL_LOCK, "another `harness train`"):
         if not (run_dir / store.CONFIG).exists():
-            write_yaml(run_dir / store.CONFIG, cfg)
-        elif not resuming and replace(read_run_config(None, run_dir), device=cfg.device) != cfg:
+            store.write_config(run_dir, cfg)
+        elif not resuming and _stored_differs(run_dir, cfg):
             # another run began here between reading CONFIG and taking the lock
             raise HarnessError(
                 f"{run_dir} holds a run of a different config; "
@@ -394,12 +405,18 @@ def train(run_dir: str | Path, config_path: str | None = None, device: str | Non
         return Trainer(cfg, run_dir, demos).run()
 
 
-def _memory_limit(run_dir: Path) -> str:
+def _stored_differs(run_dir: Path, cfg: ResolvedConfig) -> bool:
+    """Whether the config another `harness train` wrote here since ours was read (by this code,
+    so as it is) differs from ours, the device aside."""
+    stored = read_yaml(run_dir / store.CONFIG)
+    return not isinstance(stored, dict) or {**stored, "device": cfg.device} != to_mapping(cfg)
+
+
+def _memory_limit(cfg: ResolvedConfig | None) -> str:
     """What a MemoryError met: the cell's memory_mb budget, else the machine's memory."""
-    with contextlib.suppress(HarnessError):
-        budget = read_run_config(None, run_dir).budget.memory_mb
-        if budget is not None:
-            return f"its memory_mb budget, {budget:,} MB"
+    budget = cfg.budget.memory_mb if cfg is not None else None
+    if budget is not None:
+        return f"its memory_mb budget, {budget:,} MB"
     return "this machine's memory: lower learner.hidden, batch_size or replay_capacity"
 
 
@@ -409,8 +426,10 @@ def train_cli(args) -> int:
     if run_dir.is_dir() and not run_folder_ours(run_dir):  # --force: what was there goes
         for name in CELL_FILES:
             (run_dir / name).unlink(missing_ok=True)
+    cfg: ResolvedConfig | None = None
     try:
-        status = train(run_dir, args.config, args.device)
+        cfg, resuming = cell_config(run_dir, args.config, args.device)
+        status = run_cell(run_dir, cfg, resuming)
     except store.FolderInUse:
         raise  # another process owns the cell: its status is not ours to write
     except HarnessError as err:
@@ -436,7 +455,7 @@ def train_cli(args) -> int:
                 stop_reason="memory_mb",
                 error=f"{err.__class__.__name__}: {str(err)[:300]}",
             )
-            print(f"harness: cell ran out of memory ({_memory_limit(run_dir)})", file=sys.stderr)
+            print(f"harness: cell ran out of memory ({_memory_limit(cfg)})", file=sys.stderr)
             return 4
         if (run_dir / store.CONFIG).exists():  # else no run began: nothing to mark
             store.write_status(run_dir, status="failed", error=f"{err.__class__.__name__}: {err}")
