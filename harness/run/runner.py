@@ -395,11 +395,7 @@ def prepare_datasets(
 
     recompute = {}
     for c in cells:
-        if (
-            c.config.dataset is None
-            or not isinstance(c.config.task.obs_keys, tuple)
-            or c.config.task.env_kwargs
-        ):
+        if c.config.dataset is None or c.config.task.env_kwargs:
             continue  # (a cell with its own env_kwargs makes its own copy)
         path = (
             cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
