@@ -165,8 +165,14 @@ def test_mc_return_survives_a_checkpoint_and_an_old_checkpoint_loads_with_zeros(
     b1, b2 = buf.sample(16, 0.5, True), other.sample(16, 0.5, True)
     for x, y in zip(b1, b2):
         torch.testing.assert_close(x, y)
-    old = {k: v for k, v in buf.state_dict().items() if k != "mc_return"}
+    from pathlib import Path
+
+    from harness.train.resume import upgrade_checkpoint
+
+    old = {k: v for k, v in buf.state_dict().items() if k != "mc_return"}  # schema 0's buffer
     again = numbered(4, 0, capacity=20, seed=1)
     again.mc_return[:] = 7.0  # whatever was there
-    again.load_state_dict(old)
+    again.load_state_dict(
+        upgrade_checkpoint(Path("c.pt"), {"counters": {}, "buffer": old})["buffer"]
+    )
     assert (again.mc_return[4:10] == 0).all() and (again.mc_return[:4] == 7.0).all()
