@@ -121,11 +121,12 @@ def no_training(monkeypatch) -> list:
     """`harness train` with the trainer replaced: the folders that passed the guard."""
     trained: list = []
 
-    def train(run_dir, config, device):
+    def run_cell(run_dir, cfg, resuming):
         trained.append(Path(run_dir))
         return "done"
 
-    monkeypatch.setattr("harness.train.training.train", train)
+    monkeypatch.setattr("harness.train.training.cell_config", lambda *args: (None, False))
+    monkeypatch.setattr("harness.train.training.run_cell", run_cell)
     return trained
 
 
