@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 from harness import store
-from harness.config import to_mapping, write_yaml
+from harness.config import to_mapping
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
 from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase, duration_text
@@ -131,7 +131,7 @@ def _extend(cell: Cell, d: Path, stored: dict, new: dict) -> None:
     length resumes from the checkpoint before its final one (the final state lies mid-episode;
     the one before, at an episode's end, is where any resume starts), so it continues to the
     metrics an uninterrupted run of the longer budget writes."""
-    write_yaml(d / store.CONFIG, cell.config)
+    store.write_config(d, cell.config)
     st = store.read_status(d)
     bound = st.get("stop_reason")
     if st.get("status") == "done" and bound in PLANNED:
@@ -147,6 +147,38 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
     """Refuse to mix a changed suite into an existing run folder (unless --force-new). A cell
     that never started has no results to mix: it takes the suite's config as it is now; one
     whose budget alone grew goes on to it (_extend)."""
+    mismatched, replanned, extended = _compare_cells(suite, suite_dir, force_new)
+    manifest = suite_dir / store.MANIFEST
+    stale = []
+    if manifest.exists():
+        old = store.read_manifest(suite_dir).get("cells", {})
+        stale = [c for c in old if c not in {cell.id for cell in suite.cells}]
+    if not (mismatched or stale):
+        _take_changes(suite_dir, replanned, extended)
+        return
+    if not force_new:
+        what = (
+            f"cell {mismatched[0].id} has a different stored config"
+            if mismatched
+            else f"cell {stale[0]} is no longer in the suite"
+        )
+        raise HarnessError(
+            f"{suite_dir}: the suite changed since these runs ({what}); "
+            "use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
+        )
+    aside = suite_dir.with_name(f"{suite_dir.name}.old-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    for entry in list(suite_dir.iterdir()):
+        if entry.name != LOCK:
+            aside.mkdir(exist_ok=True)
+            shutil.move(str(entry), aside / entry.name)
+    print(f"harness: earlier runs moved to {aside}", file=sys.stderr)
+
+
+def _compare_cells(
+    suite: Suite, suite_dir: Path, force_new: bool
+) -> tuple[list[Cell], list[Cell], list[tuple[Cell, dict, dict]]]:
+    """The started cells whose stored config differs from the suite's, split into those that
+    never ran (replanned), those whose budget alone grew (extended) and the rest (mismatched)."""
     mismatched: list[Cell] = []
     replanned: list[Cell] = []
     extended: list[tuple[Cell, dict, dict]] = []
@@ -172,48 +204,30 @@ def _check_store(suite: Suite, suite_dir: Path, force_new: bool) -> None:
             extended.append((cell, stored, new))
         elif changed:
             mismatched.append(cell)
-    manifest = suite_dir / store.MANIFEST
-    stale = []
-    if manifest.exists():
-        old = store.read_manifest(suite_dir).get("cells", {})
-        stale = [c for c in old if c not in {cell.id for cell in suite.cells}]
-    if not (mismatched or stale):
-        for cell in replanned:
-            write_yaml(suite_dir / cell.id / store.CONFIG, cell.config)
-        for cell, stored, new in extended:
-            _extend(cell, suite_dir / cell.id, stored, new)
-        for group, what in (
-            (replanned, "not started yet take the suite's changed config"),
-            ([c for c, _, _ in extended], "go on to the suite's longer budget"),
-        ):
-            if group:
-                names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
-                print(f"harness: {len(group)} cells {what} ({names})", file=sys.stderr)
-        return
-    if not force_new:
-        what = (
-            f"cell {mismatched[0].id} has a different stored config"
-            if mismatched
-            else f"cell {stale[0]} is no longer in the suite"
-        )
-        raise HarnessError(
-            f"{suite_dir}: the suite changed since these runs ({what}); "
-            "use --force-new to keep the old runs aside and start anew, or a new --runs-dir"
-        )
-    aside = suite_dir.with_name(f"{suite_dir.name}.old-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-    for entry in list(suite_dir.iterdir()):
-        if entry.name != LOCK:
-            aside.mkdir(exist_ok=True)
-            shutil.move(str(entry), aside / entry.name)
-    print(f"harness: earlier runs moved to {aside}", file=sys.stderr)
+    return mismatched, replanned, extended
+
+
+def _take_changes(
+    suite_dir: Path, replanned: list[Cell], extended: list[tuple[Cell, dict, dict]]
+) -> None:
+    """Cells never started take the suite's config; cells whose budget grew go on to it."""
+    for cell in replanned:
+        store.write_config(suite_dir / cell.id, cell.config)
+    for cell, stored, new in extended:
+        _extend(cell, suite_dir / cell.id, stored, new)
+    for group, what in (
+        (replanned, "not started yet take the suite's changed config"),
+        ([c for c, _, _ in extended], "go on to the suite's longer budget"),
+    ):
+        if group:
+            names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
+            print(f"harness: {len(group)} cells {what} ({names})", file=sys.stderr)
 
 
 def _commit_history(old: dict) -> list[dict]:
     """Every commit a `harness run` of this store ran at, oldest first, each with when it first
     did: cells resumed or started after a code change ran the newer code."""
     history = [h for h in old.get("git_history", []) if isinstance(h, dict) and "commit" in h]
-    if not history and old.get("git_commit"):  # a manifest from before the history
-        history = [{"commit": old["git_commit"], "since": old.get("first_started")}]
     commit = git_commit()
     if not history or history[-1]["commit"] != commit:
         history.append({"commit": commit, "since": _now()})
@@ -224,6 +238,7 @@ def _write_manifest(suite: Suite, suite_dir: Path, **extra) -> None:
     path = suite_dir / store.MANIFEST
     old = store.read_manifest(suite_dir) if path.exists() else {}
     manifest = {
+        store.SCHEMA_KEY: store.MANIFEST_SCHEMA,
         "suite": suite.name,
         "suite_file": str(suite.path),
         "suite_text": suite.text,
@@ -380,11 +395,7 @@ def prepare_datasets(
 
     recompute = {}
     for c in cells:
-        if (
-            c.config.dataset is None
-            or not isinstance(c.config.task.obs_keys, tuple)
-            or c.config.task.env_kwargs
-        ):
+        if c.config.dataset is None or c.config.task.env_kwargs:
             continue  # (a cell with its own env_kwargs makes its own copy)
         path = (
             cache_path(c.config.dataset, c.config.dataset_demos, c.config.dataset_seed)
@@ -639,7 +650,7 @@ def _cells_to_run(
         d = suite_dir / cell.id
         d.mkdir(parents=True, exist_ok=True)
         if not (d / store.CONFIG).exists():
-            write_yaml(d / store.CONFIG, cell.config)
+            store.write_config(d, cell.config)
         if cell.id not in selected:
             continue  # planned (its folder and config), run by another --cells share
         previous = store.read_status(d)

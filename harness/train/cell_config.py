@@ -14,11 +14,11 @@ from typing import Any
 from algorithms.registry import LEARNERS, learner_keys
 from harness import store
 from harness.config import from_mapping, nearest, read_yaml, to_mapping
-from harness.env.observations import preset_keys
 from harness.env.tasks import (
-    ROBOSUITE_TASKS,
+    ResolvedTaskConfig,
     TaskConfig,
-    resolve_engine,
+    as_resolved,
+    resolve_task,
     reward_range,
     task_name_for_env,
 )
@@ -118,6 +118,13 @@ class TrainConfig:
                 f"algorithm '{self.algorithm}' is not one of {', '.join(LEARNERS)}"
                 f"{nearest(self.algorithm, LEARNERS)}"
             )
+        self._check_counts()
+        self._check_schedule()
+        self._check_ranges()
+        check_device(self.device)
+
+    def _check_counts(self) -> None:
+        """Counts that must be at least 1."""
         for name in (
             "eval_episodes",
             "log_every",
@@ -130,6 +137,9 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.threads > MAX_THREADS:
             raise ValueError(f"threads must be <= {MAX_THREADS}, got {self.threads:,}")
+
+    def _check_schedule(self) -> None:
+        """The online schedule: updates, evaluations, warm-up."""
         if self.updates_per_step is not None and self.updates_per_step < 0:
             raise ValueError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
         if self.update_every < 1:
@@ -142,6 +152,9 @@ class TrainConfig:
         for name in ("start_steps", "update_after"):
             if getattr(self, name) is not None and getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+    def _check_ranges(self) -> None:
+        """Seeds, the dataset's size and the Q settings."""
         for name, top in (("seed", 2**32 - EVAL_SEED_OFFSET), ("dataset_seed", 2**32)):
             if not 0 <= getattr(self, name) < top:  # numpy's seeds; evaluation adds its offset
                 raise ValueError(f"{name} must be in [0, {top}), got {getattr(self, name)}")
@@ -157,7 +170,6 @@ class TrainConfig:
             raise ValueError(
                 f"q_range must be [low, high] with low < high, got {list(self.q_range)}"
             )
-        check_device(self.device)
 
     def learner_config(self, where: str = "config") -> Any:
         spec = LEARNERS[self.algorithm]
@@ -178,6 +190,8 @@ class ResolvedConfig(TrainConfig):
     """Resolved updates_per_step: the cell's, else its learner's, else 1."""
     q_bound: float = field(kw_only=True)
     """Resolved q_bound: the cell's, else 100 x the largest |Q| in q_range, else 1e4."""
+    task: ResolvedTaskConfig = field(default_factory=ResolvedTaskConfig)
+    """Resolved task: its obs keys listed, its step engine the one that runs."""
 
 
 def check_device(device: str) -> None:
@@ -222,8 +236,6 @@ def resolve(cfg: TrainConfig) -> ResolvedConfig:
                 f"{env_args['env_name']} ('{named}'); set task.name: {named} or leave it out"
             )
         task = replace(task, name=named)
-    if isinstance(task.obs_keys, str) and task.name in ROBOSUITE_TASKS:  # a preset's name
-        task = replace(task, obs_keys=preset_keys(task.obs_keys, task.name))
     lc = cfg.learner_config()
     q_range = cfg.q_range
     soft = getattr(lc, "soft_value", False)  # a soft value's range is not the return's
@@ -258,10 +270,13 @@ def resolve(cfg: TrainConfig) -> ResolvedConfig:
         update_after=update_after,
         updates_per_step=updates_per_step,
         q_bound=q_bound,
-        task=resolve_engine(task, env_args),
+        task=resolve_task(task, env_args),
         learner=to_mapping(lc),
         q_range=q_range,
     )
+
+
+_FILLED = ("start_steps", "update_after", "updates_per_step", "q_bound")  # always, by resolve
 
 
 def _resolved_config(
@@ -274,11 +289,13 @@ def _resolved_config(
     **changes: Any,
 ) -> ResolvedConfig:
     """cfg as a ResolvedConfig with the four settings resolution fills, and other changes."""
-    filled = ("start_steps", "update_after", "updates_per_step", "q_bound")
     settings = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(TrainConfig)}
-    kept = {k: v for k, v in settings.items() if k not in filled}
+    kept = {k: v for k, v in settings.items() if k not in _FILLED}
+    merged = {**kept, **changes}
+    if not isinstance(merged["task"], ResolvedTaskConfig):  # read back: the engine it ran
+        merged["task"] = as_resolved(merged["task"])
     return ResolvedConfig(
-        **{**kept, **changes},
+        **merged,
         start_steps=start_steps,
         update_after=update_after,
         updates_per_step=updates_per_step,
@@ -299,11 +316,22 @@ def resolve_updates_per_step(cfg: TrainConfig, lc: Any) -> float:
     return cfg.updates_per_step
 
 
-def _settings_of_older_runs(cfg: TrainConfig, raw: dict) -> ResolvedConfig:
-    """A run folder written before a setting existed ran as the code did then: robosuite's own
-    step, no warm-up, the critics in the task's reward units (reward_units; its preset's
-    binary_reward_units then change nothing), one update per env step and the default q_bound
-    where the file has none. Its resume keeps that, rather than taking today's defaults."""
+def upgrade_config(cfg: TrainConfig, raw: dict, version: int, where: str) -> ResolvedConfig:
+    """A stored config in today's layout (store.py's schema versions). Version 1 holds every
+    setting resolution fills. Version 0, a run folder written before a setting existed, ran as
+    the code did then: robosuite's own step, no warm-up, the critics in the task's reward units
+    (reward_units; its preset's binary_reward_units then change nothing: a calql cell started
+    before 065633d, an rlpd one before 031bb6d), one update per env step and the default
+    q_bound where the file has none. Its resume keeps that, rather than taking today's
+    defaults."""
+    if version >= 1:
+        missing = [k for k in _FILLED if getattr(cfg, k) is None]
+        if missing:
+            raise HarnessError(
+                f"{where}: {missing[0]} is missing or null, which a schema {version} config "
+                "always holds (a damaged file); restore it"
+            )
+        return _resolved_config(cfg, **{k: getattr(cfg, k) for k in _FILLED})
     if "engine" not in (raw.get("task") or {}):
         cfg = replace(cfg, task=replace(cfg.task, engine="robosuite"))
     learner = raw.get("learner") or {}
@@ -327,10 +355,11 @@ def read_run_config(config_path: str | None, run_dir: Path) -> ResolvedConfig:
     written yet, so a bad config, device or dataset leaves no half-made run folder)."""
     stored = run_dir / store.CONFIG
     if stored.exists():
+        version = store.config_schema(run_dir)
         raw = read_yaml(stored)
         if not isinstance(raw, dict) or not raw:  # from_mapping would read empty as the defaults
             raise HarnessError(f"{stored}: empty or not a mapping of settings (a damaged file)")
-        cfg = _settings_of_older_runs(_config_from(raw, str(stored)), raw)
+        cfg = upgrade_config(_config_from(raw, str(stored)), raw, version, str(stored))
         if config_path is not None and to_mapping(_resolved(config_path)) != to_mapping(cfg):
             raise HarnessError(
                 f"{run_dir} holds a run of a different config; "
