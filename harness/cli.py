@@ -215,7 +215,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     report.add_argument("suite_dir", help="RUNS/<suite>")
     report.add_argument("--out", default=None, help="report folder (default: RUNS/<suite>/report)")
+    report.add_argument(
+        "--with",
+        dest="joined",
+        action="append",
+        default=[],
+        metavar="STORE",
+        help="also show this store's cells (a published results/<suite>, or another run "
+        "store), named <its suite>:<cell>, beside the suite's own (repeatable)",
+    )
     report.set_defaults(handler=_lazy("reports.report", "report_cli"))
+
+    publish = sub.add_parser(
+        "publish",
+        help="a suite's finished cells as a small store to commit: configs, statuses, dataset "
+        "facts, every metric in one Parquet file",
+    )
+    publish.add_argument("suite_dir", help="RUNS/<suite>")
+    publish.add_argument(
+        "--out", default=None, help="the published store (default: results/<suite>)"
+    )
+    publish.set_defaults(handler=_lazy("reports.publish", "publish_cli"))
 
     export = sub.add_parser(
         "export",

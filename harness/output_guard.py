@@ -20,7 +20,10 @@ have our name does not pass); each caller says what its own look like:
 - report and export folders: the marker file their writer puts in first;
 - a run folder: `config.yaml` or `status.json`, the files `harness run` and `harness train`
   write before anything else (so a cell resumes in its own folder), or none of the files a cell
-  writes (nothing to write over).
+  writes (nothing to write over);
+- a published store (`harness publish`): its marker file, `store.PUBLISHED_MARK`. It looks like
+  a suite (a manifest, cells with status.json), so nothing else writes into it either, but
+  publish replaces one it made whole: every file in it is a copy of its source's.
 """
 
 from __future__ import annotations
@@ -58,6 +61,8 @@ def check_output(
     target = path.resolve()
     name = f"{output.flag} {path}"
     held = _in_run_store(target, output.kind)
+    if held and output.kind == FOLDER and _replaces_published(target, output):
+        held = None
     if held:
         what = "file" if output.kind == FILE else "folder"
         raise HarnessError(f"{name}: {held}; give {output.flag} a new {what} elsewhere")
@@ -100,6 +105,11 @@ def _check_folder(
             f"{name}: not empty and not made by `{output.command}` (not {output.what}); "
             f"give {output.flag} a new folder or an empty one, or remove it yourself"
         )
+
+
+def _replaces_published(target: Path, output: Output) -> bool:
+    """A published store that the command made and replaces whole (`harness publish`)."""
+    return (target / store.PUBLISHED_MARK).is_file() and output.ours(target)
 
 
 def _in_run_store(target: Path, kind: str) -> str | None:

@@ -7,6 +7,12 @@ RUNS/<suite>/<cell>/metrics.csv     tidy metrics (see harness/train/metrics.py)
 RUNS/<suite>/<cell>/train.log       the cell's stdout and stderr
 RUNS/<suite>/<cell>/checkpoint.pt   the latest checkpoint
 RUNS/<suite>/<cell>/recording.rrd   the Rerun recording
+
+A published store (`harness publish`, reports/publish.py) is the same layout for the finished
+cells alone, less what is large or local: its manifest names where it came from and the cells
+left out (`published`), each cell keeps config.yaml, status.json and dataset.json, and every
+cell's metrics.csv rows are one table, `metrics.parquet` beside the manifest (a `cell` column
+first). No checkpoints, recordings or logs. Reports and `harness status` read either.
 """
 
 from __future__ import annotations
@@ -40,6 +46,8 @@ DATASET = "dataset.json"  # the demonstrations' facts: file, demos, samples, suc
 LOG = "train.log"
 RECORDING = "recording.rrd"
 CELL_LOCK = ".cell.lock"  # held by the one `harness train` writing the cell
+PUBLISHED_METRICS = "metrics.parquet"  # a published store's metrics, every cell's rows
+PUBLISHED_MARK = ".harness-publish"  # in every published store: the only ones publish replaces
 LIVE_FILE = ".live-viewer"  # in a suite folder while `harness view --live` runs: where to stream
 
 

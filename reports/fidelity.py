@@ -2,7 +2,8 @@
 `suites/dataset-fidelity.yaml`) beside the figure robomimic published for the public file it
 stands for (Table 1, low-dim BC). `harness demos fidelity RUNS/dataset-fidelity` prints it and,
 with `--write DIR`, writes it where `harness demos card` reads the measured figure from
-(results/dataset-fidelity/bc.json). Reads only the run store."""
+(results/dataset-fidelity/bc.json). Reads only the run store, or the published one
+(`harness publish`: its unfinished cells, left out, count as not finished)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ import pandas as pd
 from harness.dataset_card import PUBLIC
 from harness.errors import HarnessError
 from harness.store import FINISHED
-from reports.runstore import read_suite_run
+from reports.runstore import published, read_suite_run
+from reports.variants import dataset_labels
 from reports.tables import markdown_table, per_cell
 
 TARGET_POINTS = 10.0  # the calibration's target: within 10 points of Table 1's BC figure
@@ -35,6 +37,7 @@ def fidelity_table(suite_dir: str | Path) -> pd.DataFrame:
         card = found if isinstance(found, dict) else {}
         rows.append(
             {
+                "cell": cell.cell,
                 "dataset": cell.dataset,
                 "horizon": int(task.get("horizon", 0)),
                 "hold_steps": int(task.get("hold_steps", 0)),
@@ -45,6 +48,26 @@ def fidelity_table(suite_dir: str | Path) -> pd.DataFrame:
                 "samples": card.get("samples"),
             }
         )
+    pub = published(run.manifest)
+    if pub:  # a published store: its unfinished cells, left out, count as not finished here too
+        for cell, status in (pub.get("left_out") or {}).items():
+            config = run.manifest["cells"][cell]["config"]
+            task = config.get("task", {})
+            rows.append(
+                {
+                    "cell": cell,
+                    "dataset": dataset_labels({cell: config})[cell],
+                    "horizon": int(task.get("horizon", 0)),
+                    "hold_steps": int(task.get("hold_steps", 0)),
+                    "seed": int(config["seed"]),
+                    "status": status,
+                    "best_success": np.nan,
+                    "generator_version": None,
+                    "samples": None,
+                }
+            )
+        where = {c: i for i, c in enumerate(pub.get("source_cell_order") or [])}
+        rows.sort(key=lambda r: where.get(r["cell"], 0))
     per_seed = pd.DataFrame(rows)
     if per_seed.empty:
         raise HarnessError(f"{suite_dir}: no cells to tabulate")

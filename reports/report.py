@@ -237,12 +237,35 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
         ),
         "Budget per cell: " + budgets + ".",
         f"Code: {_code_line(m)}; host {m.get('host')}; versions: {versions}.",
+        *_joined_lines(m),
         "Aggregates over seeds: mean and sd (ddof 1); "
         "IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
         "Figures: mean over seeds, only where every seed has reached, "
         "with a ±1 sd band (Q values) or a 95% CI of the mean (test success and return); "
         "the grey band is the [0, 1] range of true Q-values under the sparse reward.",
     ]
+    return lines
+
+
+def _joined_lines(m: dict) -> list[str]:
+    """What a published store is (where it came from, what it left out), and each store shown
+    beside this one (`--with`)."""
+    lines = []
+    pub = m.get("published")
+    if isinstance(pub, dict):
+        left = pub.get("left_out") or {}
+        own = len(m.get("cells", {})) - sum(j["cells"] for j in m.get("joined", []))
+        lines.append(
+            f"Published from {pub.get('source')} by {pub.get('by')}: the suite's finished cells, "
+            f"{own} of {pub.get('source_cells')}"
+            + (f" ({len(left)} unfinished left out)." if left else ".")
+        )
+    for j in m.get("joined", []):
+        lines.append(
+            f"Beside them: {j['cells']} cells of suite {j['suite']} from {j['dir']}"
+            f"{' (published)' if j['published'] else ''}, git {j.get('git_commit') or 'unknown'}, "
+            f"named {j['suite']}:<cell>."
+        )
     return lines
 
 
@@ -380,8 +403,10 @@ def _across_sections(
     return md, parts
 
 
-def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
-    run = read_suite_run(suite_dir)
+def write_report(
+    suite_dir: str | Path, out: str | Path | None = None, joined: tuple[str | Path, ...] = ()
+) -> Path:
+    run = read_suite_run(suite_dir, joined)
     default = out is None
     out = Path(os.path.abspath(run.dir / "report" if out is None else out))
     old = out.with_name(out.name + ".old")
@@ -574,7 +599,7 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
 
 
 def report_cli(args) -> int:
-    out = write_report(args.suite_dir, args.out)
+    out = write_report(args.suite_dir, args.out, tuple(getattr(args, "joined", ())))
     print(f"report: {out / 'index.html'}")
     print(f"        {out / 'report.md'}")
     return 0

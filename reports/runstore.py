@@ -133,23 +133,183 @@ def cell_configs(suite_dir: Path, manifest: dict, order: list[str]) -> dict[str,
     return configs
 
 
-def read_suite_run(suite_dir: str | Path) -> SuiteRun:
-    suite_dir = Path(suite_dir)
+def published(manifest: dict) -> dict | None:
+    """The manifest's `published` entry (where the cells came from, the cells left out) in a
+    store `harness publish` wrote; None in a run store."""
+    entry = manifest.get("published")
+    return entry if isinstance(entry, dict) else None
+
+
+def read_published_metrics(suite_dir: Path, order: list[str]) -> dict[str, pd.DataFrame]:
+    """cell -> its rows of a published store's metrics.parquet, as read_metrics reads a cell's
+    metrics.csv (the same columns, dtypes and order), for the cells in `order` that have rows."""
+    path = suite_dir / store.PUBLISHED_METRICS
+    try:
+        table = pd.read_parquet(path)
+    except FileNotFoundError:
+        raise HarnessError(
+            f"{path}: missing from a published store; publish it again "
+            "(`harness publish RUNS/SUITE --out {suite_dir}`)"
+        ) from None
+    except (OSError, ValueError) as err:  # pyarrow's errors derive from these
+        raise HarnessError(f"{path}: not a metrics table ({err}); publish it again") from None
+    want = ["cell", *METRIC_COLUMNS]
+    if list(table.columns) != want:
+        raise HarnessError(
+            f"{path}: columns {list(table.columns)}, expected {want}; publish it again"
+        )
+    try:
+        m = pd.DataFrame(
+            {
+                "cell": table["cell"].astype(str),
+                "phase": table["phase"].astype(str),
+                "grad_step": table["grad_step"].astype("int64"),
+                "env_step": table["env_step"].astype("int64"),
+                "episode": table["episode"].astype("int64"),
+                "metric": table["metric"].astype(str),
+                "value": table["value"].astype("float64"),
+            }
+        )
+    except (TypeError, ValueError) as err:
+        raise HarnessError(f"{path}: a column of the wrong type ({err}); publish it again") from None
+    out = {}
+    for cell, rows in m.groupby("cell", sort=False):
+        rows = rows.drop(columns="cell").reset_index(drop=True)
+        # the reader's strings: object under pandas 2, as read_csv(dtype=str) gives
+        out[str(cell)] = rows.astype({"phase": object, "metric": object})
+    return {c: out[c] for c in order if c in out}
+
+
+@dataclass(frozen=True)
+class StoreRead:
+    """One store as read, before its cells are labelled (labels are relative to every cell a
+    report shows, a joined store's included)."""
+
+    dir: Path
+    manifest: dict
+    order: list[str]
+    configs: dict[str, dict]
+    learner_set: dict[str, dict]
+    statuses: dict[str, dict]
+    facts: dict[str, dict]
+    metrics: dict[str, pd.DataFrame]
+    # cell -> the suite of the store it was joined from ('' for the main store's own)
+    origin: dict[str, str] = field(default_factory=dict)
+
+
+def read_store(suite_dir: Path) -> StoreRead:
     if not (suite_dir / store.MANIFEST).is_file():
         raise HarnessError(
             f"{suite_dir}: not a run store (no {store.MANIFEST}); "
-            "give RUNS/<suite> as written by `harness run`"
+            "give RUNS/<suite> as written by `harness run`, or results/<suite> by `harness publish`"
         )
     manifest = store.read_manifest(suite_dir)
     order = manifest.get("cell_order") or list(manifest.get("cells", {}))
     configs = cell_configs(suite_dir, manifest, order)
-    datasets = dataset_labels(configs)
     learner_set = {c: manifest["cells"].get(c, {}).get("learner_set") or {} for c in order}
-    variants = variant_labels(configs, datasets, learner_set)
+    statuses = {c: store.read_status(suite_dir / c) for c in order}
+    facts = {c: _dataset_facts(suite_dir / c) for c in order}
+    if published(manifest) is not None:
+        metrics = read_published_metrics(suite_dir, order)
+    else:
+        metrics = {}
+        for cell in order:
+            path = suite_dir / cell / store.METRICS
+            if path.is_file() and path.stat().st_size > 0:
+                metrics[cell] = read_metrics(path)
+    return StoreRead(
+        suite_dir, manifest, order, configs, learner_set, statuses, facts, metrics, {}
+    )
+
+
+def _joined(main: StoreRead, other: StoreRead) -> StoreRead:
+    """`main` with `other`'s cells beside its own, each named `<other suite>:<cell>` (so two
+    stores of one suite never share a name); the manifest is main's, its cells extended."""
+    suite = str(other.manifest.get("suite") or other.dir.name)
+    prefix = f"{suite}:"
+
+    def named(d: dict) -> dict:
+        return {prefix + c: v for c, v in d.items()}
+
+    manifest = {
+        **main.manifest,
+        "cells": {**main.manifest["cells"], **named(other.manifest["cells"])},
+        "cell_order": [*main.order, *(prefix + c for c in other.order)],
+        "joined": [*main.manifest.get("joined", []), _joined_entry(other)],
+    }
+    return StoreRead(
+        main.dir,
+        manifest,
+        manifest["cell_order"],
+        {**main.configs, **named(other.configs)},
+        {**main.learner_set, **named(other.learner_set)},
+        {**main.statuses, **named(other.statuses)},
+        {**main.facts, **named(other.facts)},
+        {**main.metrics, **named(other.metrics)},
+        {**main.origin, **{prefix + c: suite for c in other.order}},
+    )
+
+
+def _joined_entry(other: StoreRead) -> dict:
+    """What a report says of a store it shows beside the main one."""
+    return {
+        "dir": str(other.dir),
+        "suite": other.manifest.get("suite"),
+        "cells": len(other.order),
+        "git_commit": other.manifest.get("git_commit"),
+        "published": published(other.manifest) is not None,
+    }
+
+
+def _split_by_version(datasets: dict[str, str], facts: dict[str, dict]) -> dict[str, str]:
+    """Dataset labels that keep generator versions apart: where cells of one label learnt from
+    data of different versions (a user's store beside the published one, made before the
+    generator changed), each gets its version (`lift-mh v3`, `lift-mh v4`)."""
+
+    def version(cell: str):
+        return (facts[cell].get("data_card") or {}).get("generator_version")
+
+    versions: dict[str, set] = {}
+    for cell, label in datasets.items():
+        versions.setdefault(label, set()).add(version(cell))
+    return {
+        cell: f"{label} v{version(cell)}"
+        if len(versions[label] - {None}) > 1 and version(cell) is not None
+        else label
+        for cell, label in datasets.items()
+    }
+
+
+def _apart(
+    variants: dict[str, str], configs: dict, datasets: dict[str, str], origin: dict[str, str]
+) -> dict[str, str]:
+    """A joined store's cells that would share a label with the main store's (the same config
+    run twice: `td3` in both) get their store in it (`td3[store=pub]`): runs of two stores are
+    never averaged as seeds of one variant."""
+    key = {c: (str(configs[c]["algorithm"]), datasets[c], v) for c, v in variants.items()}
+    own = {key[c] for c in variants if not origin.get(c)}
+    out = dict(variants)
+    for c, v in variants.items():
+        if origin.get(c) and key[c] in own:
+            out[c] = ",".join(p for p in (v, f"store={origin[c]}") if p)
+    return out
+
+
+def read_suite_run(suite_dir: str | Path, joined: tuple[str | Path, ...] = ()) -> SuiteRun:
+    """The store at `suite_dir` (a run store, or a published one), with the cells of each
+    store in `joined` beside its own (`harness report RUNS/mine --with results/<suite>`):
+    labels are computed over all of them, so a key that differs between the stores' cells
+    names the variant, and data of different generator versions never shares a dataset label."""
+    st = read_store(Path(suite_dir))
+    for other in joined:
+        st = _joined(st, read_store(Path(other)))
+    manifest, order, configs = st.manifest, st.order, st.configs
+    datasets = _split_by_version(dataset_labels(configs), st.facts)
+    learner_set = st.learner_set
+    variants = _apart(variant_labels(configs, datasets, learner_set), configs, datasets, st.origin)
     cell_rows, frames = [], []
     for cell in order:
-        d, config = suite_dir / cell, configs[cell]
-        st = store.read_status(d)
+        config, status = configs[cell], st.statuses[cell]
         row = {
             "cell": cell,
             "algorithm": config["algorithm"],
@@ -157,19 +317,17 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
             "label": series_label(config["algorithm"], variants[cell]),
             "dataset": datasets[cell],
             "seed": int(config["seed"]),
-            "status": st.get("status", "pending"),
-            "stop_reason": st.get("stop_reason"),
-            "env_step": st.get("env_step", 0),
-            "grad_step": st.get("grad_step", 0),
-            "wall_seconds": st.get("wall_seconds"),
+            "status": status.get("status", "pending"),
+            "stop_reason": status.get("stop_reason"),
+            "env_step": status.get("env_step", 0),
+            "grad_step": status.get("grad_step", 0),
+            "wall_seconds": status.get("wall_seconds"),
             "q_range": tuple(config["q_range"]) if config.get("q_range") else None,
-            **_dataset_facts(d),
+            **st.facts[cell],
         }
         cell_rows.append(row)
-        path = d / store.METRICS
-        if path.is_file() and path.stat().st_size > 0:
-            m = read_metrics(path)
-            m = m.assign(
+        if cell in st.metrics:
+            m = st.metrics[cell].assign(
                 **{
                     k: row[k]
                     for k in ("cell", "algorithm", "variant", "label", "dataset", "seed", "status")
@@ -198,4 +356,4 @@ def read_suite_run(suite_dir: str | Path) -> SuiteRun:
     ]
     metrics = pd.concat(frames, ignore_index=True)[cols]
     shared = shared_learner_keys(learner_set)
-    return SuiteRun(suite_dir, manifest, pd.DataFrame(cell_rows), metrics, configs, shared)
+    return SuiteRun(st.dir, manifest, pd.DataFrame(cell_rows), metrics, configs, shared)
