@@ -174,9 +174,8 @@ def read_published_metrics(suite_dir: Path, order: list[str]) -> dict[str, pd.Da
         raise HarnessError(f"{path}: a column of the wrong type ({err}); publish it again") from None
     out = {}
     for cell, rows in m.groupby("cell", sort=False):
-        rows = rows.drop(columns="cell").reset_index(drop=True)
-        # the reader's strings: object under pandas 2, as read_csv(dtype=str) gives
-        out[str(cell)] = rows.astype({"phase": object, "metric": object})
+        # strings as read_csv(dtype=str) gives them (object under pandas 2, str under 3)
+        out[str(cell)] = rows.drop(columns="cell").reset_index(drop=True)
     return {c: out[c] for c in order if c in out}
 
 

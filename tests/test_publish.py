@@ -54,6 +54,7 @@ def _cell_rows(rng: random.Random) -> list[str]:
 def fake_store(root: Path, name: str = "pub", k: float = 2.0, version: int = 3, running=()):
     """A run store as the runner leaves it, with made-up metrics of every phase, dataset facts,
     and checkpoints, logs and recordings publish must leave behind."""
+    root.mkdir(parents=True, exist_ok=True)
     (root / f"{name}.yaml").write_text(SUITE.format(name=name, k=k))
     suite = load_suite(root / f"{name}.yaml")
     suite_dir = root / "runs" / name
@@ -136,7 +137,8 @@ def test_unfinished_cells_are_left_out_and_named(tmp_path):
     manifest = json.loads((out / store.MANIFEST).read_text())
     assert manifest["published"]["left_out"] == left_out
     assert manifest["published"]["source_cells"] == 6
-    assert "td3__seed1" not in manifest["cells"] and not (out / "td3__seed1").exists()
+    assert "td3__seed1" not in manifest["cell_order"] and not (out / "td3__seed1").exists()
+    assert "td3__seed1" in manifest["cells"]  # what the suite planned, for a report's header
     run = read_suite_run(out)
     assert set(run.metrics["cell"]) == set(cells)
     assert "(1 unfinished left out)" in (write_report(out, tmp_path / "r") / "report.md").read_text()
@@ -180,15 +182,15 @@ def test_a_report_puts_published_cells_beside_a_users_own(published, tmp_path):
     run = read_suite_run(mine, (out,))
     cells = run.cells.set_index("cell")
     assert len(cells) == 12 and cells.index.str.startswith("pub:").sum() == 6
-    assert cells.loc["pub:ubtd3__k_state=2.0__seed0", "dataset"] == "lift-mg v3"
-    assert cells.loc["ubtd3__k_state=3.0__seed0", "dataset"] == "lift-mg v4"
+    assert cells.loc["pub:ubtd3__seed0", "dataset"] == "lift-mg v3"
+    assert cells.loc["ubtd3__seed0", "dataset"] == "lift-mg v4"
     published_alone = read_suite_run(out).metrics
     beside = run.metrics[run.metrics["cell"].str.startswith("pub:")]
-    assert beside["value"].tolist() == published_alone["value"].tolist()
+    assert beside["value"].reset_index(drop=True).equals(published_alone["value"])
     same_data = fake_store(tmp_path / "v3", name="mine", k=3.0, version=3)
     labels = read_suite_run(same_data, (out,)).cells.set_index("cell")["label"]
-    assert labels["ubtd3__k_state=3.0__seed0"] == "ubtd3[k_state=3.0]"
-    assert labels["pub:ubtd3__k_state=2.0__seed0"] == "ubtd3[k_state=2.0]"
+    assert labels["ubtd3__seed0"] == "ubtd3[k_state=3.0]"
+    assert labels["pub:ubtd3__seed0"] == "ubtd3[k_state=2.0]"
     report = write_report(same_data, tmp_path / "r", (out,))
     md = (report / "report.md").read_text()
     assert f"Beside them: 6 cells of suite pub from {out} (published)" in md
