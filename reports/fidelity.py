@@ -17,8 +17,8 @@ from harness.dataset_card import PUBLIC
 from harness.errors import HarnessError
 from harness.store import FINISHED
 from reports.runstore import published, read_suite_run
-from reports.variants import dataset_labels
 from reports.tables import markdown_table, per_cell
+from reports.variants import dataset_labels
 
 TARGET_POINTS = 10.0  # the calibration's target: within 10 points of Table 1's BC figure
 

@@ -19,7 +19,7 @@ from harness import store
 from harness.errors import HarnessError
 from harness.output_guard import FOLDER, Output, check_output, remove_ours, swap_in
 from harness.version import version_line
-from reports.runstore import read_store, published
+from reports.runstore import published, read_store
 
 KEPT = ("bc.json", "fidelity.csv")
 """Evidence another command writes into results/<suite>/ (`harness demos fidelity --write`):
@@ -76,7 +76,9 @@ def publish(suite_dir: str | Path, out: str | Path | None = None) -> tuple[Path,
     columns = ["cell", *store.METRIC_COLUMNS]
     metrics = pd.concat(frames, ignore_index=True)[columns] if frames else pd.DataFrame()
     if metrics.empty:
-        raise HarnessError(f"{source.dir}: its finished cells logged no metrics; nothing to publish")
+        raise HarnessError(
+            f"{source.dir}: its finished cells logged no metrics; nothing to publish"
+        )
     metrics.to_parquet(
         staging / store.PUBLISHED_METRICS, index=False, compression="zstd", compression_level=19
     )
@@ -121,4 +123,3 @@ def publish_cli(args) -> int:
         )
     print(f"report: harness report {out}")
     return 0
-

@@ -171,7 +171,9 @@ def read_published_metrics(suite_dir: Path, order: list[str]) -> dict[str, pd.Da
             }
         )
     except (TypeError, ValueError) as err:
-        raise HarnessError(f"{path}: a column of the wrong type ({err}); publish it again") from None
+        raise HarnessError(
+            f"{path}: a column of the wrong type ({err}); publish it again"
+        ) from None
     out = {}
     for cell, rows in m.groupby("cell", sort=False):
         # strings as read_csv(dtype=str) gives them (object under pandas 2, str under 3)
@@ -216,9 +218,7 @@ def read_store(suite_dir: Path) -> StoreRead:
             path = suite_dir / cell / store.METRICS
             if path.is_file() and path.stat().st_size > 0:
                 metrics[cell] = read_metrics(path)
-    return StoreRead(
-        suite_dir, manifest, order, configs, learner_set, statuses, facts, metrics, {}
-    )
+    return StoreRead(suite_dir, manifest, order, configs, learner_set, statuses, facts, metrics, {})
 
 
 def _joined(main: StoreRead, other: StoreRead) -> StoreRead:

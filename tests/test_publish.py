@@ -141,7 +141,9 @@ def test_unfinished_cells_are_left_out_and_named(tmp_path):
     assert "td3__seed1" in manifest["cells"]  # what the suite planned, for a report's header
     run = read_suite_run(out)
     assert set(run.metrics["cell"]) == set(cells)
-    assert "(1 unfinished left out)" in (write_report(out, tmp_path / "r") / "report.md").read_text()
+    assert (
+        "(1 unfinished left out)" in (write_report(out, tmp_path / "r") / "report.md").read_text()
+    )
 
 
 def test_publish_keeps_the_fidelity_evidence_and_replaces_only_its_own(tmp_path, capsys):

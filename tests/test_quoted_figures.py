@@ -1,0 +1,104 @@
+"""The figures the docs quote equal what the reports compute from the published stores in
+results/ (`harness publish`): a quote is a row of QUOTES, a template filled from a source read
+from results/<suite>, and the filled text must stand in the doc as it is. A suite joins when it
+is published: its rows go here (C4's and C5's once their stores on calibrated data are)."""
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from reports.fidelity import fidelity_table, write_evidence
+from reports.runstore import read_suite_run
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "results"
+
+
+@cache
+def _fidelity() -> pd.DataFrame:
+    return fidelity_table(RESULTS / "dataset-fidelity")
+
+
+def fidelity(dataset: str, protocol: str) -> dict:
+    """`harness demos fidelity results/dataset-fidelity`'s row, as docs/datasets.md quotes it:
+    each of the 3 seeds' best success ('–' for one not finished), mean, Table 1, gap."""
+    table = _fidelity()
+    row = table[(table["dataset"] == dataset) & (table["protocol"] == protocol)].iloc[0]
+    seeds = row["best_success_per_seed"].split(" / ")
+    return {
+        "per_seed": " / ".join(seeds + ["–"] * (3 - len(seeds))),
+        "mean": row["mean"],
+        "public": 100 * row["public_bc"],
+        "gap": row["gap_points"],
+    }
+
+
+@dataclass(frozen=True)
+class Quote:
+    doc: str  # the file, from the repository's root
+    text: str  # as it stands in the doc, {fields} filled from the source
+    source: str  # the function that reads results/: fidelity(...)
+    args: tuple
+
+
+HELD1, MH = "horizon 400, success held 1", "horizon 500, success held 1"
+THESIS = "horizon 200, success held 20"
+
+
+def fidelity_row(dataset: str, protocol: str, doc_protocol: str, mean: str) -> Quote:
+    """docs/datasets.md's status table: one row of `harness demos fidelity`'s table."""
+    text = f"| {dataset} | {doc_protocol} | {{per_seed}} | {{mean:{mean}}}"
+    text += " (1 seed)" if mean == ".2f" else ""
+    text += " | {public:.1f} | {gap:+.1f} points"
+    return Quote("docs/datasets.md", text, "fidelity", (dataset, protocol))
+
+
+FIRST = "horizon 400, first success"
+QUOTES = [
+    fidelity_row("lift-ph", HELD1, FIRST, ".3f"),
+    fidelity_row("lift-mh", MH, "horizon 500, first success", ".3f"),
+    fidelity_row("lift-mg", HELD1, FIRST, ".2f"),
+    fidelity_row("can-ph", HELD1, FIRST, ".2f"),
+    fidelity_row("can-mg", HELD1, FIRST, ".2f"),
+    fidelity_row("can-mh", MH, "horizon 500, first success", ".2f"),
+    Quote(
+        "docs/datasets.md",
+        "| lift-mh | the thesis': horizon 200, success held 20 | {per_seed} | {mean:.2f} |",
+        "fidelity",
+        ("lift-mh", THESIS),
+    ),
+    Quote(
+        "docs/results.md",
+        "BC under robomimic's protocol {mean:.2f} on version-4 lift-mh",
+        "fidelity",
+        ("lift-mh", MH),
+    ),
+    Quote(
+        "docs/results.md", "{mean:.2f} under the thesis' protocol", "fidelity", ("lift-mh", THESIS)
+    ),
+]
+SOURCES = {"fidelity": fidelity}
+
+
+@pytest.mark.parametrize("quote", QUOTES, ids=lambda q: f"{q.doc}:{q.args}")
+def test_a_quoted_figure_is_what_the_published_store_gives(quote):
+    expected = quote.text.format(**SOURCES[quote.source](*quote.args))
+    doc = (ROOT / quote.doc).read_text()
+    assert expected in " ".join(doc.split()), f"{quote.doc} should quote: {expected}"
+
+
+def test_every_published_suite_reads_and_its_evidence_is_its_own(tmp_path):
+    """Each results/<suite>/ reads as a store; the fidelity evidence beside it (bc.json,
+    fidelity.csv, which `harness demos card` quotes) is what its cells give."""
+    suites = [d for d in RESULTS.iterdir() if (d / "manifest.json").is_file()]
+    assert suites, "no published suite in results/"
+    for suite in suites:
+        run = read_suite_run(suite)
+        assert run.manifest.get("published") and len(run.cells) > 0
+    evidence = RESULTS / "dataset-fidelity"
+    write_evidence(_fidelity(), tmp_path, "suites/dataset-fidelity.yaml")
+    for name in ("bc.json", "fidelity.csv"):
+        assert (tmp_path / name).read_bytes() == (evidence / name).read_bytes(), name
