@@ -169,9 +169,17 @@ def test_publish_keeps_the_fidelity_evidence_and_replaces_only_its_own(tmp_path,
     for inside in (source / "td3__seed0" / "pub", source):  # a cell, the store itself
         assert main(["publish", str(source), "--out", str(inside)]) == 2
         assert capsys.readouterr().err.count("\n") == 1
-    # nothing else writes into a published store: a report --out over it is refused
+    # nothing else writes into a published store: a report --out over it is refused, and so is
+    # a run of its suite into it
     assert main(["report", str(source), "--out", str(results)]) == 2
     assert "suite's run folder" in capsys.readouterr().err
+    before = _files(results)
+    for extra in ([], ["--force-new"]):
+        run = ["run", str(tmp_path / "pub.yaml"), "--runs-dir", str(results.parent), *extra]
+        assert main(run) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "a published store" in err
+    assert _files(results) == before
 
 
 def test_a_report_puts_published_cells_beside_a_users_own(published, tmp_path):

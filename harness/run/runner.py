@@ -568,6 +568,11 @@ def run_suite(args) -> int:
     else:
         executor = LocalExecutor(workers, executor_cfg.grace_seconds, executor_cfg.stall_seconds)
     _check_runs_dir(Path(args.runs_dir), suite_dir)
+    if (suite_dir / store.PUBLISHED_MARK).is_file():  # before the lock: nothing written there
+        raise HarnessError(
+            f"{suite_dir}: a published store (`harness publish`), which reports read and no run "
+            "writes; give `harness run` another --runs-dir"
+        )
     with suite_lock(suite_dir):
         _check_store(suite, suite_dir, args.force_new)
         _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
