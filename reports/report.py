@@ -254,7 +254,7 @@ def _joined_lines(m: dict) -> list[str]:
     pub = m.get("published")
     if isinstance(pub, dict):
         left = pub.get("left_out") or {}
-        own = len(m.get("cells", {})) - sum(j["cells"] for j in m.get("joined", []))
+        own = len(m.get("cell_order", [])) - sum(j["cells"] for j in m.get("joined", []))
         lines.append(
             f"Published from {pub.get('source')} by {pub.get('by')}: the suite's finished cells, "
             f"{own} of {pub.get('source_cells')}"

@@ -142,7 +142,8 @@ def test_unfinished_cells_are_left_out_and_named(tmp_path):
     run = read_suite_run(out)
     assert set(run.metrics["cell"]) == set(cells)
     assert (
-        "(1 unfinished left out)" in (write_report(out, tmp_path / "r") / "report.md").read_text()
+        "finished cells, 5 of 6 (1 unfinished left out)."
+        in (write_report(out, tmp_path / "r") / "report.md").read_text()
     )
 
 
