@@ -51,7 +51,6 @@ THESIS = "horizon 200, success held 20"
 def fidelity_row(dataset: str, protocol: str, doc_protocol: str, mean: str) -> Quote:
     """docs/datasets.md's status table: one row of `harness demos fidelity`'s table."""
     text = f"| {dataset} | {doc_protocol} | {{per_seed}} | {{mean:{mean}}}"
-    text += " (1 seed)" if mean == ".2f" else ""
     text += " | {public:.1f} | {gap:+.1f} points"
     return Quote("docs/datasets.md", text, "fidelity", (dataset, protocol))
 
@@ -60,15 +59,18 @@ FIRST = "horizon 400, first success"
 QUOTES = [
     fidelity_row("lift-ph", HELD1, FIRST, ".3f"),
     fidelity_row("lift-mh", MH, "horizon 500, first success", ".3f"),
-    fidelity_row("lift-mg", HELD1, FIRST, ".2f"),
-    fidelity_row("can-ph", HELD1, FIRST, ".2f"),
-    fidelity_row("can-mg", HELD1, FIRST, ".2f"),
-    fidelity_row("can-mh", MH, "horizon 500, first success", ".2f"),
-    Quote(
-        "docs/datasets.md",
-        "| lift-mh | the thesis': horizon 200, success held 20 | {per_seed} | {mean:.2f} |",
-        "fidelity",
-        ("lift-mh", THESIS),
+    fidelity_row("lift-mg", HELD1, FIRST, ".3f"),
+    fidelity_row("can-ph", HELD1, FIRST, ".3f"),
+    fidelity_row("can-mg", HELD1, FIRST, ".3f"),
+    fidelity_row("can-mh", MH, "horizon 500, first success", ".3f"),
+    *(
+        Quote(
+            "docs/datasets.md",
+            f"| {name} | the thesis': horizon 200, success held 20 | {{per_seed}} | {{mean:.2f}} |",
+            "fidelity",
+            (name, THESIS),
+        )
+        for name in ("lift-mh", "can-mg")
     ),
     Quote(
         "docs/results.md",
