@@ -14,6 +14,12 @@ and manifest.json under `schema`. A file without one is version 0, written befor
 existed. Each file takes one upgrade step to today's layout where it is read, and the branches
 for older files live there alone: config.yaml in train/cell_config.py (upgrade_config), the
 checkpoint in train/resume.py (upgrade_checkpoint), the manifest in read_manifest below.
+
+A published store (`harness publish`, reports/publish.py) is the same layout for the finished
+cells alone, less what is large or local: its manifest names where it came from and the cells
+left out (`published`), each cell keeps config.yaml, status.json and dataset.json, and every
+cell's metrics.csv rows are one table, `metrics.parquet` beside the manifest (a `cell` column
+first). No checkpoints, recordings or logs. Reports and `harness status` read either.
 """
 
 from __future__ import annotations
@@ -49,6 +55,8 @@ DATASET = "dataset.json"  # the demonstrations' facts: file, demos, samples, suc
 LOG = "train.log"
 RECORDING = "recording.rrd"
 CELL_LOCK = ".cell.lock"  # held by the one `harness train` writing the cell
+PUBLISHED_METRICS = "metrics.parquet"  # a published store's metrics, every cell's rows
+PUBLISHED_MARK = ".harness-publish"  # in every published store: the only ones publish replaces
 LIVE_FILE = ".live-viewer"  # in a suite folder while `harness view --live` runs: where to stream
 
 SCHEMA_KEY = "schema"  # the checkpoint's and the manifest's layout version
