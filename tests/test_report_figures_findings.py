@@ -130,10 +130,39 @@ def test_findings_do_not_call_a_suite_with_some_success_a_suite_with_none():
         "lift-mg: every variant's final test success IQM is 0; "
         "cells with some final success: td3-lift-mg-3 (0.40)."
     )
-    assert lines[1].startswith(
-        "lift-ph: no cell succeeds at its last evaluation "
-        "(final test success 0 for all 2 variants)."
+    assert lines[1] == (
+        "No cell succeeds at its last evaluation on lift-ph (2 variants): "
+        "final test success 0 everywhere."
     )
+
+
+def test_the_datasets_where_no_cell_succeeds_are_said_once_where_the_first_stood():
+    cells = _cells(
+        [
+            ("td3", "lift-ph", [0.0]),
+            ("bc", "lift-ph", [0.0]),
+            ("td3", "lift-mh", [0.0, 1.0]),
+            ("td3", "can-mg", [0.0]),
+            ("bc", "can-mg", [0.0]),
+        ]
+    )
+    lines = findings(summary(cells), cells)
+    assert lines == [
+        "No cell succeeds at its last evaluation on lift-ph (2 variants), can-mg (2 variants): "
+        "final test success 0 everywhere.",
+        "lift-mh: highest final test success (IQM over seeds) is td3 at 0.50 (the only variant). "
+        "Reached 50% test success at some evaluation: td3 1/2 cells (median 1000 env steps).",
+    ]
+    # a rule that holds for some cell gives its dataset a headline of its own
+    cells["not_pretrained"] = ["yes", "", "no", "no", "no", ""]
+    lines = findings(summary(cells), cells)
+    assert lines[0] == "lift-ph: no cell succeeds at its last evaluation."
+    assert lines[1] == (
+        "lift-ph, cells the rules hold for (docs/protocol.md, Critic rules): "
+        "could not be pretrained td3 1/1."
+    )
+    assert lines[2].startswith("lift-mh: highest") and lines[3].startswith("No cell succeeds")
+    assert "can-mg (2 variants)" in lines[3] and "lift-ph" not in lines[3]
 
 
 def test_findings_give_each_datasets_rule_counts_where_a_rule_was_read():
@@ -143,10 +172,13 @@ def test_findings_give_each_datasets_rule_counts_where_a_rule_was_read():
     cells["learned"] = ""
     lines = findings(summary(cells), cells)
     assert lines[1] == (
-        "lift-mh, cells per rule (README, Critic rules): could not be pretrained td3 2/3, btd3 0/1."
+        "lift-mh, cells the rules hold for (docs/protocol.md, Critic rules): "
+        "could not be pretrained td3 2/3, others 0."
     )
+    cells["not_pretrained"] = ["no", "no", "no", "no", ""]  # a rule held for no cell: no words
+    assert not any("rules hold" in ln for ln in findings(summary(cells), cells))
     assert not any(
-        "cells per rule" in ln
+        "rules hold" in ln
         for ln in findings(summary(_cells([("td3", "x", [0.0])])), _cells([("td3", "x", [0.0])]))
     )
 
@@ -163,12 +195,10 @@ def test_findings_test_the_rule_counts_of_finished_cells_only():
     )
     # two cells still running: their 'learned' is no result yet. 2/2 against 0/4: of the
     # C(6, 2) = 15 placements only 2|0 is as unlikely as the split seen (0|2 has 6 in 15)
+    # (rule_tests.csv keeps every pair and its smallest p possible; the findings name p < 0.05)
     cells.loc[[2, 3], "status"] = "running"
     lines = findings(summary(cells), cells)
-    assert lines[2] == (
-        "lift-mh, Fisher's exact test on those counts (two-sided): no pair of variants differs "
-        "at p < 0.05 on any rule (the smallest p their finished cell counts allow: 0.067)."
-    )
+    assert not any("Fisher" in ln for ln in lines), lines
 
 
 def test_a_one_seed_variant_is_named_not_compared_and_does_not_hide_the_others_cis():
