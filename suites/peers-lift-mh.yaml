@@ -5,7 +5,7 @@
 # demos; the thesis' observation set; 20k pretraining updates; 5 fresh test episodes after every
 # 5th training episode), for 100k online env steps (C4's one BTD3 seed that learned reached 80%
 # at 62.6k), seeds 0 and 15. RLPD pretrains nothing and starts with its 5,000 random steps, as
-# in the lift-mg suite. The critic rules and "learned" are the README's.
+# in the lift-mg suite. The critic rules and "learned" are docs/protocol.md's.
 # Cost, from the lift-mg suite's cells on the 2-core Zen 5 host (80k env steps, two cells side by
 # side: calql 4,401-4,563 s, ibrl 7,882 s, rlpd ~9,000 s): ~1.6 h (calql), ~2.7 h (ibrl) and ~3 h
 # (rlpd) a cell at 100k, ~18 core-hours for the 8 cells, ~9 h on 2 cores: run it from its own

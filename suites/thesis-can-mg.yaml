@@ -6,7 +6,7 @@
 # training episode, the thesis' observation set. BTD3 and UBTD3 on the thesis' 4 seeds, TD3 on 2
 # of them (C3 showed it cannot be pretrained on can-mg on 4 of 4 seeds; the budget goes to the
 # contrast). The critic rules (diverged; could not be pretrained; unstable online) and "learned"
-# (mean test success over the cell's last 10 evaluations >= 0.8) are the README's "Critic rules",
+# (mean test success over the cell's last 10 evaluations >= 0.8) are docs/protocol.md's "Critic rules",
 # fixed before the thesis-scale runs; Fisher's exact test on learned per pair has the power C4's
 # has (4 vs 4 seeds: p < 0.05 only at 4/4 vs 0/4, 0.029).
 # Cost: C4's cells took 1.7-2.1 h each on the 2-core Zen 5 host, side by side; a can env step

@@ -3,7 +3,7 @@
 # demonstrations, no env interaction, then 5 test episodes), the thesis' 4 seeds, the thesis'
 # observation set, full-size generated datasets (lift-mh 300 demos, can-mg 3900 rollouts of 13
 # checkpoints), recordings on.
-# The rules, fixed before these runs (harness/value_range.py; README "Critic rules"), on the
+# The rules, fixed before these runs (harness/value_range.py; docs/protocol.md, "Critic rules"), on the
 # logged batch Q of both critics (min/max over every update since the previous log):
 # - diverged: |Q| > q_bound, by default 100 x the largest true |Q| (100 on [0, 1]);
 # - could not be pretrained: over the last 10% of pretraining (updates 18,001-20,000) some batch Q

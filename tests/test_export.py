@@ -152,13 +152,13 @@ def _cells(suite: Path) -> list[str]:
 # The score table and rliable's input
 
 
-def _readme_rliable_lines() -> str:
-    text = (ROOT / "README.md").read_text()
+def _docs_rliable_lines() -> str:
+    text = (ROOT / "docs" / "reports.md").read_text()
     section = text.split("\n## Export\n", 1)[1]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
-def test_scores_are_one_row_per_cell_and_turn_into_rliable_input_as_the_readme_shows(
+def test_scores_are_one_row_per_cell_and_turn_into_rliable_input_as_the_docs_show(
     tiny, tmp_path, monkeypatch
 ):
     out = export(tiny, scores=tmp_path / "scores.csv")["scores"]
@@ -178,9 +178,9 @@ def test_scores_are_one_row_per_cell_and_turn_into_rliable_input_as_the_readme_s
         assert (row["label"], row["dataset"]) == _parts(row["cell"])[:2]
     assert scores.loc[scores["cell"] == PENDING, "final_success"].isna().all()
 
-    monkeypatch.chdir(tmp_path)  # the README reads "scores.csv"
+    monkeypatch.chdir(tmp_path)  # docs/reports.md reads "scores.csv"
     namespace: dict = {"pd": pd}
-    exec(_readme_rliable_lines(), namespace)
+    exec(_docs_rliable_lines(), namespace)
     score_dict = namespace["score_dict"]
     assert sorted(score_dict) == sorted(LABELS.values())
     for label, runs in score_dict.items():
