@@ -222,6 +222,75 @@ def _save(fig, out: Path, name: str) -> list[str]:
     return files
 
 
+def _series(ax, part: pd.DataFrame, spec: Figure, color: str, k: int, label, per_seed: bool):
+    """One variant's curve of one metric (the first solid, the second dashed): the mean over
+    seeds with its band, or one line per seed."""
+    style = "-" if k == 0 else "--"
+    if per_seed:
+        for j, (_seed, s) in enumerate(part.groupby("seed", sort=True)):
+            s = s.sort_values(spec.x)
+            ax.plot(
+                s[spec.x],
+                s["value"],
+                style,
+                color=color,
+                lw=0.8,
+                alpha=0.8,
+                label=label if j == 0 else None,
+            )
+        return
+    xs, mean, lo, hi = over_seeds(part, spec.x, spec.band)
+    ax.plot(xs, mean, style, color=color, lw=1.5, label=label)
+    ax.fill_between(xs, lo, hi, color=color, alpha=0.18, lw=0)
+
+
+def _marks(
+    ax, sub: pd.DataFrame, spec: Figure, hold_steps: float | None, pretrain_steps: float | None
+) -> None:
+    """A facet's reference marks: the [0, 1] band, the end of pretraining, the zero line and
+    the return's maximum."""
+    if spec.unit_band:
+        ax.axhspan(0.0, 1.0, color="0.85", alpha=0.5, zorder=0, label="[0, 1]")
+    if (
+        pretrain_steps
+        and spec.x == "grad_step"
+        and "online" in spec.phase
+        and sub["grad_step"].max() > pretrain_steps
+    ):
+        ax.axvline(
+            pretrain_steps, color="0.3", lw=0.8, ls=":", zorder=0, label="end of pretraining"
+        )
+    if spec.hline is not None:
+        ax.axhline(spec.hline, color="0.3", lw=0.8, zorder=0)
+    if spec.metrics == ("eval_return",) and hold_steps:
+        ax.axhline(hold_steps, color="0.3", lw=0.8, ls=":", zorder=0, label=f"max ({hold_steps:g})")
+
+
+def _axes(ax, ds: str, sub: pd.DataFrame, spec: Figure) -> None:
+    """A facet's title, labels and scale (symlog where a critic diverges)."""
+    ax.set_title(ds)
+    ax.set_xlabel(XLABELS[spec.x])
+    ax.set_ylabel(spec.ylabel)
+    if spec.metrics == ("eval_success",):
+        ax.set_ylim(-0.03, 1.03)
+    else:
+        _symlog_if_wide(ax, sub["value"].to_numpy(), spec.ylabel)
+    if spec.x == "episode":
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+
+
+def _legend(fig, axes) -> None:
+    """One legend under the facets: every facet's entries once (a variant may run on one
+    dataset only)."""
+    by_label: dict = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            by_label.setdefault(lab, h)
+    labels = list(by_label)
+    handles = [by_label[lab] for lab in labels]
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
+
+
 def draw(
     metrics: pd.DataFrame,
     fig_spec: Figure,
@@ -253,69 +322,17 @@ def draw(
             for series, color in colors.items():
                 for k, metric in enumerate(fig_spec.metrics):
                     part = sub[(sub["label"] == series) & (sub["metric"] == metric)]
-                    if part.empty:
-                        continue
-                    style = "-" if k == 0 else "--"
-                    label = series if k == 0 else None
-                    if per_seed:
-                        for j, (_seed, s) in enumerate(part.groupby("seed", sort=True)):
-                            s = s.sort_values(fig_spec.x)
-                            ax.plot(
-                                s[fig_spec.x],
-                                s["value"],
-                                style,
-                                color=color,
-                                lw=0.8,
-                                alpha=0.8,
-                                label=label if j == 0 else None,
-                            )
-                    else:
-                        xs, mean, lo, hi = over_seeds(part, fig_spec.x, fig_spec.band)
-                        ax.plot(xs, mean, style, color=color, lw=1.5, label=label)
-                        ax.fill_between(xs, lo, hi, color=color, alpha=0.18, lw=0)
-            if fig_spec.unit_band:
-                ax.axhspan(0.0, 1.0, color="0.85", alpha=0.5, zorder=0, label="[0, 1]")
-            if (
-                pretrain_steps
-                and fig_spec.x == "grad_step"
-                and "online" in fig_spec.phase
-                and sub["grad_step"].max() > pretrain_steps
-            ):
-                ax.axvline(
-                    pretrain_steps,
-                    color="0.3",
-                    lw=0.8,
-                    ls=":",
-                    zorder=0,
-                    label="end of pretraining",
-                )
-            if fig_spec.hline is not None:
-                ax.axhline(fig_spec.hline, color="0.3", lw=0.8, zorder=0)
-            if fig_spec.metrics == ("eval_return",) and hold_steps:
-                ax.axhline(
-                    hold_steps, color="0.3", lw=0.8, ls=":", zorder=0, label=f"max ({hold_steps:g})"
-                )
-            ax.set_title(ds)
-            ax.set_xlabel(XLABELS[fig_spec.x])
-            ax.set_ylabel(fig_spec.ylabel)
-            if fig_spec.metrics == ("eval_success",):
-                ax.set_ylim(-0.03, 1.03)
-            else:
-                _symlog_if_wide(ax, sub["value"].to_numpy(), fig_spec.ylabel)
-            if fig_spec.x == "episode":
-                ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        by_label: dict = {}
-        for ax in axes[0]:  # every facet's entries once: a variant may run on one dataset only
-            for h, lab in zip(*ax.get_legend_handles_labels()):
-                by_label.setdefault(lab, h)
-        labels = list(by_label)
-        handles = [by_label[lab] for lab in labels]
+                    if not part.empty:
+                        label = series if k == 0 else None
+                        _series(ax, part, fig_spec, color, k, label, per_seed)
+            _marks(ax, sub, fig_spec, hold_steps, pretrain_steps)
+            _axes(ax, ds, sub, fig_spec)
         fig.suptitle(
             ("Per seed: " if per_seed else "")
             + fig_spec.title
             + ("" if per_seed else f" (mean over seeds, {BAND_TEXT[fig_spec.band]})")
         )
-        fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
+        _legend(fig, axes[0])
         return _save(fig, out, fig_spec.name)
 
 

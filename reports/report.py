@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import html
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -344,8 +345,8 @@ ACROSS_NOTE = (
 
 
 RULE_TESTS_NOTE = (
-    "Per dataset and rule (README, Critic rules; 'learned': last 10 evaluations' mean test "
-    "success >= 0.8), each pair of variants' finished cells: how many the rule holds for, "
+    "Per dataset and rule (docs/protocol.md, Critic rules; 'learned': last 10 evaluations' mean "
+    "test success >= 0.8), each pair of variants' finished cells: how many the rule holds for, "
     "Fisher's exact test of the two counts (two-sided) and the smallest p those cell counts "
     "could give at all (with 4 seeds against 4 only a 4/4 against 0/4 split reaches p < 0.05)."
 )
@@ -380,110 +381,160 @@ def _across_sections(
     return md, parts
 
 
-def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
-    run = read_suite_run(suite_dir)
+def _new_folder(run, out: str | Path | None) -> tuple[Path, Path]:
+    """The report's folder, checked (harness/output_guard.py), and the empty `.new` folder beside
+    it that the report is built in before it is swapped in."""
     default = out is None
-    out = Path(os.path.abspath(run.dir / "report" if out is None else out))
-    old = out.with_name(out.name + ".old")
-    if not out.exists() and (old / MARK).is_file():
+    final = Path(os.path.abspath(run.dir / "report" if out is None else out))
+    old = final.with_name(final.name + ".old")
+    if not final.exists() and (old / MARK).is_file():
         # killed between the two renames of swap_in: the previous report comes back
-        old.rename(out)
+        old.rename(final)
     if (
         default
-        and out.is_dir()
-        and not (out / MARK).exists()
-        and {"index.html", "report.md"} <= {p.name for p in out.iterdir()}
+        and final.is_dir()
+        and not (final / MARK).exists()
+        and {"index.html", "report.md"} <= {p.name for p in final.iterdir()}
     ):
         # the default report folder is ours
-        (out / MARK).write_text("made by an earlier harness version\n")
-    check_output(out, REPORT_OUTPUT, store_dir=run.dir)
-    final = out
-    out = final.with_name(final.name + ".new")
-    remove_ours(out, MARK, "harness report")  # a half-made report of a killed run
-    out.mkdir(parents=True)
-    (out / MARK).write_text(
+        (final / MARK).write_text("made by an earlier harness version\n")
+    check_output(final, REPORT_OUTPUT, store_dir=run.dir)
+    new = final.with_name(final.name + ".new")
+    remove_ours(new, MARK, "harness report")  # a half-made report of a killed run
+    new.mkdir(parents=True)
+    (new / MARK).write_text(
         f"report of suite {run.manifest.get('suite')} at {run.dir}; "
         "`harness report` replaces this folder\n"
     )
-    (out / "figures").mkdir()
+    (new / "figures").mkdir()
+    return final, new
 
+
+@dataclass(frozen=True)
+class Tables:
+    """What the report's sections read, each also written as a CSV (or Parquet) file."""
+
+    cells: pd.DataFrame
+    summary: pd.DataFrame
+    pretraining: pd.DataFrame
+    datasets: pd.DataFrame
+    cards: list
+    overall: pd.DataFrame
+    improvement: pd.DataFrame
+    tests: pd.DataFrame
+
+
+def _write_tables(run, out: Path) -> Tables:
+    """Every table of the report, each to its file in `out`."""
     tidy = run.metrics.sort_values(
         ["cell", "phase", "grad_step", "env_step", "metric"], kind="stable"
     ).reset_index(drop=True)
     tidy.to_csv(out / "metrics.csv", index=False, float_format=FLOAT)
     tidy.to_parquet(out / "metrics.parquet", index=False)
     cells = per_cell(run)
-    cells.to_csv(out / "cells.csv", index=False, float_format=FLOAT)
-    summ = summary(cells)
-    summ.to_csv(out / "summary.csv", index=False, float_format=FLOAT)
-    pre = pretraining(run)
-    if not pre.empty:
-        pre.to_csv(out / "pretrain.csv", index=False, float_format=FLOAT)
-    data = datasets(run)
-    cards = dataset_cards(run)
-    if not data.empty:
-        data.to_csv(out / "datasets.csv", index=False, float_format=FLOAT)
-
-    holds = {
-        c["config"].get("task", {}).get("hold_steps")
-        for c in run.manifest.get("cells", {}).values()
-    }
-    hold = holds.pop() if len(holds) == 1 else None
-    pres = {
-        c["config"].get("budget", {}).get("pretrain_steps")
-        for c in run.manifest.get("cells", {}).values()
-    }
-    figures = draw_all(run.metrics, out / "figures", hold, pres.pop() if len(pres) == 1 else None)
     overall, improvement = across_datasets(cells)
-    overall.to_csv(out / "across_datasets.csv", index=False, float_format=FLOAT)
-    improvement.to_csv(out / "probability_of_improvement.csv", index=False, float_format=FLOAT)
-    tests = rule_tests(cells)
-    tests.to_csv(out / "rule_tests.csv", index=False, float_format=FLOAT)
-    tests_md, tests_html = [], []
-    if not tests.empty:
-        view = tests.rename(columns={"fisher_p": "Fisher p", "smallest_p": "smallest p possible"})
-        tests_md = ["## Rule counts, tested", "", RULE_TESTS_NOTE, "", markdown_table(view), ""]
-        tests_html = [
-            "<h2>Rule counts, tested</h2>",
-            f"<p>{html.escape(RULE_TESTS_NOTE)}</p>",
-            _html_table(view),
-        ]
-    # a suite of pretraining only: its result is the pretraining section, shown first, and
-    # curves over online env steps would be empty axes
-    online = bool((run.metrics.get("phase", pd.Series(dtype=str)) == "online").any())
-    overall_figs = (
-        draw_across_datasets(cells, run.metrics, out / "figures")
-        if online and cells["final_success"].notna().any()
-        else []
+    t = Tables(
+        cells,
+        summary(cells),
+        pretraining(run),
+        datasets(run),
+        dataset_cards(run),
+        overall,
+        improvement,
+        rule_tests(cells),
     )
-    across_md, across_html = _across_sections(overall, improvement, overall_figs, out)
+    files = {
+        "cells.csv": t.cells,
+        "summary.csv": t.summary,
+        "pretrain.csv": t.pretraining,
+        "datasets.csv": t.datasets,
+        "across_datasets.csv": t.overall,
+        "probability_of_improvement.csv": t.improvement,
+        "rule_tests.csv": t.tests,
+    }
+    kept_when_empty = {"cells.csv", "summary.csv", "across_datasets.csv"}
+    kept_when_empty |= {"probability_of_improvement.csv", "rule_tests.csv"}
+    for name, df in files.items():
+        if not df.empty or name in kept_when_empty:
+            df.to_csv(out / name, index=False, float_format=FLOAT)
+    return t
 
-    desc = _describe(run, run.cells)
-    found = findings(summ, cells)
-    pre_md, pre_html = [], []
-    if not pre.empty:
-        pre_md = [
-            "## Pretraining (demonstrations only)",
-            "",
-            PRETRAIN_NOTE,
-            "",
-            markdown_table(_view(pre, PRETRAIN_VIEW)),
-            "",
-        ]
-        pre_html = [
-            "<h2>Pretraining (demonstrations only)</h2>",
-            f"<p>{html.escape(PRETRAIN_NOTE)}</p>",
-            _html_table(_view(pre, PRETRAIN_VIEW)),
-        ]
-    first_md, first_html = _first_screen(summ)
-    figures_md, figures_html = ["## Figures", ""], ["<h2>Figures</h2>"]
+
+def _shared(run, section: str, key: str):
+    """A config setting every cell of the suite shares, or None where they differ."""
+    values = {c["config"].get(section, {}).get(key) for c in run.manifest.get("cells", {}).values()}
+    return values.pop() if len(values) == 1 else None
+
+
+def _section(title: str, note: str, table: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """A titled section of a note and one table, markdown and HTML."""
+    md = [f"## {title}", "", note, "", markdown_table(table), ""]
+    return md, [f"<h2>{html.escape(title)}</h2>", f"<p>{html.escape(note)}</p>", _html_table(table)]
+
+
+def _figure_sections(figures: list, out: Path) -> tuple[list[str], list[str]]:
+    """The thesis-style figures, then the per-seed appendix, with their captions."""
+    md, parts = ["## Figures", ""], ["<h2>Figures</h2>"]
     for label, spec, files in figures:
         png = next(f for f in files if f.endswith(".png"))
         caption = (
             spec.title if label == "main" else f"Appendix {label}: {spec.title}, one line per seed"
         )
-        figures_md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
-        figures_html.append(_img(out, png, caption))
+        md += [f"**{caption}**", "", f"![{caption}](figures/{png})", ""]
+        parts.append(_img(out, png, caption))
+    return md, parts
+
+
+@dataclass(frozen=True)
+class Sections:
+    """The report's sections, each as markdown lines and HTML parts."""
+
+    first: tuple[list[str], list[str]]
+    figures: tuple[list[str], list[str]]
+    pretraining: tuple[list[str], list[str]]
+    across: tuple[list[str], list[str]]
+    tests: tuple[list[str], list[str]]
+    online: bool  # False: a suite of pretraining only, whose result is its pretraining section
+
+
+def _sections(run, t: Tables, out: Path) -> Sections:
+    """Draw the figures and lay out every section but the header and findings."""
+    figures = draw_all(
+        run.metrics,
+        out / "figures",
+        _shared(run, "task", "hold_steps"),
+        _shared(run, "budget", "pretrain_steps"),
+    )
+    # a suite of pretraining only: its result is the pretraining section, shown first, and
+    # curves over online env steps would be empty axes
+    online = bool((run.metrics.get("phase", pd.Series(dtype=str)) == "online").any())
+    overall_figs = (
+        draw_across_datasets(t.cells, run.metrics, out / "figures")
+        if online and t.cells["final_success"].notna().any()
+        else []
+    )
+    tested = t.tests.rename(columns={"fisher_p": "Fisher p", "smallest_p": "smallest p possible"})
+    none: tuple[list[str], list[str]] = ([], [])
+    return Sections(
+        first=_first_screen(t.summary),
+        figures=_figure_sections(figures, out),
+        pretraining=(
+            none
+            if t.pretraining.empty
+            else _section(
+                "Pretraining (demonstrations only)",
+                PRETRAIN_NOTE,
+                _view(t.pretraining, PRETRAIN_VIEW),
+            )
+        ),
+        across=_across_sections(t.overall, t.improvement, overall_figs, out),
+        tests=none if t.tests.empty else _section("Rule counts, tested", RULE_TESTS_NOTE, tested),
+        online=online,
+    )
+
+
+def _markdown(run, t: Tables, s: Sections, desc: list[str], found: list[str]) -> str:
+    """report.md: header, first screen, findings, figures, then the long tables in full."""
     md = [
         "# Report: " + str(run.manifest.get("suite")),
         "",
@@ -491,63 +542,33 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         "",
         "## Per dataset",
         "",
-        *first_md,
+        *s.first[0],
         "## Findings",
         "",
         *[f"- {f}" for f in found],
         "",
-        *([] if online else pre_md),
-        *figures_md,
+        *([] if s.online else s.pretraining[0]),
+        *s.figures[0],
         "## Summary per variant x dataset",
         "",
-        *_tables_md(summ),
+        *_tables_md(t.summary),
         "",
-        *across_md,
-        *tests_md,
+        *s.across[0],
+        *s.tests[0],
         "## Cells",
         "",
-        markdown_table(cells, CELL_VIEW),
+        markdown_table(t.cells, CELL_VIEW),
         "",
         "cells.csv has every cell's figures; beyond the columns above:",
         "",
         *_glossary_md(CELL_COLUMNS),
         "",
+        *(s.pretraining[0] if s.online else []),
     ]
-    md += pre_md if online else []
-    if not data.empty:
-        md += ["## Datasets", "", DATA_NOTE, "", markdown_table(data), ""]
-        for title, card in cards:
+    if not t.datasets.empty:
+        md += ["## Datasets", "", DATA_NOTE, "", markdown_table(t.datasets), ""]
+        for title, card in t.cards:
             md += [f"**{title}**", "", markdown_table(card), ""]
-    parts = [
-        f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>",
-        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
-        "<h2>Per dataset</h2>",
-        *first_html,
-        "<h2>Findings</h2>",
-        "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>",
-        *([] if online else pre_html),
-        *figures_html,
-        *_folded("Summary per variant x dataset", _tables_html(summ)),
-        *_folded("Across datasets", across_html[1:]),
-        *_folded("Rule counts, tested", tests_html[1:]),
-        *_folded(
-            "Cells",
-            [
-                _html_table(cells, CELL_VIEW),
-                _glossary_html("cells.csv's other columns", CELL_COLUMNS),
-            ],
-        ),
-    ]
-    parts += _folded("Pretraining (demonstrations only)", pre_html[1:]) if online else []
-    if not data.empty:
-        card_html = [
-            html_part
-            for title, card in cards
-            for html_part in (f"<h3>{html.escape(title)}</h3>", _html_table(card))
-        ]
-        parts += _folded(
-            "Datasets", [f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(data), *card_html]
-        )
     md += [
         "## Files",
         "",
@@ -555,21 +576,73 @@ def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
         "across_datasets.csv, probability_of_improvement.csv, rule_tests.csv, figures/*.png|svg",
         "",
     ]
-    (out / "report.md").write_text("\n".join(md))
-    style = (
-        "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}"
-        "table{border-collapse:collapse;font-size:12px;margin:1em 0}"
-        "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}"
-        "img{max-width:100%}figure{margin:2em 0}"
-    )
-    title = html.escape(str(run.manifest.get("suite")))
-    page = (
+    return "\n".join(md)
+
+
+def _html_parts(run, t: Tables, s: Sections, desc: list[str], found: list[str]) -> list[str]:
+    """index.html's body: the same order as report.md, the long tables folded."""
+    parts = [
+        f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>",
+        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+        "<h2>Per dataset</h2>",
+        *s.first[1],
+        "<h2>Findings</h2>",
+        "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in found) + "</ul>",
+        *([] if s.online else s.pretraining[1]),
+        *s.figures[1],
+        *_folded("Summary per variant x dataset", _tables_html(t.summary)),
+        *_folded("Across datasets", s.across[1][1:]),
+        *_folded("Rule counts, tested", s.tests[1][1:]),
+        *_folded(
+            "Cells",
+            [
+                _html_table(t.cells, CELL_VIEW),
+                _glossary_html("cells.csv's other columns", CELL_COLUMNS),
+            ],
+        ),
+        *(_folded("Pretraining (demonstrations only)", s.pretraining[1][1:]) if s.online else []),
+    ]
+    if not t.datasets.empty:
+        card_html = [
+            html_part
+            for title, card in t.cards
+            for html_part in (f"<h3>{html.escape(title)}</h3>", _html_table(card))
+        ]
+        parts += _folded(
+            "Datasets", [f"<p>{html.escape(DATA_NOTE)}</p>", _html_table(t.datasets), *card_html]
+        )
+    return parts
+
+
+STYLE = (
+    "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}"
+    "table{border-collapse:collapse;font-size:12px;margin:1em 0}"
+    "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}"
+    "img{max-width:100%}figure{margin:2em 0}"
+)
+
+
+def _page(suite: str, parts: list[str]) -> str:
+    title = html.escape(suite)
+    return (
         "<!doctype html><html><head><meta charset='utf-8'>"
-        f"<title>Report: {title}</title><style>{style}</style></head>"
+        f"<title>Report: {title}</title><style>{STYLE}</style></head>"
         f"<body>{''.join(parts)}</body></html>"
     )
-    (out / "index.html").write_text(page)
-    swap_in(out, final, MARK, "harness report")
+
+
+def write_report(suite_dir: str | Path, out: str | Path | None = None) -> Path:
+    """Build the report of one run store beside its folder, then swap it in whole."""
+    run = read_suite_run(suite_dir)
+    final, new = _new_folder(run, out)
+    tables = _write_tables(run, new)
+    sections = _sections(run, tables, new)
+    desc = _describe(run, run.cells)
+    found = findings(tables.summary, tables.cells)
+    (new / "report.md").write_text(_markdown(run, tables, sections, desc, found))
+    page = _page(str(run.manifest.get("suite")), _html_parts(run, tables, sections, desc, found))
+    (new / "index.html").write_text(page)
+    swap_in(new, final, MARK, "harness report")
     return final
 
 
