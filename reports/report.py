@@ -338,8 +338,8 @@ def _first_screen(summ: pd.DataFrame) -> tuple[list[str], list[str]]:
     for ds, g in summ.groupby("dataset", sort=False):
         view = _view(g, FIRST_VIEW)
         md += [f"### {ds}", "", markdown_table(view), ""]
-        parts += [f"<h3>{html.escape(str(ds))}</h3>", _html_table(view)]
-    return md, parts
+        parts += [f"<div><h3>{html.escape(str(ds))}</h3>{_html_table(view)}</div>"]
+    return md, ["<div class='first'>", *parts, "</div>"]  # side by side where the page is wide
 
 
 def _folded(title: str, parts: list[str]) -> list[str]:
@@ -606,7 +606,11 @@ def _html_parts(run, t: Tables, s: Sections, desc: list[str], found: list[str]) 
     """index.html's body: the same order as report.md, the long tables folded."""
     parts = [
         f"<h1>Report: {html.escape(str(run.manifest.get('suite')))}</h1>",
-        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc],
+        *[f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc if not _method_line(d)],
+        *_folded(
+            "Code, versions and method",
+            [f"<p>{html.escape(d).replace('**', '')}</p>" for d in desc if _method_line(d)],
+        ),
         "<h2>Per dataset</h2>",
         *s.first[1],
         "<h2>Findings</h2>",
@@ -637,8 +641,15 @@ def _html_parts(run, t: Tables, s: Sections, desc: list[str], found: list[str]) 
     return parts
 
 
+def _method_line(line: str) -> bool:
+    """A header line a reader looks up rather than reads first (folded in index.html)."""
+    return line.startswith(("Code: ", "Aggregates over seeds"))
+
+
 STYLE = (
     "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}"
+    ".first{display:flex;flex-wrap:wrap;column-gap:2em}.first h3{margin:0.5em 0 0}"
+    ".first th{max-width:7em;font-weight:normal}.first td,.first th{padding:2px 5px}"
     "table{border-collapse:collapse;font-size:12px;margin:1em 0}"
     "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}th{background:#f3f3f3}"
     "img{max-width:100%}figure{margin:2em 0}"
