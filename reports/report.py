@@ -215,6 +215,10 @@ def _code_line(m: dict) -> str:
     return "git " + ", then ".join(runs) + " (cells started or resumed after a change ran it)"
 
 
+# The header's two lines of provenance and method (_describe), folded in index.html.
+CODE_LINE, METHOD_LINE = "Code: ", "Aggregates over seeds"
+
+
 def _describe(run, cells: pd.DataFrame) -> list[str]:
     m = run.manifest
     configs = [c["config"] for c in m.get("cells", {}).values()]
@@ -237,9 +241,9 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
             else []
         ),
         "Budget per cell: " + budgets + ".",
-        f"Code: {_code_line(m)}; host {m.get('host')}; versions: {versions}.",
+        f"{CODE_LINE}{_code_line(m)}; host {m.get('host')}; versions: {versions}.",
         *_joined_lines(m),
-        "Aggregates over seeds: mean and sd (ddof 1); "
+        f"{METHOD_LINE}: mean and sd (ddof 1); "
         "IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
         "Figures: mean over seeds, only where every seed has reached, "
         "with a ±1 sd band (Q values) or a 95% CI of the mean (test success and return); "
@@ -643,7 +647,7 @@ def _html_parts(run, t: Tables, s: Sections, desc: list[str], found: list[str]) 
 
 def _method_line(line: str) -> bool:
     """A header line a reader looks up rather than reads first (folded in index.html)."""
-    return line.startswith(("Code: ", "Aggregates over seeds"))
+    return line.startswith((CODE_LINE, METHOD_LINE))
 
 
 STYLE = (
