@@ -1,0 +1,71 @@
+"""Issue 46's probes each change one open choice of the thesis against one common arm, so a
+probe's suite must differ from suites/probe-baseline-lift-mh.yaml in that choice and nowhere
+else (a stray change would make the comparison read a second factor)."""
+
+from dataclasses import asdict
+from pathlib import Path
+
+import pytest
+
+from harness.run.suites import load_suite
+
+SUITES = Path(__file__).parent.parent / "suites"
+
+# probe suite -> the resolved config fields (dotted) it may change against the baseline
+PROBES = {
+    "probe-k-lift-mh": {"learner.k_state", "learner.k_action"},
+    "probe-box-replay-lift-mh": {"learner.box_from"},
+    "probe-obs-lift-mh": {"task.obs_keys"},
+    "probe-td3-unpretrained-lift-mh": {"budget.pretrain_steps"},
+    "probe-schedule-lift-mh": {"start_steps", "update_after", "update_every"},
+}
+
+
+def flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out |= flat(v, f"{prefix}{k}.")
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def by_algorithm_and_seed(name: str, pretrained_only: bool = False) -> dict:
+    suite = load_suite(SUITES / f"{name}.yaml")
+    return {
+        (c.config.algorithm, c.config.seed): flat(asdict(c.config))
+        for c in suite.cells
+        if not pretrained_only or c.config.budget.pretrain_steps
+    }
+
+
+@pytest.mark.parametrize("probe", sorted(PROBES))
+def test_a_probe_changes_its_choice_and_nothing_else(probe):
+    baseline = by_algorithm_and_seed("probe-baseline-lift-mh")
+    cells = by_algorithm_and_seed(probe)
+    for (algorithm, seed), cfg in cells.items():
+        base = baseline[(algorithm, 0)]  # the common arm has seed 0 only
+        changed = {k for k in cfg.keys() | base.keys() if cfg.get(k) != base.get(k)}
+        changed -= {"seed"} if seed != 0 else set()
+        assert changed and changed <= PROBES[probe], (probe, algorithm, seed, changed)
+
+
+def test_every_probe_suite_is_listed():
+    shipped = {p.stem for p in SUITES.glob("probe-*-lift-mh.yaml")} - {"probe-baseline-lift-mh"}
+    assert shipped - {"probe-pretrain-length-lift-mh"} == set(PROBES)
+
+
+CUT_SHORT = {"budget.env_steps", "budget.wall_seconds", "budget.memory_mb"}
+
+
+@pytest.mark.parametrize(
+    "suite, also", [("probe-baseline-lift-mh", set()), ("probe-lift-ph", {"dataset"})]
+)
+def test_c4_cut_short(suite, also):
+    """The common arm, and the lift-ph probe, are C4's cells with a smaller budget."""
+    c4 = by_algorithm_and_seed("thesis-lift-mh", pretrained_only=True)  # td3 runs both ways
+    for (algorithm, seed), cfg in by_algorithm_and_seed(suite).items():
+        full = c4[(algorithm, seed)]
+        changed = {k for k in cfg.keys() | full.keys() if cfg.get(k) != full.get(k)}
+        assert changed <= CUT_SHORT | also, changed
