@@ -133,6 +133,9 @@ def _add_demos(sub: argparse._SubParsersAction) -> None:
     fidelity.add_argument(
         "--write", default=None, help="also write bc.json and fidelity.csv into this folder"
     )
+    fidelity.add_argument(
+        "--force", action="store_true", help="write over a bc.json or fidelity.csv made otherwise"
+    )
     fidelity.set_defaults(handler=_lazy("reports.fidelity", "fidelity_cli"))
     check = demos_sub.add_parser(
         "check", help="recompute a file's observations from its states and compare, key by key"

@@ -15,7 +15,8 @@ import pandas as pd
 
 from harness.dataset_card import PUBLIC
 from harness.errors import HarnessError
-from harness.store import FINISHED
+from harness.output_guard import Output, check_output
+from harness.store import FINISHED, read_manifest
 from reports.runstore import published, read_suite_run
 from reports.tables import markdown_table, per_cell
 from reports.variants import dataset_labels
@@ -110,8 +111,42 @@ def _within(gap: float) -> str:
     return "" if np.isnan(gap) else ("yes" if abs(gap) <= TARGET_POINTS else "no")
 
 
-def write_evidence(table: pd.DataFrame, folder: Path, source: str) -> Path:
-    """bc.json: per generated dataset, the robomimic-protocol row (hold 1) the card quotes."""
+EVIDENCE, TABLE = "bc.json", "fidelity.csv"
+
+
+def _evidence_ours(path: Path) -> bool:
+    """A bc.json this command wrote: a JSON object of rows that each name a protocol."""
+    try:
+        rows = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(rows, dict) and all(
+        isinstance(r, dict) and {"protocol", "success"} <= r.keys() for r in rows.values()
+    )
+
+
+def _table_ours(path: Path) -> bool:
+    """A fidelity.csv this command wrote: its header is the table's."""
+    try:
+        with path.open() as f:
+            return f.readline().startswith("dataset,")
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _output(ours, what: str) -> Output:
+    return Output("--write", "harness demos fidelity", ours, what)
+
+
+EVIDENCE_OUTPUT = _output(_evidence_ours, "BC evidence, a JSON object of protocol rows")
+TABLE_OUTPUT = _output(_table_ours, "a fidelity table, a CSV whose first column is dataset")
+
+
+def write_evidence(table: pd.DataFrame, folder: Path, source: str, force: bool = False) -> Path:
+    """bc.json: per generated dataset, the robomimic-protocol row (hold 1) the card quotes;
+    neither it nor fidelity.csv is written over where another command made it (unless force)."""
+    check_output(folder / EVIDENCE, EVIDENCE_OUTPUT, force)
+    check_output(folder / TABLE, TABLE_OUTPUT, force)
     folder.mkdir(parents=True, exist_ok=True)
     evidence = {}
     for row in table.itertuples():
@@ -125,9 +160,9 @@ def write_evidence(table: pd.DataFrame, folder: Path, source: str) -> Path:
             "protocol": row.protocol,
             "source": source,
         }
-    path = folder / "bc.json"
+    path = folder / EVIDENCE
     path.write_text(json.dumps(evidence, indent=1, sort_keys=True) + "\n")
-    table.to_csv(folder / "fidelity.csv", index=False, float_format="%.4g")
+    table.to_csv(folder / TABLE, index=False, float_format="%.4g")
     return path
 
 
@@ -135,6 +170,7 @@ def fidelity_cli(args) -> int:
     table = fidelity_table(args.suite_dir)
     print(markdown_table(table))
     if args.write:
-        path = write_evidence(table, Path(args.write), "suites/dataset-fidelity.yaml")
+        suite = read_manifest(args.suite_dir).get("suite") or Path(args.suite_dir).name
+        path = write_evidence(table, Path(args.write), f"suites/{suite}.yaml", args.force)
         print(f"wrote {path} and {path.with_name('fidelity.csv')}")
     return 0

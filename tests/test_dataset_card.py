@@ -236,3 +236,36 @@ def test_fidelity_evidence_keeps_robomimics_protocol_rows_and_the_card_reads_the
     assert entry["success"] == 0.9 and entry["seeds"] == 2  # the thesis' protocol is not Table 1's
     assert measured_bc(path, "can-mg", None) is None  # nothing finished: no figure
     assert (tmp_path / "fid" / "fidelity.csv").read_text().count("\n") == 4
+
+
+def test_fidelity_evidence_never_writes_over_a_file_it_did_not_make(tmp_path):
+    import pandas as pd
+
+    from harness.errors import HarnessError
+    from reports.fidelity import write_evidence
+
+    table = pd.DataFrame(
+        [
+            {
+                "dataset": "lift-ph",
+                "protocol": "horizon 400, success held 1",
+                "version": 4,
+                "seeds": "1/3",
+                "best_success_per_seed": "1.00",
+                "mean": 1.0,
+            }
+        ]
+    )
+    folder = tmp_path / "fid"
+    write_evidence(table, folder, "suites/dataset-fidelity.yaml")
+    write_evidence(table, folder, "suites/dataset-fidelity.yaml")  # its own: rewritten
+    (folder / "fidelity.csv").write_text("someone's notes\n")
+    with pytest.raises(HarnessError, match=r"--write .*fidelity.csv: exists and was not made"):
+        write_evidence(table, folder, "suites/dataset-fidelity.yaml")
+    assert (folder / "fidelity.csv").read_text() == "someone's notes\n"
+    (folder / "bc.json").write_text('{"x": 1}\n')
+    with pytest.raises(HarnessError, match="bc.json: exists and was not made"):
+        write_evidence(table, folder, "suites/dataset-fidelity.yaml", force=False)
+    assert (folder / "bc.json").read_text() == '{"x": 1}\n'  # checked before anything is written
+    write_evidence(table, folder, "suites/dataset-fidelity.yaml", force=True)
+    assert (folder / "fidelity.csv").read_text().startswith("dataset,")
