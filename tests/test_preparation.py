@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 from test_runner import FAULTS, harness
@@ -88,3 +91,40 @@ def test_a_stop_before_the_jobs_returns_the_jobs_under_way_and_ends_them(tmp_pat
         [("a", sleeper), ("b", sleeper), ("c", sleeper)], 2, tmp_path / "d.log", "generating", stop
     )
     assert started == ["a", "b"] and time.time() - t0 < 30
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_dataset_job_does_not_outlive_a_killed_runner(tmp_path):
+    """A runner SIGKILLed while a dataset job runs (no signal handler runs): the job gets
+    SIGTERM from the kernel, as a cell does, instead of generating on unwatched."""
+    pid_file = tmp_path / "job.pid"
+    job = f"import os, time; open({str(pid_file)!r}, 'w').write(str(os.getpid())); time.sleep(60)"
+    runner = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from harness.run.runner import _run_before_cells\n"
+        f"_run_before_cells([('a', [sys.executable, '-c', {job!r}])], 1, "
+        f"Path({str(tmp_path / 'd.log')!r}), 'generating')\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", runner])
+    deadline = time.time() + 30
+    while not pid_file.exists() or not pid_file.read_text():
+        assert time.time() < deadline and proc.poll() is None, "the job never started"
+        time.sleep(0.1)
+    pid = int(pid_file.read_text())
+    proc.kill()
+    proc.wait()
+    while time.time() < deadline:
+        if _gone(pid):
+            return
+        time.sleep(0.1)
+    os.kill(pid, signal.SIGKILL)
+    raise AssertionError("the dataset job outlived its runner")
+
+
+def _gone(pid: int) -> bool:
+    """Ended: no such process, or a zombie its new parent has not reaped yet."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True

@@ -58,10 +58,10 @@ class CellResult:
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _child_setup(memory_mb: int | None) -> Callable[[], None]:
-    """Runs in the cell's process before exec: it gets SIGTERM (checkpoint and stop) when the
-    runner dies, however it dies (a SIGKILL, a closed terminal), so no cell outlives its runner
-    and writes on unwatched; and the memory backstop."""
+def child_setup(memory_mb: int | None) -> Callable[[], None]:
+    """Runs in a cell's (or a dataset job's) process before exec: it gets SIGTERM (checkpoint,
+    or keep the demos saved, and stop) when the runner dies, however it dies (a SIGKILL, a closed
+    terminal), so nothing outlives its runner and writes on unwatched; and the memory backstop."""
     runner = os.getpid()
     libc = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None
 
@@ -173,7 +173,7 @@ def run_cell_process(
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
-            preexec_fn=_child_setup(memory_mb),
+            preexec_fn=child_setup(memory_mb),
             env=full_env,
         )
         deadline = None if wall_seconds is None else t0 + wall_seconds + WALL_SLACK_SECONDS

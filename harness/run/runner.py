@@ -25,7 +25,7 @@ from pathlib import Path
 from harness import store
 from harness.config import to_mapping
 from harness.errors import HarnessError
-from harness.run.executors import Job, LocalExecutor, RayExecutor, settle_status
+from harness.run.executors import Job, LocalExecutor, RayExecutor, child_setup, settle_status
 from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase, duration_text
 from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.train.budgets import PLANNED
@@ -429,7 +429,11 @@ class _BeforeCellsJob:
         self.label, self.last, self.shown = label, "", ""
         self.first: tuple[int, float] | None = None  # (demos done, when) at the first progress
         self.proc = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            preexec_fn=child_setup(None),  # SIGTERM when the runner dies, as the cells get
         )
         self._copy = threading.Thread(target=self._copy_out, args=(log, lock), daemon=True)
         self._copy.start()
