@@ -18,14 +18,14 @@ RESULTS = ROOT / "results"
 
 
 @cache
-def _fidelity() -> pd.DataFrame:
-    return fidelity_table(RESULTS / "dataset-fidelity")
+def _fidelity(suite: str = "dataset-fidelity") -> pd.DataFrame:
+    return fidelity_table(RESULTS / suite)
 
 
-def fidelity(dataset: str, protocol: str) -> dict:
-    """`harness demos fidelity results/dataset-fidelity`'s row, as docs/datasets.md quotes it:
+def fidelity(dataset: str, protocol: str, suite: str = "dataset-fidelity") -> dict:
+    """`harness demos fidelity results/<suite>`'s row, as docs/datasets.md quotes it:
     each of the 3 seeds' best success ('–' for one not finished), mean, Table 1, gap."""
-    table = _fidelity()
+    table = _fidelity(suite)
     row = table[(table["dataset"] == dataset) & (table["protocol"] == protocol)].iloc[0]
     seeds = row["best_success_per_seed"].split(" / ")
     return {
@@ -71,6 +71,15 @@ QUOTES = [
             (name, THESIS),
         )
         for name in ("lift-mh", "can-mg")
+    ),
+    *(  # the best of 20 evaluations over 30k updates
+        Quote(
+            "docs/datasets.md",
+            f"| {name} | {{per_seed}} | {{mean:.3f}} | {{public:.1f}} | {{gap:+.1f}} points |",
+            "fidelity",
+            (name, protocol, "dataset-fidelity-evals"),
+        )
+        for name, protocol in (("lift-mh", MH), ("can-mh", MH), ("can-ph", HELD1))
     ),
     Quote(
         "docs/results.md",
