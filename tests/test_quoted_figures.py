@@ -12,6 +12,7 @@ import pytest
 
 from reports.fidelity import fidelity_table, write_evidence
 from reports.runstore import read_suite_run
+from reports.tables import pretraining as pretraining_table
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
@@ -34,6 +35,12 @@ def fidelity(dataset: str, protocol: str, suite: str = "dataset-fidelity") -> di
         "public": 100 * row["public_bc"],
         "gap": row["gap_points"],
     }
+
+
+def pretraining(suite: str, algorithm: str) -> dict:
+    """`harness report results/<suite>`'s pretrain.csv row of one algorithm."""
+    table = pretraining_table(read_suite_run(RESULTS / suite))
+    return table[table["label"] == algorithm].iloc[0].to_dict()
 
 
 @dataclass(frozen=True)
@@ -91,7 +98,21 @@ QUOTES = [
         "docs/results.md", "{mean:.2f} under the thesis' protocol", "fidelity", ("lift-mh", THESIS)
     ),
 ]
-SOURCES = {"fidelity": fidelity}
+QUOTES += [
+    Quote(
+        "docs/results.md",
+        "its batch Q mean ends at {batch_q_mean_final_text} (every demo pair valued near the bound)",
+        "pretraining",
+        ("probe-pretrain-length-lift-mh", "btd3"),
+    ),
+    Quote(
+        "docs/results.md",
+        "UBTD3's random-pair Q stays at 0 (max {random_q_max_final_text} at 100k)",
+        "pretraining",
+        ("probe-pretrain-length-lift-mh", "ubtd3"),
+    ),
+]
+SOURCES = {"fidelity": fidelity, "pretraining": pretraining}
 
 
 @pytest.mark.parametrize("quote", QUOTES, ids=lambda q: f"{q.doc}:{q.args}")
