@@ -629,7 +629,8 @@ def run_suite(args) -> int:
 def _print_plan(suite: Suite, cells: list[Cell], suite_dir: Path, kind: str, workers: int) -> None:
     of = f" of {len(suite.cells)}" if len(cells) < len(suite.cells) else ""
     print(
-        f"suite {suite.name}: {len(cells)}{of} cells -> {suite_dir}/ "
+        f"suite {suite.name}: {len(cells)}{of} {'cell' if len(suite.cells) == 1 else 'cells'} "
+        f"-> {suite_dir}/ "
         f"(executor {kind}, {workers} workers)"
     )
     for cell in cells:
