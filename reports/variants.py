@@ -12,7 +12,9 @@ share them only when their identities are equal:
   (`pretrain_steps=0`, `k_state=2.0`) and the learner keys the suite set on them (the
   manifest's `learner_set`: `rlpd[updates_per_step=1]`, `ubtd3[bc_alpha=2.5]`, which would
   otherwise read as the paper's preset), empty where there is one variant at its preset's
-  defaults, with `#2`, `#3` added where two different values would print alike.
+  defaults, with `#2`, `#3` added where two different values would print alike. An observation
+  set reads as its preset's name (`obs_keys=thesis`), or the nearest preset and what it drops or
+  adds (`obs_keys=thesis-cube_to_robot0_eef_quat`), not as a list of keys.
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ import json
 from pathlib import PurePath
 from typing import Any
 
+from harness.obs_presets import OBS_PRESETS
+
 SEED = "seed"
+OBS_KEYS = "task.obs_keys"
 
 
 def flatten(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -43,6 +48,26 @@ def value_text(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(value_text(v) for v in value) + "]"
     return str(value)
+
+
+def obs_keys_text(keys: Any, task: Any) -> str:
+    """A resolved observation set as a preset's name, else the nearest preset for its task with
+    the keys it drops (-key) and adds (+key) where that is shorter than the list itself."""
+    if not isinstance(keys, (list, tuple)):
+        return value_text(keys)
+    keys, best = list(keys), None
+    for name, by_task in OBS_PRESETS.items():
+        preset = list(by_task.get(str(task), ()))
+        if not preset:
+            continue
+        text = name + "".join(f"-{k}" for k in preset if k not in keys)
+        text += "".join(f"+{k}" for k in keys if k not in preset)
+        if [k for k in keys if k in preset] != [k for k in preset if k in keys]:
+            continue  # the shared keys in another order: a different observation vector
+        if best is None or len(text) < len(best):
+            best = text
+    listed = value_text(keys)
+    return best if best is not None and len(best) < len(listed) else listed
 
 
 def _short_names(keys: list[str]) -> dict[str, str]:
@@ -146,13 +171,19 @@ def variant_labels(
         short = _short_names(shown)
         labelled: dict[str, list[str]] = {}  # label -> the identities that read as it
         for c in cells:
-            out[c] = ",".join(f"{short[k]}={value_text(flats[c].get(k))}" for k in shown)
+            out[c] = ",".join(f"{short[k]}={_text(k, flats[c])}" for k in shown)
             seen, ident = labelled.setdefault(out[c], []), identity(configs[c])
             if ident not in seen:
                 seen.append(ident)
             if seen.index(ident):  # two values with one text (None and 'None'): keep them apart
                 out[c] += f"#{seen.index(ident) + 1}"
     return out
+
+
+def _text(key: str, flat: dict[str, Any]) -> str:
+    if key == OBS_KEYS:
+        return obs_keys_text(flat.get(key), flat.get("task.name"))
+    return value_text(flat.get(key))
 
 
 def series_label(algorithm: str, variant: str) -> str:

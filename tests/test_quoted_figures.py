@@ -101,7 +101,8 @@ QUOTES = [
 QUOTES += [
     Quote(
         "docs/results.md",
-        "its batch Q mean ends at {batch_q_mean_final_text} (every demo pair valued near the bound)",
+        "its batch Q mean ends at {batch_q_mean_final_text} (every demo pair valued near the "
+        "bound)",
         "pretraining",
         ("probe-pretrain-length-lift-mh", "btd3"),
     ),

@@ -209,3 +209,29 @@ def test_a_learner_key_set_alike_on_every_cell_is_said_once_in_the_header(tmp_pa
     assert "Every cell's learner: hidden=[64, 64] (said here once, in no label)." in _describe(
         run, run.cells
     )
+
+
+def test_an_observation_set_reads_as_its_preset_and_what_it_drops_or_adds():
+    from harness.obs_presets import OBS_PRESETS
+
+    thesis = list(OBS_PRESETS["thesis"]["lift"])
+    base = {"algorithm": "btd3", "dataset": "lift-mh", "seed": 0, "task": {"name": "lift"}}
+    configs = {
+        "full": {**base, "task": {"name": "lift", "obs_keys": thesis}},
+        "less": {**base, "task": {"name": "lift", "obs_keys": thesis[:-1]}},
+        "more": {**base, "task": {"name": "lift", "obs_keys": [*thesis, "robot0_eef_pos"]}},
+        "mimic": {
+            **base,
+            "task": {"name": "lift", "obs_keys": list(OBS_PRESETS["robomimic"]["lift"])},
+        },
+        "odd": {**base, "task": {"name": "lift", "obs_keys": ["cube_pos"]}},
+        "shuffled": {**base, "task": {"name": "lift", "obs_keys": thesis[::-1]}},
+    }
+    labels = variant_labels(configs, dataset_labels(configs))
+    assert labels["full"] == "obs_keys=thesis"
+    assert labels["less"] == f"obs_keys=thesis-{thesis[-1]}"
+    assert labels["more"] == "obs_keys=thesis+robot0_eef_pos"
+    assert labels["mimic"] == "obs_keys=robomimic"
+    assert labels["odd"] == "obs_keys=[cube_pos]"  # shorter as the list itself
+    assert labels["shuffled"] == "obs_keys=[" + ", ".join(thesis[::-1]) + "]"  # not the preset
+    assert len(set(labels.values())) == len(labels)

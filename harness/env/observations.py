@@ -28,30 +28,7 @@ from typing import Any
 
 import numpy as np
 
-# Robomimic's low-dim observation set (`object` is robosuite's `object-state`).
-DEFAULT_OBS_KEYS = ("object", "robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
-
-OBS_PRESETS: dict[str, dict[str, tuple[str, ...]]] = {
-    "robomimic": {"lift": DEFAULT_OBS_KEYS, "can": DEFAULT_OBS_KEYS},
-    "thesis": {
-        "lift": (
-            "robot0_eef_quat",
-            "cube_pos",
-            "cube_quat",
-            "gripper_to_cube_pos",
-            "cube_to_robot0_eef_quat",
-        ),
-        "can": (
-            "robot0_eef_quat",
-            "robot0_eef_vel_lin",
-            "Can_pos",
-            "Can_quat",
-            "Can_to_robot0_eef_pos",
-            "Can_to_robot0_eef_quat",
-        ),
-    },
-}
-
+from harness.obs_presets import OBS_PRESETS
 
 # robosuite's object sensors read these from the observation cache (gripper_to_cube_pos,
 # Can_to_robot0_eef_pos): they stay switched on whenever an object key is used.

@@ -22,9 +22,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from harness.env.observations import DEFAULT_OBS_KEYS, OBJECT_SENSOR_NEEDS, derived_for, preset_keys
+from harness.env.observations import OBJECT_SENSOR_NEEDS, derived_for, preset_keys
 from harness.env.robosuite_import import import_robosuite
 from harness.errors import HarnessError
+from harness.obs_presets import DEFAULT_OBS_KEYS
 
 ROBOSUITE_TASKS = {"lift": "Lift", "can": "PickPlaceCan"}
 ENGINES = ("fast", "robosuite")
