@@ -8,9 +8,10 @@ import pytest
 from harness.data.datasets import load_demonstrations
 from harness.data.demos import make_dataset
 from harness.data.obs_from_states import recompute, with_obs_keys
-from harness.env.observations import DEFAULT_OBS_KEYS, OBS_PRESETS, object_in_eef_quat
+from harness.env.observations import object_in_eef_quat
 from harness.env.tasks import TaskConfig, make_task
 from harness.errors import HarnessError
+from harness.obs_presets import DEFAULT_OBS_KEYS, OBS_PRESETS
 from harness.train.cell_config import load_config, resolve
 
 S = np.sqrt(0.5)
