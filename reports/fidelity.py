@@ -172,5 +172,5 @@ def fidelity_cli(args) -> int:
     if args.write:
         suite = read_manifest(args.suite_dir).get("suite") or Path(args.suite_dir).name
         path = write_evidence(table, Path(args.write), f"suites/{suite}.yaml", args.force)
-        print(f"wrote {path} and {path.with_name('fidelity.csv')}")
+        print(f"wrote {path} and {path.with_name(TABLE)}")
     return 0

@@ -19,9 +19,10 @@ from harness import store
 from harness.errors import HarnessError
 from harness.output_guard import FOLDER, Output, check_output, remove_ours, swap_in
 from harness.version import version_line
+from reports.fidelity import EVIDENCE, TABLE
 from reports.runstore import published, read_store
 
-KEPT = ("bc.json", "fidelity.csv")
+KEPT = (EVIDENCE, TABLE)
 """Evidence another command writes into results/<suite>/ (`harness demos fidelity --write`):
 publish keeps them where it finds them, and may write into a folder holding only them."""
 CELL_FILES = (store.CONFIG, store.STATUS, store.DATASET)
