@@ -213,6 +213,14 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         "same budget (after a fix of what cut them, e.g. memory creep)",
     )
     run.add_argument(
+        "--from",
+        dest="from_published",
+        default=None,
+        metavar="PUBLISHED",
+        help="first take the finished cells of this published store (results/<suite>) whose "
+        "config equals this suite's, as finished: only the rest run (a lost store restarted)",
+    )
+    run.add_argument(
         "--force-new",
         action="store_true",
         help="the suite changed: move the old runs aside and start anew",

@@ -19,7 +19,8 @@ A published store (`harness publish`, reports/publish.py) is the same layout for
 cells alone, less what is large or local: its manifest names where it came from and the cells
 left out (`published`), each cell keeps config.yaml, status.json and dataset.json, and every
 cell's metrics.csv rows are one table, `metrics.parquet` beside the manifest (a `cell` column
-first). No checkpoints, recordings or logs. Reports and `harness status` read either.
+first). No checkpoints, recordings or logs. Reports and `harness status` read either; `harness
+run --from` starts a run store from one's finished cells (harness/run/from_published.py).
 """
 
 from __future__ import annotations

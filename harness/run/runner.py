@@ -26,6 +26,7 @@ from harness import store
 from harness.config import to_mapping
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, child_setup, settle_status
+from harness.run.from_published import read_published, take_published
 from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase, duration_text
 from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.train.budgets import PLANNED
@@ -582,6 +583,8 @@ def run_suite(args) -> int:
         )
     else:
         executor = LocalExecutor(workers, executor_cfg.grace_seconds, executor_cfg.stall_seconds)
+    source = Path(args.from_published) if getattr(args, "from_published", None) else None
+    published = read_published(source) if source else None  # refused before anything is written
     _check_runs_dir(Path(args.runs_dir), suite_dir)
     if (suite_dir / store.PUBLISHED_MARK).is_file():  # before the lock: nothing written there
         raise HarnessError(
@@ -591,6 +594,8 @@ def run_suite(args) -> int:
     with suite_lock(suite_dir):
         _check_store(suite, suite_dir, args.force_new)
         _write_manifest(suite, suite_dir, last_started=_now(), last_ended=None)
+        if source and published:
+            take_published(suite, suite_dir, source, published, {c.id for c in cells})
         todo, skipped = _cells_to_run(
             suite,
             {c.id for c in cells},
