@@ -19,7 +19,7 @@ def test_a_store_started_from_published_cells_reports_as_their_source(tmp_path, 
     runs = tmp_path / "again"
     run = ["run", str(tmp_path / "pub.yaml"), "--runs-dir", str(runs), "--from", str(out)]
     assert main(run) == 0  # every cell taken as finished: nothing trains
-    assert "took 6 finished cells" in capsys.readouterr().err
+    assert "took 6 cells, finished," in capsys.readouterr().err
     again = runs / "pub"
     for cell in cells:  # the metrics as the cell wrote them, every bit; the status its own
         assert (again / cell / store.METRICS).read_bytes() == (
@@ -36,7 +36,7 @@ def test_a_store_started_from_published_cells_reports_as_their_source(tmp_path, 
     for name in ("cells.csv", "summary.csv", "pretrain.csv", "metrics.parquet"):
         assert a[name] == b[name], name
     assert main(run) == 0  # again: the cells are its own now, and nothing is taken twice
-    assert "took 0 finished cells" in capsys.readouterr().err
+    assert "took 0 cells, finished," in capsys.readouterr().err
 
 
 def test_only_cells_with_equal_configs_and_nothing_of_their_own_are_taken(tmp_path, capsys):
@@ -51,7 +51,7 @@ def test_only_cells_with_equal_configs_and_nothing_of_their_own_are_taken(tmp_pa
     taken = take_published(suite, target, out, read_published(out), {c.id for c in suite.cells})
     assert taken == 2  # td3 seeds 1 and 2
     err = capsys.readouterr().err
-    assert "3 published cells differ" in err and "ubtd3__seed0 (learner.k_state)" in err
+    assert "3 cells published differ" in err and "ubtd3__seed0 (learner.k_state)" in err
     assert store.read_status(own) == {"status": "interrupted", "env_step": 30}
     assert store.read_status(target / "td3__seed1")["status"] == "done"
     assert not (target / "ubtd3__seed0" / store.METRICS).exists()

@@ -135,7 +135,7 @@ def test_rerun_skips_finished_resumes_killed_and_retries_failed_only_on_request(
 
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
     assert code == 0, out
-    assert "1 cells already finished" in out
+    assert "1 cell already finished" in out
     assert store.read_status(cell)["status"] == "done" and store.read_status(cell)["resumed"]
     # same final metrics as uninterrupted
     assert metrics(cell) == metrics(runs / "straight" / "seed1")
@@ -266,7 +266,7 @@ def test_a_cell_never_started_takes_the_changed_suite(tmp_path):
     assert env_steps("seed0") == 50  # a refused run changes nothing
     as_never_started("seed0")
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
-    assert code == 0 and "2 cells not started yet take the suite's changed config" in out, out
+    assert code == 0 and "taking the suite's changed config, not started yet: 2 cells" in out, out
     assert env_steps("seed0") == env_steps("seed1") == 40
     assert store.read_status(runs / "p" / "seed1")["env_step"] == 40
 
@@ -284,7 +284,7 @@ def test_a_setting_added_since_a_run_does_not_make_its_suite_changed(tmp_path):
     del raw["eval_every_steps"]
     cfg.write_text(yaml.safe_dump(raw))
     code, out = harness("run", str(suite), "--runs-dir", str(runs))
-    assert code == 0 and "1 cells already finished" in out, out
+    assert code == 0 and "1 cell already finished" in out, out
 
 
 def test_second_runner_on_the_same_folder_refuses_and_dead_holders_leave_no_lock(tmp_path):
@@ -671,7 +671,7 @@ def test_a_longer_budget_continues_finished_cells_to_an_uninterrupted_runs_metri
     cell = runs / "p" / "seed0"
     assert store.read_status(cell)["env_step"] == 310
     code, out = harness("run", str(long_suite), "--runs-dir", str(runs))
-    assert code == 0 and "1 cells go on to the suite's longer budget" in out, out
+    assert code == 0 and "going on to the suite's longer budget: 1 cell" in out, out
     st = store.read_status(cell)
     assert st["status"] == "done" and st["env_step"] == 600, st
     assert metrics(cell) == metrics(straight / "p" / "seed0")

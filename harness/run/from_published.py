@@ -17,6 +17,7 @@ import yaml
 
 from harness import store
 from harness.errors import HarnessError
+from harness.run.status import cells_text
 from harness.run.suites import Suite
 from harness.train.metrics import format_value
 
@@ -105,10 +106,10 @@ def take_published(
         kept = {k: v for k, v in status.items() if k not in _FOREIGN}
         store.write_json(d / store.STATUS, {**kept, "published_from": str(published_dir)})
         taken += 1
-    print(f"harness: took {taken} finished cells from {published_dir}", file=sys.stderr)
+    print(f"harness: took {cells_text(taken)}, finished, from {published_dir}", file=sys.stderr)
     if differ:
         print(
-            f"harness: {len(differ)} published cells differ from this suite's config and run "
+            f"harness: {cells_text(len(differ))} published differ from this suite's config and run "
             f"here: {', '.join(differ)}",
             file=sys.stderr,
         )

@@ -27,7 +27,13 @@ from harness.config import to_mapping
 from harness.errors import HarnessError
 from harness.run.executors import Job, LocalExecutor, RayExecutor, child_setup, settle_status
 from harness.run.from_published import read_published, take_published
-from harness.run.status import CellPhase, cell_phase, cell_progress_and_phase, duration_text
+from harness.run.status import (
+    CellPhase,
+    cell_phase,
+    cell_progress_and_phase,
+    cells_text,
+    duration_text,
+)
 from harness.run.suites import Cell, Suite, load_suite, select_cells
 from harness.train.budgets import PLANNED
 from harness.version import git_commit
@@ -217,12 +223,12 @@ def _take_changes(
     for cell, stored, new in extended:
         _extend(cell, suite_dir / cell.id, stored, new)
     for group, what in (
-        (replanned, "not started yet take the suite's changed config"),
-        ([c for c, _, _ in extended], "go on to the suite's longer budget"),
+        (replanned, "taking the suite's changed config, not started yet"),
+        ([c for c, _, _ in extended], "going on to the suite's longer budget"),
     ):
         if group:
             names = ", ".join(c.id for c in group[:3]) + (", ..." if len(group) > 3 else "")
-            print(f"harness: {len(group)} cells {what} ({names})", file=sys.stderr)
+            print(f"harness: {what}: {cells_text(len(group))} ({names})", file=sys.stderr)
 
 
 def _commit_history(old: dict) -> list[dict]:
@@ -693,7 +699,7 @@ def _cells_to_run(
         todo.append(Job(str(d), b.wall_seconds, b.memory_mb))
     if skipped:
         print(
-            f"harness: {skipped} cells already finished or failed "
+            f"harness: {cells_text(skipped)} already finished or failed "
             f"(see `harness status {suite_dir}`; --retry-failed reruns failed ones, "
             "--retry-exceeded continues those over budget)",
             file=sys.stderr,

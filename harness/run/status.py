@@ -82,6 +82,11 @@ def _progress(cell_dir: Path, read: tuple[dict, dict, int] | None) -> tuple[str,
     return f"{name} {done}/{total}", start + share * done / total
 
 
+def cells_text(n: int) -> str:
+    """'1 cell' or '3 cells'."""
+    return f"{n} cell" if n == 1 else f"{n} cells"
+
+
 def duration_text(secs: float) -> str:
     """'42.0 min' or '3.5 h'."""
     return f"{secs / 3600:.1f} h" if secs >= 5400 else f"{secs / 60:.1f} min"
