@@ -35,7 +35,7 @@ class SuiteRun:
 GROUP = ["algorithm", "variant", "dataset"]
 
 
-DATA_FACTS = ("demos", "samples", "success_rate", "mean_length", "sha256")
+DATA_FACTS = ("demos", "samples", "success_rate", "mean_length", "sha256", "arrays_sha256")
 
 
 def _dataset_facts(cell_dir: Path) -> dict:

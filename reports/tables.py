@@ -365,6 +365,11 @@ def _files(run):
     return list(c[c[col].notna()].groupby(["dataset", col], sort=False))
 
 
+def _text(value) -> str:
+    """A fact as text, blank where a cell did not record it (None, or NaN beside cells that did)."""
+    return str(value) if isinstance(value, str) else ""
+
+
 def _public(ds: str, facts: dict):
     return PUBLIC.get(str(facts.get("generator") or ds))
 
@@ -388,6 +393,7 @@ def datasets(run) -> pd.DataFrame:
                 "mean_length": float(first["data_mean_length"]),
                 "generator_version": facts.get("generator_version"),
                 "digest": str(digest)[:20],
+                "arrays_digest": _text(first.get("data_arrays_sha256"))[:16],
                 "public_demos": public.demos if public else np.nan,
                 "public_samples": public.samples if public and public.samples else np.nan,
             }

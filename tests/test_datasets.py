@@ -11,7 +11,7 @@ import pytest
 
 from harness.data import demos as demos_mod
 from harness.data.catalogue import generator_version
-from harness.data.datasets import Episode, load_demonstrations, write_dataset
+from harness.data.datasets import Episode, dataset_facts, load_demonstrations, write_dataset
 from harness.data.demos import generate, make_dataset
 from harness.env.tasks import DEFAULT_OBS_KEYS, TaskConfig, default_env_args, make_task
 from harness.errors import HarnessError
@@ -72,6 +72,21 @@ def test_restoring_states_reproduces_observations(lift_ph):
             np.testing.assert_allclose(obs, expected, atol=1e-5)
     finally:
         task.close()
+
+
+def test_the_arrays_digest_names_the_data_and_nothing_else(tmp_path):
+    """Two files of the same demos whose attributes differ (as the generation's speed and the
+    install's asset paths do between machines): other content digests, one arrays digest; one
+    action changed by a float32 ulp: another arrays digest."""
+    episodes, env_args, attrs = generate("lift-ph", 1, seed=0)
+    a = write_dataset(tmp_path / "a.hdf5", episodes, env_args, attrs)
+    b = write_dataset(tmp_path / "b.hdf5", episodes, env_args, {**attrs, "steps_per_second": 1.0})
+    x = np.float32(episodes[0].actions[3, 0])  # the learner reads float32
+    episodes[0].actions[3, 0] = np.nextafter(x, np.float32(2.0))
+    c = write_dataset(tmp_path / "c.hdf5", episodes, env_args, attrs)
+    facts = [dataset_facts(load_demonstrations(p, KEYS), p) for p in (a, b, c)]
+    assert facts[0]["sha256"] != facts[1]["sha256"]
+    assert facts[0]["arrays_sha256"] == facts[1]["arrays_sha256"] != facts[2]["arrays_sha256"]
 
 
 def test_same_seed_same_data():

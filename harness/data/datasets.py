@@ -469,9 +469,29 @@ def source_digest(path: str | Path) -> str:
     return f"file:{h.hexdigest()}"
 
 
+def arrays_digest(demos: Demonstrations) -> str:
+    """sha256 of what a learner reads: the transitions' arrays and the demos' lengths, in order.
+    Equal where two files hold the same data, whatever else they hold: the content digest also
+    covers the generation's speed and the install's asset paths, which differ between machines,
+    so only this one says that a dataset regenerated on another machine is the same data."""
+    h = hashlib.sha256()
+    t = demos.transitions
+    for name, arr in (
+        ("obs", t.obs),
+        ("actions", t.actions),
+        ("rewards", t.rewards),
+        ("next_obs", t.next_obs),
+        ("dones", t.dones),
+        ("demo_lengths", demos.demo_lengths),
+    ):
+        h.update(f"{name}:{arr.dtype.str}:{arr.shape}\n".encode())
+        h.update(np.ascontiguousarray(arr).tobytes())
+    return h.hexdigest()
+
+
 def dataset_facts(demos: Demonstrations, source: str | Path) -> dict:
     """What a report says of the data a cell learnt from (the run folder's dataset.json): the
-    dataset card's figures (harness/dataset_card.py) and the content digest."""
+    dataset card's figures (harness/dataset_card.py), the content digest and the arrays'."""
     s = summarize(demos)
     lengths = demos.demo_lengths
     attrs = demos.attrs
@@ -490,6 +510,7 @@ def dataset_facts(demos: Demonstrations, source: str | Path) -> dict:
             else None
         ),
         "sha256": source_digest(source),
+        "arrays_sha256": arrays_digest(demos),
     }
 
 
