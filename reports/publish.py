@@ -112,7 +112,8 @@ def folder_size(folder: Path) -> int:
 
 def publish_cli(args) -> int:
     out, cells, left_out = publish(args.suite_dir, args.out)
-    print(f"published {len(cells)} cells to {out} ({folder_size(out) / 1e6:.2f} MB)")
+    n = f"{len(cells)} cell{'s' if len(cells) != 1 else ''}"
+    print(f"published {n} to {out} ({folder_size(out) / 1e6:.2f} MB)")
     if left_out:
         counts: dict[str, int] = {}
         for status in left_out.values():

@@ -12,6 +12,7 @@ import pytest
 
 from reports.fidelity import fidelity_table, write_evidence
 from reports.runstore import read_suite_run
+from reports.tables import per_cell
 from reports.tables import pretraining as pretraining_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -41,6 +42,14 @@ def pretraining(suite: str, algorithm: str) -> dict:
     """`harness report results/<suite>`'s pretrain.csv row of one algorithm."""
     table = pretraining_table(read_suite_run(RESULTS / suite))
     return table[table["label"] == algorithm].iloc[0].to_dict()
+
+
+def cell(suite: str, cell_id: str) -> dict:
+    """`harness report results/<suite>`'s cells.csv row of one cell (reports/tables.py per_cell),
+    its Q figures to 2 decimals as the docs quote them."""
+    table = per_cell(read_suite_run(RESULTS / suite))
+    row = table[table["cell"] == cell_id].iloc[0].to_dict()
+    return row | {k: round(v, 2) for k, v in row.items() if k.startswith(("online_q", "random_q"))}
 
 
 @dataclass(frozen=True)
@@ -113,7 +122,36 @@ QUOTES += [
         ("probe-pretrain-length-lift-mh", "ubtd3"),
     ),
 ]
-SOURCES = {"fidelity": fidelity, "pretraining": pretraining}
+BOX, ARM = ("probe-box-replay-lift-mh", "seed0"), ("probe-baseline-lift-mh", "ubtd3")
+QUOTES += [  # docs/results.md's Probes table, the box row: the probe's cell beside the arm's
+    Quote(
+        "docs/results.md",
+        "UBTD3: {train_successes} of {train_episodes} training episodes successful and no test "
+        "success in {evaluations} evaluations in 100k env steps, as with the demonstrations' box; "
+        "batch Q online (both critics) {online_q_min:.2f} to {online_q_max:.2f} (the arm:",
+        "cell",
+        BOX,
+    ),
+    Quote(
+        "docs/results.md",
+        "(the arm: {online_q_min:.2f} to {online_q_max:.2f}), random-pair Q max online",
+        "cell",
+        ARM,
+    ),
+    Quote(
+        "docs/results.md",
+        "random-pair Q max online {random_q1_max_online:.2f} (the arm:",
+        "cell",
+        BOX,
+    ),
+    Quote(
+        "docs/results.md",
+        "(the arm: {random_q1_max_online:.2f}). Its pretraining is the arm's",
+        "cell",
+        ARM,
+    ),
+]
+SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell}
 
 
 @pytest.mark.parametrize("quote", QUOTES, ids=lambda q: f"{q.doc}:{q.args}")
