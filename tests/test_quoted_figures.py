@@ -49,7 +49,8 @@ def cell(suite: str, cell_id: str) -> dict:
     its Q figures to 2 decimals as the docs quote them."""
     table = per_cell(read_suite_run(RESULTS / suite))
     row = table[table["cell"] == cell_id].iloc[0].to_dict()
-    return row | {k: round(v, 2) for k, v in row.items() if k.startswith(("online_q", "random_q"))}
+    rounded = ("online_q", "random_q", "pretrain_tail_q")
+    return row | {k: round(v, 2) for k, v in row.items() if k.startswith(rounded)}
 
 
 @dataclass(frozen=True)
@@ -150,6 +151,41 @@ QUOTES += [  # docs/results.md's Probes table, the box row: the probe's cell bes
         "cell",
         ARM,
     ),
+]
+PH = "probe-lift-ph"
+QUOTES += [  # the lift-ph row
+    Quote(
+        "docs/results.md",
+        "UBTD3: {train_successes} of {train_episodes} training episodes on each seed and no test "
+        "success in {evaluations} evaluations",
+        "cell",
+        (PH, "ubtd3__seed0"),
+    ),
+    Quote("docs/results.md", "(batch Q online {online_q_min:.2f} to", "cell", (PH, "ubtd3__seed0")),
+    Quote(
+        "docs/results.md",
+        "and {online_q_min:.2f} to {online_q_max:.2f})",
+        "cell",
+        (PH, "ubtd3__seed15"),
+    ),
+    Quote("docs/results.md", "(batch Q max {online_q_max:.2f} and", "cell", (PH, "btd3__seed0")),
+    Quote("docs/results.md", "and {online_q_max:.2f}). TD3 diverged", "cell", (PH, "btd3__seed15")),
+    Quote(
+        "docs/results.md",
+        "TD3 diverged on both seeds (at {env_steps:,} and",
+        "cell",
+        (PH, "td3__seed0"),
+    ),
+    Quote(
+        "docs/results.md", "and {env_steps:,} env steps) and could not", "cell", (PH, "td3__seed15")
+    ),
+    Quote(
+        "docs/results.md",
+        "pretraining's last 10% {pretrain_tail_q_max:.2f} and",
+        "cell",
+        (PH, "td3__seed0"),
+    ),
+    Quote("docs/results.md", "and {pretrain_tail_q_max:.2f}) |", "cell", (PH, "td3__seed15")),
 ]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell}
 
