@@ -187,6 +187,28 @@ QUOTES += [  # the lift-ph row
     ),
     Quote("docs/results.md", "and {pretrain_tail_q_max:.2f}) |", "cell", (PH, "td3__seed15")),
 ]
+TD3 = "probe-td3-unpretrained-lift-mh"
+QUOTES += [  # the TD3-not-pretrained row
+    Quote(
+        "docs/results.md",
+        "TD3 not pretrained: {train_successes} of {train_episodes} training episodes successful",
+        "cell",
+        (TD3, "seed0"),
+    ),
+    Quote("docs/results.md", "of {evaluations} evaluations (best 0.2", "cell", (TD3, "seed15")),
+    Quote(
+        "docs/results.md",
+        "(batch Q online {online_q_min:.2f} to {online_q_max:.2f} and",
+        "cell",
+        (TD3, "seed0"),
+    ),
+    Quote(
+        "docs/results.md",
+        "and {online_q_min:.2f} to {online_q_max:.2f}: unstable online by the rule)",
+        "cell",
+        (TD3, "seed15"),
+    ),
+]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell}
 
 
