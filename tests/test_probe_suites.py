@@ -32,11 +32,13 @@ def flat(d: dict, prefix: str = "") -> dict:
 
 
 def by_algorithm_and_seed(name: str, pretrained_only: bool = False) -> dict:
+    """(algorithm, seed) -> flat config of the suite's main arms (C4's extra K arm left out)."""
     suite = load_suite(SUITES / f"{name}.yaml")
     return {
         (c.config.algorithm, c.config.seed): flat(asdict(c.config))
         for c in suite.cells
-        if not pretrained_only or c.config.budget.pretrain_steps
+        if (not pretrained_only or c.config.budget.pretrain_steps)
+        and "learner.k_state" not in c.keys
     }
 
 
@@ -69,3 +71,16 @@ def test_c4_cut_short(suite, also):
         full = c4[(algorithm, seed)]
         changed = {k for k in cfg.keys() | full.keys() if cfg.get(k) != full.get(k)}
         assert changed <= CUT_SHORT | also, changed
+
+
+def test_c4s_extra_arm_is_ubtd3_with_its_k_and_nothing_else():
+    """C4's one extra variant (issue 48, item 2) is the K probe's reading, on seeds 0 and 15."""
+    suite = load_suite(SUITES / "thesis-lift-mh.yaml")
+    main = by_algorithm_and_seed("thesis-lift-mh", pretrained_only=True)
+    extra = [c for c in suite.cells if "learner.k_state" in c.keys]
+    assert sorted(c.config.seed for c in extra) == [0, 15]
+    for c in extra:
+        cfg = flat(asdict(c.config))
+        base = main[("ubtd3", c.config.seed)]
+        changed = {k: cfg[k] for k in cfg if cfg[k] != base.get(k)}
+        assert changed == {"learner.k_state": 1.5, "learner.k_action": 1.5}, changed
