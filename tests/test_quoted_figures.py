@@ -209,6 +209,37 @@ QUOTES += [  # the TD3-not-pretrained row
         (TD3, "seed15"),
     ),
 ]
+K15, K2 = (
+    ("probe-k-lift-mh", "k_state=1.5__k_action=1.5"),
+    ("probe-k-lift-mh", "k_state=2.0__k_action=2.0"),
+)
+QUOTES += [  # the K row
+    Quote(
+        "docs/results.md",
+        "K = 1.5: {train_successes} of {train_episodes} training episodes successful (K = 1: 0 of "
+        "500), test success in 27 of {evaluations} evaluations",
+        "cell",
+        K15,
+    ),
+    Quote("docs/results.md", "last 10 evaluations {last10_success:.2f};", "cell", K15),
+    Quote("docs/results.md", "(batch Q max {online_q_max:.2f}, bound 2)", "cell", K15),
+    Quote("docs/results.md", "and K = 1.5 could ({pretrain_tail_q_max:.2f})", "cell", K15),
+    Quote(
+        "docs/results.md",
+        "K = 2: {train_successes} of {train_episodes} training episodes successful, test success "
+        "in 5 of {evaluations} evaluations",
+        "cell",
+        K2,
+    ),
+    Quote(
+        "docs/results.md",
+        "final {final_success:.1f}, last 10 {last10_success:.2f}; not learned; within both rules "
+        "(pretraining's last 10% up to {pretrain_tail_q_max:.2f}, online {online_q_min:.2f} to "
+        "{online_q_max:.2f})",
+        "cell",
+        K2,
+    ),
+]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell}
 
 
