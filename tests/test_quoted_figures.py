@@ -240,6 +240,31 @@ QUOTES += [  # the K row
         K2,
     ),
 ]
+SCHEDULE = "probe-schedule-lift-mh"
+QUOTES += [  # the schedule row
+    Quote(
+        "docs/results.md",
+        "UBTD3: {train_successes} of {train_episodes} training episodes successful and no test "
+        "success in {evaluations} evaluations, as on Algorithm 3's schedule",
+        "cell",
+        (SCHEDULE, "ubtd3"),
+    ),
+    Quote(
+        "docs/results.md",
+        "BTD3: {train_successes} of {train_episodes} training episodes successful (the arm: 0 of "
+        "500), test success in 4 of {evaluations} evaluations",
+        "cell",
+        (SCHEDULE, "btd3"),
+    ),
+    Quote(
+        "docs/results.md",
+        "last 10 {last10_success:.2f}; not learned; unstable online by the rule (batch Q max "
+        "{online_q_max:.2f}; the arm:",
+        "cell",
+        (SCHEDULE, "btd3"),
+    ),
+    Quote("docs/results.md", "the arm: {online_q_max:.2f}) |", "cell", (ARM[0], "btd3")),
+]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell}
 
 
