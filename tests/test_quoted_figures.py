@@ -209,11 +209,17 @@ QUOTES += [  # the TD3-not-pretrained row
         (TD3, "seed15"),
     ),
 ]
-K15, K2 = (
-    ("probe-k-lift-mh", "k_state=1.5__k_action=1.5"),
-    ("probe-k-lift-mh", "k_state=2.0__k_action=2.0"),
-)
+K15, K2, K3 = (("probe-k-lift-mh", f"k_state={k}__k_action={k}") for k in ("1.5", "2.0", "3.0"))
 QUOTES += [  # the K row
+    Quote(
+        "docs/results.md",
+        "K = 3: {train_successes} of {train_episodes} training episodes successful, test success "
+        "in 6 of {evaluations} evaluations (best {best_success:.1f}, first at 65.0k), final "
+        "{final_success:.1f}, last 10 {last10_success:.2f}; not learned; unstable online by the "
+        "rule (batch Q max {online_q_max:.2f})",
+        "cell",
+        K3,
+    ),
     Quote(
         "docs/results.md",
         "K = 1.5: {train_successes} of {train_episodes} training episodes successful (K = 1: 0 of "
