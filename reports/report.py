@@ -110,7 +110,9 @@ GLOSSARY = {
     ),
     "final / best return": (
         "mean test return at the last / best evaluation (steps with reward 1: at most the hold "
-        "plus interrupted holds)"
+        "plus interrupted holds); a return above 0 where success is 0 counts episodes that "
+        "reached success and lost it before holding it for hold_steps (a cube lifted, then "
+        "dropped)"
     ),
     "reached_50 / 80 / 100": (
         "cells whose test success reached 50% / 80% / 100% at some evaluation, of all cells"
