@@ -35,9 +35,13 @@ import socket
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from harness.config import write_yaml
 from harness.errors import HarnessError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 STATUSES = ("pending", "running", "done", "failed", "diverged", "budget_exceeded", "interrupted")
 FINISHED = ("done", "diverged", "budget_exceeded")  # a rerun of the suite skips these
@@ -269,6 +273,45 @@ def _status_shape_error(status) -> str | None:
     if status.get("last_eval") and not {"eval_return", "eval_success"} <= set(status["last_eval"]):
         return "last_eval lacks eval_return or eval_success"
     return None
+
+
+def read_published_table(suite_dir: Path) -> pd.DataFrame:
+    """A published store's metrics.parquet, every column checked and typed as a cell's
+    metrics.csv reads (`cell` first): what reports and `harness run --from` read. pandas is
+    imported here, not at the top: a training cell imports this module and never this."""
+    import pandas as pd
+
+    path = suite_dir / PUBLISHED_METRICS
+    try:
+        table = pd.read_parquet(path)
+    except FileNotFoundError:
+        raise HarnessError(
+            f"{path}: missing from a published store; publish it again "
+            "(`harness publish RUNS/SUITE --out {suite_dir}`)"
+        ) from None
+    except (OSError, ValueError) as err:  # pyarrow's errors derive from these
+        raise HarnessError(f"{path}: not a metrics table ({err}); publish it again") from None
+    want = ["cell", *METRIC_COLUMNS]
+    if list(table.columns) != want:
+        raise HarnessError(
+            f"{path}: columns {list(table.columns)}, expected {want}; publish it again"
+        )
+    try:
+        return pd.DataFrame(
+            {
+                "cell": table["cell"].astype(str),
+                "phase": table["phase"].astype(str),
+                "grad_step": table["grad_step"].astype("int64"),
+                "env_step": table["env_step"].astype("int64"),
+                "episode": table["episode"].astype("int64"),
+                "metric": table["metric"].astype(str),
+                "value": table["value"].astype("float64"),
+            }
+        )
+    except (TypeError, ValueError) as err:
+        raise HarnessError(
+            f"{path}: a column of the wrong type ({err}); publish it again"
+        ) from None
 
 
 def read_manifest(suite_dir: str | Path) -> dict:

@@ -143,37 +143,7 @@ def published(manifest: dict) -> dict | None:
 def read_published_metrics(suite_dir: Path, order: list[str]) -> dict[str, pd.DataFrame]:
     """cell -> its rows of a published store's metrics.parquet, as read_metrics reads a cell's
     metrics.csv (the same columns, dtypes and order), for the cells in `order` that have rows."""
-    path = suite_dir / store.PUBLISHED_METRICS
-    try:
-        table = pd.read_parquet(path)
-    except FileNotFoundError:
-        raise HarnessError(
-            f"{path}: missing from a published store; publish it again "
-            "(`harness publish RUNS/SUITE --out {suite_dir}`)"
-        ) from None
-    except (OSError, ValueError) as err:  # pyarrow's errors derive from these
-        raise HarnessError(f"{path}: not a metrics table ({err}); publish it again") from None
-    want = ["cell", *METRIC_COLUMNS]
-    if list(table.columns) != want:
-        raise HarnessError(
-            f"{path}: columns {list(table.columns)}, expected {want}; publish it again"
-        )
-    try:
-        m = pd.DataFrame(
-            {
-                "cell": table["cell"].astype(str),
-                "phase": table["phase"].astype(str),
-                "grad_step": table["grad_step"].astype("int64"),
-                "env_step": table["env_step"].astype("int64"),
-                "episode": table["episode"].astype("int64"),
-                "metric": table["metric"].astype(str),
-                "value": table["value"].astype("float64"),
-            }
-        )
-    except (TypeError, ValueError) as err:
-        raise HarnessError(
-            f"{path}: a column of the wrong type ({err}); publish it again"
-        ) from None
+    m = store.read_published_table(suite_dir)
     out = {}
     for cell, rows in m.groupby("cell", sort=False):
         # strings as read_csv(dtype=str) gives them (object under pandas 2, str under 3)

@@ -11,15 +11,18 @@ from __future__ import annotations
 import shutil
 import sys
 from pathlib import Path
-
-import pandas as pd
-import yaml
+from typing import TYPE_CHECKING
 
 from harness import store
+from harness.config import to_mapping
 from harness.errors import HarnessError
 from harness.run.status import cells_text
 from harness.run.suites import Suite
-from harness.train.metrics import format_value
+from harness.train.cell_config import stored_mapping  # as the runner's check reads a cell
+from harness.train.metrics import MetricsWriter
+
+if TYPE_CHECKING:  # pandas is imported where a published table is read (store), not by `run`
+    import pandas as pd
 
 _FOREIGN = ("pid", "runner_pid")  # another machine's processes: nothing here to ask about
 
@@ -47,25 +50,21 @@ def read_published(published_dir: Path) -> tuple[list[str], pd.DataFrame]:
             "results/<suite> as written by `harness publish`"
         )
     order = store.read_manifest(published_dir).get("cell_order") or []
-    path = published_dir / store.PUBLISHED_METRICS
-    try:
-        metrics = pd.read_parquet(path)
-    except (OSError, ValueError) as err:  # pyarrow's errors derive from these
-        raise HarnessError(f"{path}: not a metrics table ({err}); publish it again") from None
-    if list(metrics.columns) != ["cell", *store.METRIC_COLUMNS]:
-        raise HarnessError(f"{path}: not the columns `harness publish` writes; publish it again")
+    metrics = store.read_published_table(published_dir)
     return list(order), metrics
 
 
 def _write_metrics(path: Path, rows: pd.DataFrame) -> None:
-    """The rows as the cell's own writer wrote them (harness/train/metrics.py), every bit kept."""
-    lines = [",".join(store.METRIC_COLUMNS)]
+    """The rows written by the cell's own writer (harness/train/metrics.py), every bit kept;
+    into a file beside, then renamed, so a killed take leaves no half a metrics.csv."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.unlink(missing_ok=True)  # a killed take's: the writer appends
+    writer = MetricsWriter(tmp)
     for phase, grad, env, episode, metric, value in rows[list(store.METRIC_COLUMNS)].itertuples(
         index=False
     ):
-        lines.append(f"{phase},{grad},{env},{episode},{metric},{format_value(value)}")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
+        writer.log(phase, grad, env, episode, {metric: value})
+    writer.close()
     tmp.replace(path)
 
 
@@ -94,9 +93,7 @@ def take_published(
         own = store.read_status(d).get("status", "pending") != "pending"
         if own or (d / store.METRICS).exists():
             continue  # its own work: never replaced
-        ours = yaml.safe_load((d / store.CONFIG).read_bytes())
-        theirs = yaml.safe_load((source / store.CONFIG).read_bytes())
-        where = _first_difference(theirs, ours)
+        where = _first_difference(stored_mapping(source), to_mapping(cell.config))
         if where:
             differ.append(f"{cell.id} ({where})")
             continue

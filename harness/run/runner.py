@@ -102,15 +102,6 @@ def _wait_for_release(cell_dir: Path, seconds: float) -> str | None:
     return holder
 
 
-def _stored_config(cell_dir: Path) -> dict:
-    """A cell's stored config as today's code reads it: a key added since it was written takes
-    the value that reproduces how it ran (cell_config.read_run_config), so a new setting alone
-    does not make an old suite 'changed'."""
-    from harness.train.cell_config import read_run_config
-
-    return to_mapping(read_run_config(None, cell_dir))
-
-
 def _never_started(cell_dir: Path) -> bool:
     """A cell planned but never run: its folder holds its config and a pending status alone."""
     return store.read_status(cell_dir).get("status", "pending") == "pending" and {
@@ -186,6 +177,8 @@ def _compare_cells(
 ) -> tuple[list[Cell], list[Cell], list[tuple[Cell, dict, dict]]]:
     """The started cells whose stored config differs from the suite's, split into those that
     never ran (replanned), those whose budget alone grew (extended) and the rest (mismatched)."""
+    from harness.train.cell_config import stored_mapping
+
     mismatched: list[Cell] = []
     replanned: list[Cell] = []
     extended: list[tuple[Cell, dict, dict]] = []
@@ -196,7 +189,7 @@ def _compare_cells(
         new = to_mapping(cell.config)
         stored: dict | None = None
         try:
-            stored = _stored_config(d)
+            stored = stored_mapping(d)
             changed = stored != new
         except HarnessError as err:  # damaged: a cell that ran has lost its only input
             if not (force_new or _never_started(d)):

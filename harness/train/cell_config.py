@@ -373,6 +373,14 @@ def read_run_config(config_path: str | None, run_dir: Path) -> ResolvedConfig:
     return _resolved(config_path)
 
 
+def stored_mapping(run_dir: Path) -> dict:
+    """A cell folder's stored config as today's code reads it, as a mapping: a key added since
+    it was written takes the value that reproduces how it ran (read_run_config), so a new
+    setting alone does not make a stored cell differ from its suite's (the runner's check of a
+    changed suite, `harness run --from`'s of a published cell)."""
+    return to_mapping(read_run_config(None, run_dir))
+
+
 def _resolved(config_path: str) -> ResolvedConfig:
     """CONFIG loaded and resolved; a resolve error names the file."""
     cfg = load_config(config_path)
