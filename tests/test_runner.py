@@ -484,6 +484,34 @@ def test_the_suite_eta_counts_a_resumed_cells_whole_wall_time(tmp_path):
     assert view._eta(1, {"e": cell_phase(tmp_path / "e")}) == duration_text(mean * 0.2)
 
 
+def test_before_any_cell_finishes_the_suite_eta_is_guessed_from_the_running_cells(tmp_path):
+    """A long suite's first hours: a cell's wall time is what a running cell in its last phase
+    has run plus what its rate says is left; one still pretraining says nothing of that."""
+    from harness.run.runner import ProgressView
+    from harness.run.status import duration_text
+
+    for c in ("a", "b"):
+        (tmp_path / c).mkdir()
+        budget = {"pretrain_steps": 10, "env_steps": 100}
+        (tmp_path / c / store.CONFIG).write_text(json.dumps({"dataset": "x", "budget": budget}))
+    view = ProgressView(tmp_path, ["a", "b", "c"], 3, 0)
+    view.start("a")
+    view.start("b")
+    store.write_status(tmp_path / "b", status="running", grad_step=5, wall_seconds=50.0)
+    store.write_status(
+        tmp_path / "a", status="running", grad_step=10, env_step=20, wall_seconds=600.0
+    )
+    assert "ETA ?" in _ticked(view)  # no rate yet
+    store.write_status(
+        tmp_path / "a", status="running", grad_step=10, env_step=60, wall_seconds=1000.0
+    )
+    out = _ticked(view)  # 40 env steps in 400 s: 400 s left, a cell is ~1,400 s
+    # owed: c (1) + a's 40% + b (1, pretraining) = 2.4 cells, on the one worker _ticked gives
+    want = duration_text(1400.0 * 2.4) + " (no cell finished yet: from the running cells' rates)"
+    assert f"ETA {want}" in out, out
+    assert "env steps done in ~6.7 min" in out
+
+
 def test_how_a_cell_ended_from_outside_is_recorded(tmp_path):
     """A resubmitted cell still held by its old process stays resumable (not failed); a kill by
     a signal without a name (a real-time one) is still a resumable interruption."""

@@ -219,6 +219,7 @@ def test_dry_run_prints_cells_and_budgets(tmp_path, capsys):
     assert main(["run", str(path), "--dry-run", "--runs-dir", str(tmp_path / "runs")]) == 0
     out = capsys.readouterr().out
     assert "2 cells" in out and "td3: pretrain 10, env_steps 20" in out
+    assert "None" not in out and "memory no limit" in out  # unset limits read as what they mean
     assert not (tmp_path / "runs").exists()
 
 

@@ -273,22 +273,31 @@ class ProgressView:
         self.t0 = time.monotonic()
         self._phase_seen: dict[str, tuple[CellPhase, CellPhase]] = {}  # (first, last seen)
 
-    def _phase_eta(self, cell: str, phase: CellPhase | None) -> str:
-        """', env steps done in ~40 min': the current phase's end at the rate the cell has run
-        since this view first saw it in that phase, on the cell's own wall clock (a queue wait
-        does not count; a rewind to a checkpoint starts the rate again); '' until it has one."""
+    def _phase_left(self, cell: str, phase: CellPhase | None) -> float | None:
+        """Seconds until the current phase ends at the rate the cell has run since this view
+        first saw it in that phase, on the cell's own wall clock (a queue wait does not count; a
+        rewind to a checkpoint starts the rate again); None until it has one."""
         if phase is None or phase.total is None or phase.wall_seconds is None:
-            return ""
+            return None
         seen = self._phase_seen.get(cell)
         if seen is None or seen[1].name != phase.name or phase.done < seen[1].done:
             self._phase_seen[cell] = (phase, phase)
-            return ""
+            return None
         first = seen[0]
         self._phase_seen[cell] = (first, phase)
         steps, secs = phase.done - first.done, phase.wall_seconds - (first.wall_seconds or 0.0)
         if steps <= 0 or secs <= 0:
+            return None
+        return max(0, phase.total - phase.done) * secs / steps
+
+    def _phase_eta(self, cell: str, phase: CellPhase | None) -> str:
+        """', env steps done in ~40 min' (`_phase_left`); '' until the cell has a rate."""
+        return self._phase_text(phase, self._phase_left(cell, phase))
+
+    @staticmethod
+    def _phase_text(phase: CellPhase | None, left: float | None) -> str:
+        if phase is None or left is None:
             return ""
-        left = max(0, phase.total - phase.done) * secs / steps
         what = {"pretrain": "pretraining", "env": "env steps", "grad": "grad steps"}[phase.name]
         return f", {what} done in ~{duration_text(left)}"
 
@@ -316,14 +325,33 @@ class ProgressView:
     def finished(self) -> int:
         return self.already + sum(self.counts.values())
 
-    def _eta(self, workers: int, phases: dict[str, CellPhase | None]) -> str:
+    def _eta(
+        self,
+        workers: int,
+        phases: dict[str, CellPhase | None],
+        lefts: dict[str, float | None] | None = None,
+    ) -> str:
         """The cells left at the finished cells' mean wall time, a running one (its phase in
         `phases`) only for the share of its planned steps still to come (one 83% through its env
-        steps owes 17% of a cell)."""
+        steps owes 17% of a cell). Before any cell has finished, a cell's wall time is guessed
+        from the running cells in their last phase: the wall they have run plus what their rate
+        says is left (`lefts`, seconds), marked so; '?' where none has a rate yet."""
         left = self.total - self.finished
-        if not self.durations or left <= 0:
+        if left <= 0:
             return "?"
-        mean = sum(self.durations) / len(self.durations)
+        durations, guessed = self.durations, ""
+        if not durations:
+            lefts = lefts or {}
+            durations = [
+                phase.wall_seconds + cell_left
+                for c, phase in phases.items()
+                if phase is not None and phase.name != "pretrain" and phase.wall_seconds
+                if (cell_left := lefts.get(c)) is not None
+            ]
+            guessed = " (no cell finished yet: from the running cells' rates)"
+        if not durations:
+            return "?"
+        mean = sum(durations) / len(durations)
         owed = float(left - len(self.running))
         for cell in self.running:
             phase = phases.get(cell)
@@ -331,7 +359,7 @@ class ProgressView:
                 owed += 1.0
             else:
                 owed += 1.0 - min(1.0, phase.done / phase.total)
-        return duration_text(mean * owed / max(1, min(workers, left)))
+        return duration_text(mean * owed / max(1, min(workers, left))) + guessed
 
     def tick(self, workers: int) -> None:
         now = time.monotonic()
@@ -341,13 +369,14 @@ class ProgressView:
         counts = (
             ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none finished yet"
         )
-        rows, phases = [], {}
+        rows, phases, lefts = [], {}, {}
         for c, t in self.running.items():  # one read of each running cell's files
             progress, phases[c] = cell_progress_and_phase(self.dir / c)
-            rows.append(f"  {c}: {progress}, {now - t:.0f}s{self._phase_eta(c, phases[c])}")
+            lefts[c] = self._phase_left(c, phases[c])
+            rows.append(f"  {c}: {progress}, {now - t:.0f}s{self._phase_text(phases[c], lefts[c])}")
         head = (
             f"{self.finished}/{self.total} cells finished ({counts}); "
-            f"running {len(self.running)}; ETA {self._eta(workers, phases)}"
+            f"running {len(self.running)}; ETA {self._eta(workers, phases, lefts)}"
         )
         if self.tty:
             sys.stderr.write("\x1b[F\x1b[K" * self._lines + "\n".join([head, *rows]) + "\n")
@@ -635,15 +664,24 @@ def _print_plan(suite: Suite, cells: list[Cell], suite_dir: Path, kind: str, wor
     print(
         f"suite {suite.name}: {len(cells)}{of} {'cell' if len(suite.cells) == 1 else 'cells'} "
         f"-> {suite_dir}/ "
-        f"(executor {kind}, {workers} workers)"
+        f"(executor {kind}, {workers} {'worker' if workers == 1 else 'workers'})"
     )
     for cell in cells:
-        b = cell.config.budget
-        print(
-            f"  {cell.id}: pretrain {b.pretrain_steps}, env_steps {b.env_steps}, "
-            f"grad_steps {b.grad_steps}, "
-            f"wall {b.wall_seconds}s, memory {b.memory_mb} MB"
-        )
+        print(f"  {cell.id}: {_budget_text(cell.config.budget)}")
+
+
+def _budget_text(b) -> str:
+    """'pretrain 10, env_steps 20, wall 3600 s, memory no limit': a limit left unset (None)
+    reads as what it means, not as 'None'."""
+    steps = [
+        ("pretrain", b.pretrain_steps),
+        ("env_steps", b.env_steps),
+        ("grad_steps", b.grad_steps),
+    ]
+    parts = [f"{name} {n}" for name, n in steps if n is not None]
+    parts.append("wall no limit" if b.wall_seconds is None else f"wall {b.wall_seconds:g} s")
+    parts.append("memory no limit" if b.memory_mb is None else f"memory {b.memory_mb} MB")
+    return ", ".join(parts)
 
 
 def _cells_to_run(
