@@ -10,6 +10,14 @@
 # store is gone, `--from results/SUITE` first takes the published finished cells whose config
 # equals the suite's, so only what the evidence lacks reruns. COMMIT must have `run --from`
 # (5fecdf7 or later). Publish as cells finish: `harness publish ~/o2o-runs/SUITE`.
+#
+# Suites side by side, each on its own core (C4 and C5 since 2026-12-25, so that both have a
+# seed-0 comparison before either has its last seeds): one invocation per suite, WORKERS 1,
+#
+#   bash docs/long-runs.sh b6e3832 1 thesis-lift-mh & bash docs/long-runs.sh b6e3832 1 thesis-can-mg &
+#
+# (one `harness run` per suite folder: the second of two invocations naming one suite stops at
+# its lock). When one ends, restart the other with WORKERS 2.
 set -euo pipefail
 [ $# -ge 3 ] || { echo "usage: bash docs/long-runs.sh COMMIT WORKERS SUITE [SUITE ...]" >&2; exit 2; }
 repo=$(cd "$(dirname "$0")/.." && pwd)
