@@ -55,7 +55,7 @@ def test_a_probe_changes_its_choice_and_nothing_else(probe):
 
 def test_every_probe_suite_is_listed():
     shipped = {p.stem for p in SUITES.glob("probe-*-lift-mh.yaml")} - {"probe-baseline-lift-mh"}
-    assert shipped - {"probe-pretrain-length-lift-mh"} == set(PROBES)
+    assert shipped - {"probe-pretrain-length-lift-mh", "probe-random-pairs-lift-mh"} == set(PROBES)
 
 
 CUT_SHORT = {"budget.env_steps", "budget.wall_seconds", "budget.memory_mb"}
@@ -71,6 +71,17 @@ def test_c4_cut_short(suite, also):
         full = c4[(algorithm, seed)]
         changed = {k for k in cfg.keys() | full.keys() if cfg.get(k) != full.get(k)}
         assert changed <= CUT_SHORT | also, changed
+
+
+def test_the_random_pair_probe_is_c4s_pretraining_alone():
+    """Its z-score cells must be C4's seed-0 pretraining (the probe's readings hang on that)."""
+    c4 = by_algorithm_and_seed("thesis-lift-mh", pretrained_only=True)
+    cells = by_algorithm_and_seed("probe-random-pairs-lift-mh")
+    assert set(cells) == {("btd3", 0), ("ubtd3", 0)}
+    for key, cfg in cells.items():
+        changed = {k for k in cfg.keys() | c4[key].keys() if cfg.get(k) != c4[key].get(k)}
+        assert changed <= CUT_SHORT | {"budget.grad_steps", "record"}, changed
+        assert cfg["budget.pretrain_steps"] == cfg["budget.grad_steps"] == 20_000
 
 
 def test_c4s_extra_arm_is_ubtd3_with_its_k_and_nothing_else():
