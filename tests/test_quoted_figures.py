@@ -1,7 +1,7 @@
 """The figures the docs quote equal what the reports compute from the published stores in
 results/ (`harness publish`): a quote is a row of QUOTES, a template filled from a source read
 from results/<suite>, and the filled text must stand in the doc as it is. A suite joins when it
-is published: its rows go here (C4's and C5's once their stores on calibrated data are)."""
+is published: its rows go here (C4's as its cells on calibrated data are, C5's likewise)."""
 
 from dataclasses import dataclass
 from functools import cache
@@ -51,6 +51,33 @@ def cell(suite: str, cell_id: str) -> dict:
     row = table[table["cell"] == cell_id].iloc[0].to_dict()
     rounded = ("online_q", "random_q", "pretrain_tail_q")
     return row | {k: round(v, 2) for k, v in row.items() if k.startswith(rounded)}
+
+
+def _steps(v: float) -> str:
+    return "–" if v != v else f"{v / 1000:.1f}k"  # NaN: never reached
+
+
+def cell_row(suite: str, cell_id: str) -> dict:
+    """`cell`, with the text docs/results.md's per-cell tables of the thesis-scale suites
+    derive from it: env steps to 50 / 80 / 100% test success and the critic rules' notes."""
+    row = cell(suite, cell_id)
+    to = " / ".join(_steps(row[f"env_steps_to_{p}"]) for p in (50, 80, 100))
+    return row | {
+        "env_k": _steps(row["env_steps"]),
+        "first_at": to,
+        "pre_note": ": could not be pretrained" if row["not_pretrained"] == "yes" else "",
+        "online_note": ": unstable" if row["unstable_online"] == "yes" else "",
+    }
+
+
+# docs/results.md's table of a thesis-scale suite: one row per published cell
+CELL_ROW = (
+    "| {label} | {status} | {env_k} | {evaluations}: {final_success:.1f} / {last10_success:.2f} / "
+    "{best_success:.1f} | {first_at} | {train_successes:,} of {train_episodes:,} | {learned} | "
+    "{pretrain_tail_q_min:.2f} to {pretrain_tail_q_max:.2f}{pre_note} | {online_q_min:.2f} to "
+    "{online_q_max:.2f}{online_note} | {random_q1_max_pretrain_end:.2f} / "
+    "{random_q1_max_online:.2f} / {random_q1_max_last:.2f} | {bias_first:.2f} / {bias_last:.2f} |"
+)
 
 
 @dataclass(frozen=True)
@@ -271,7 +298,12 @@ QUOTES += [  # the schedule row
     ),
     Quote("docs/results.md", "the arm: {online_q_max:.2f}) |", "cell", (ARM[0], "btd3")),
 ]
-SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell}
+C4 = "thesis-lift-mh"
+QUOTES += [  # C4 on version-4 data (issue 48): each finished cell's row, as it is published
+    Quote("docs/results.md", CELL_ROW.replace("{label}", label), "cell_row", (C4, cell_id))
+    for label, cell_id in (("ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),)
+]
+SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
 
 
 @pytest.mark.parametrize("quote", QUOTES, ids=lambda q: f"{q.doc}:{q.args}")
