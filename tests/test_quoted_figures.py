@@ -301,7 +301,10 @@ QUOTES += [  # the schedule row
 C4 = "thesis-lift-mh"
 QUOTES += [  # C4 on version-4 data (issue 48): each finished cell's row, as it is published
     Quote("docs/results.md", CELL_ROW.replace("{label}", label), "cell_row", (C4, cell_id))
-    for label, cell_id in (("ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),)
+    for label, cell_id in (
+        ("ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
+        ("btd3 s0", "btd3__pretrain_steps=20000__seed0"),
+    )
 ]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
 
