@@ -430,7 +430,11 @@ def test_a_running_cell_shows_when_its_phase_ends_at_the_rate_it_runs(tmp_path):
     (cell / store.CONFIG).write_text(json.dumps({"dataset": "lift-mg", "budget": budget}))
     view = ProgressView(tmp_path, ["c"], 1, 0)
     status = lambda **kw: store.write_status(cell, status="running", **kw)  # noqa: E731
-    eta = lambda: view._phase_eta("c", cell_phase(cell))  # noqa: E731
+
+    def eta() -> str:
+        phase = cell_phase(cell)
+        return view._phase_text(phase, view._phase_left("c", phase))
+
     status(grad_step=40, env_step=0, wall_seconds=500.0)
     assert eta() == ""  # no rate yet (a resumed cell's 40 steps do not count)
     status(grad_step=70, env_step=0, wall_seconds=560.0)

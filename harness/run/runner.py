@@ -35,7 +35,7 @@ from harness.run.status import (
     duration_text,
 )
 from harness.run.suites import Cell, Suite, load_suite, select_cells
-from harness.train.budgets import PLANNED
+from harness.train.budgets import PLANNED, Budget
 from harness.version import git_commit
 
 LOCK = ".lock"
@@ -290,12 +290,9 @@ class ProgressView:
             return None
         return max(0, phase.total - phase.done) * secs / steps
 
-    def _phase_eta(self, cell: str, phase: CellPhase | None) -> str:
-        """', env steps done in ~40 min' (`_phase_left`); '' until the cell has a rate."""
-        return self._phase_text(phase, self._phase_left(cell, phase))
-
     @staticmethod
     def _phase_text(phase: CellPhase | None, left: float | None) -> str:
+        """', env steps done in ~40 min' (`left` from `_phase_left`); '' until it has a rate."""
         if phase is None or left is None:
             return ""
         what = {"pretrain": "pretraining", "env": "env steps", "grad": "grad steps"}[phase.name]
@@ -670,7 +667,7 @@ def _print_plan(suite: Suite, cells: list[Cell], suite_dir: Path, kind: str, wor
         print(f"  {cell.id}: {_budget_text(cell.config.budget)}")
 
 
-def _budget_text(b) -> str:
+def _budget_text(b: Budget) -> str:
     """'pretrain 10, env_steps 20, wall 3600 s, memory no limit': a limit left unset (None)
     reads as what it means, not as 'None'."""
     steps = [
