@@ -36,9 +36,8 @@ KS = (1.0, 1.5, 2.0)
 def _minmax(demos: Demonstrations) -> tuple[np.ndarray, np.ndarray]:
     low, high = demos.box[0], demos.box[1]
     half = (high - low) / 2
-    return ((high + low) / 2).astype(np.float32), np.where(half < 1e-6, 1.0, half).astype(
-        np.float32
-    )
+    centre = ((high + low) / 2).astype(np.float32)
+    return centre, np.where(half < 1e-6, 1.0, half).astype(np.float32)
 
 
 def _none(demos: Demonstrations) -> tuple[np.ndarray, np.ndarray]:
