@@ -48,6 +48,11 @@ matrix:
 """
 
 
+def _state(pid: int) -> str:
+    """The process' state letter from /proc (T: stopped)."""
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+
+
 @pytest.fixture(scope="module")
 def cells(tmp_path_factory):
     """A straight run of one cell, and the same cell killed (SIGKILL) after a few checkpoints."""
@@ -59,11 +64,21 @@ def cells(tmp_path_factory):
     cut = root / "cut"
     proc = harness("train", str(straight / store.CONFIG), "--out", str(cut), wait=False)
     t0 = time.time()
-    while not (
-        previous_path(cut / store.CHECKPOINT).exists()
-        and (cut / store.METRICS).read_text().count("train_return") >= 5
-    ):
+    while True:
         assert time.time() - t0 < 120 and proc.poll() is None
+        if (
+            previous_path(cut / store.CHECKPOINT).exists()
+            and (cut / store.METRICS).read_text().count("train_return") >= 5
+        ):
+            # Stopped first, so the kill cannot land between a rotation's two renames (only
+            # checkpoint.prev.pt on disk, as a loaded machine made happen): the tests below
+            # damage both files, so both must be there.
+            proc.send_signal(signal.SIGSTOP)
+            while _state(proc.pid) != "T":  # stopped, not merely signalled
+                time.sleep(0.001)
+            if (cut / store.CHECKPOINT).exists():
+                break
+            proc.send_signal(signal.SIGCONT)
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
