@@ -230,7 +230,8 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
     statuses = cells["status"].value_counts().sort_index()
     lines = [
         f"Suite **{m.get('suite')}**: {m.get('description') or '(no description)'}",
-        f"{len(cells)} cells ({', '.join(f'{n} {s}' for s, n in statuses.items())}); "
+        f"{len(cells)} {'cell' if len(cells) == 1 else 'cells'} "
+        f"({', '.join(f'{n} {s}' for s, n in statuses.items())}); "
         f"variants {', '.join(dict.fromkeys(cells['label']))}; "
         f"datasets {', '.join(dict.fromkeys(cells['dataset']))}; "
         f"seeds {', '.join(str(s) for s in sorted(set(cells['seed'])))}.",

@@ -209,6 +209,8 @@ def test_a_learner_key_set_alike_on_every_cell_is_said_once_in_the_header(tmp_pa
     assert "Every cell's learner: hidden=[64, 64] (said here once, in no label)." in _describe(
         run, run.cells
     )
+    one = run.cells.iloc[:1]  # a store published with one cell finished
+    assert any(line.startswith("1 cell (") for line in _describe(run, one))
 
 
 def test_an_observation_set_reads_as_its_preset_and_what_it_drops_or_adds():
