@@ -76,13 +76,15 @@ def test_the_runner_records_its_pid_and_starts_no_cell_whose_status_it_cannot_wr
 ):
     from harness.run import executors, runner
 
-    suite = _suite(tmp_path, {"a": {"status": "pending"}, "b": {"status": "pending"}})
+    resumed = {"status": "interrupted", "exit_code": 3, "run_seconds": 167.4}  # its last run's
+    suite = _suite(tmp_path, {"a": resumed, "b": {"status": "pending"}})
     started: list[str] = []
 
     def run_cell(cell_dir, *args):
         started.append(Path(cell_dir).name)
         st = store.read_status(cell_dir)
         assert (st["runner_pid"], st["host"], st["pid"]) == (os.getpid(), HERE, None)
+        assert st["exit_code"] is None and st["run_seconds"] is None  # not this run's
         store.write_status(cell_dir, status="done")
         return CellResult(cell_dir, 0, None, 0.1)
 

@@ -754,12 +754,14 @@ def _execute(executor, todo: list[Job], view: ProgressView, workers: int) -> boo
 
     def on_start(job: Job) -> bool:
         try:
-            # The last run's reason and process no longer apply; the cell writes its own pid.
-            # Until it does, the runner's pid says whether anyone will (`harness status`).
+            # The last run's reason, exit and process no longer apply; the cell writes its own
+            # pid. Until it does, the runner's pid says whether anyone will (`harness status`).
             store.write_status(
                 job.cell_dir,
                 status="running",
                 stop_reason=None,
+                exit_code=None,
+                run_seconds=None,
                 pid=None,
                 runner_pid=os.getpid(),
                 host=socket.gethostname(),
