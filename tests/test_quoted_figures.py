@@ -304,6 +304,7 @@ QUOTES += [  # C4 on version-4 data (issue 48): each finished cell's row, as it 
     for label, cell_id in (
         ("ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
         ("btd3 s0", "btd3__pretrain_steps=20000__seed0"),
+        ("td3 s0", "td3__pretrain_steps=20000__seed0"),
     )
 ]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
