@@ -33,6 +33,9 @@ RC: Any = {
 }
 
 
+SMOOTH = 10  # evaluations, as the "learned" rule's last 10 (docs/protocol.md)
+
+
 @dataclass(frozen=True)
 class Figure:
     name: str
@@ -45,6 +48,10 @@ class Figure:
     hline: float | None = None
     # sd: mean +-1 sd over seeds (the thesis' Q figures); ci95: Student-t 95% CI of the mean
     band: str = "sd"
+    # > 0: each seed's curve is the trailing mean of its last `smooth` values first. Test
+    # figures use the "learned" rule's 10 evaluations: of 5 episodes each, one reads in steps
+    # of 0.2, and 500 of them on one axis are a solid block.
+    smooth: int = 0
 
 
 FIGURES = (
@@ -83,6 +90,7 @@ FIGURES = (
         ("eval",),
         "mean return of test episodes",
         band="ci95",
+        smooth=SMOOTH,
     ),
     Figure(
         "fig_7_4_test_return_env_steps",
@@ -92,6 +100,7 @@ FIGURES = (
         ("eval",),
         "mean return of test episodes",
         band="ci95",
+        smooth=SMOOTH,
     ),
     Figure(
         "fig_test_success",
@@ -99,8 +108,9 @@ FIGURES = (
         ("eval_success",),
         "episode",
         ("eval",),
-        "fraction of test episodes held for hold_steps",
+        "fraction of test episodes successful",
         band="ci95",
+        smooth=SMOOTH,
     ),
     Figure(
         "fig_test_success_env_steps",
@@ -108,8 +118,9 @@ FIGURES = (
         ("eval_success",),
         "env_step",
         ("eval",),
-        "fraction of test episodes held for hold_steps",
+        "fraction of test episodes successful",
         band="ci95",
+        smooth=SMOOTH,
     ),
     Figure(
         "fig_bias",
@@ -155,6 +166,16 @@ def held(curve: pd.DataFrame, xs: np.ndarray) -> np.ndarray:
     evaluation at or before each x, NaN before the first."""
     i = np.searchsorted(curve["env_step"].to_numpy(), xs, side="right") - 1
     return np.where(i >= 0, curve["value"].to_numpy()[np.maximum(i, 0)], np.nan)
+
+
+def trailing_mean(part: pd.DataFrame, n: int) -> pd.DataFrame:
+    """Each seed's values replaced by the mean of its last n (fewer at its start), in env-step
+    order."""
+    part = part.sort_values(["seed", "env_step"], kind="stable")
+    rolled = part.groupby("seed", sort=False)["value"].transform(
+        lambda v: v.rolling(n, min_periods=1).mean()
+    )
+    return part.assign(value=rolled)
 
 
 def over_seeds(
@@ -226,9 +247,15 @@ def _series(ax, part: pd.DataFrame, spec: Figure, color: str, k: int, label, per
     """One variant's curve of one metric (the first solid, the second dashed): the mean over
     seeds with its band, or one line per seed."""
     style = "-" if k == 0 else "--"
+    raw = part
+    if spec.smooth:
+        part = trailing_mean(part, spec.smooth)
     if per_seed:
         for j, (_seed, s) in enumerate(part.groupby("seed", sort=True)):
             s = s.sort_values(spec.x)
+            if spec.smooth:  # the evaluations themselves, faint, under their trailing mean
+                r = raw[raw["seed"] == _seed].sort_values(spec.x)
+                ax.plot(r[spec.x], r["value"], style, color=color, lw=0.4, alpha=0.25)
             ax.plot(
                 s[spec.x],
                 s["value"],
@@ -327,13 +354,23 @@ def draw(
                         _series(ax, part, fig_spec, color, k, label, per_seed)
             _marks(ax, sub, fig_spec, hold_steps, pretrain_steps)
             _axes(ax, ds, sub, fig_spec)
-        fig.suptitle(
-            ("Per seed: " if per_seed else "")
-            + fig_spec.title
-            + ("" if per_seed else f" (mean over seeds, {BAND_TEXT[fig_spec.band]})")
-        )
+        fig.suptitle(_title(fig_spec, per_seed))
         _legend(fig, axes[0])
         return _save(fig, out, fig_spec.name)
+
+
+def _title(spec: Figure, per_seed: bool) -> str:
+    """The figure's title, with how its curves were made: per seed, or the mean over seeds and
+    its band; a smoothed one says over how many values."""
+    if per_seed:
+        title = "Per seed: " + spec.title
+        if spec.smooth:
+            title += f"\n(faint: each evaluation; line: the mean of its last {spec.smooth})"
+        return title
+    how = f"mean over seeds, {BAND_TEXT[spec.band]}"
+    if spec.smooth:
+        how = f"each seed: mean of its last {spec.smooth} evaluations; " + how
+    return f"{spec.title}\n({how})" if spec.smooth else f"{spec.title} ({how})"
 
 
 def draw_all(

@@ -3,7 +3,7 @@
 import numpy as np
 import pandas as pd
 
-from reports.figures import over_seeds, series_colors, t975
+from reports.figures import FIGURES, over_seeds, series_colors, t975, trailing_mean
 from reports.findings import findings
 from reports.tables import summary
 
@@ -40,6 +40,21 @@ def test_episode_curves_only_where_every_seed_has_a_value_and_the_t_interval():
     assert mean.tolist() == [0.0, 0.5]
     assert np.isclose(hi[1] - mean[1], 12.706 * np.std([1.0, 0.0], ddof=1) / np.sqrt(2))
     assert t975(3) == 3.182 and t975(11) == 2.179 and t975(100) == 1.96
+
+
+def test_test_curves_are_each_seeds_trailing_mean_in_its_own_env_step_order():
+    part = _evals([(1, 20, 2, 1.0), (0, 30, 3, 0.2), (0, 10, 1, 0.0), (0, 20, 2, 1.0)])
+    out = trailing_mean(part, 2)
+    assert out["seed"].tolist() == [0, 0, 0, 1]
+    assert out["env_step"].tolist() == [10, 20, 30, 20]
+    assert np.allclose(out["value"], [0.0, 0.5, 0.6, 1.0])  # a seed's first: fewer than 2
+    smoothed = {f.name for f in FIGURES if f.smooth}
+    assert smoothed == {
+        "fig_7_4_test_return",
+        "fig_7_4_test_return_env_steps",
+        "fig_test_success",
+        "fig_test_success_env_steps",
+    }  # evaluations only: the critic's extremes are never averaged away
 
 
 def test_variants_of_one_algorithm_never_share_a_colour():
