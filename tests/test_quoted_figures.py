@@ -65,6 +65,7 @@ def cell_row(suite: str, cell_id: str) -> dict:
     return row | {
         "env_k": _steps(row["env_steps"]),
         "first_at": to,
+        "first_at_50": _steps(row["env_steps_to_50"]),
         "pre_note": ": could not be pretrained" if row["not_pretrained"] == "yes" else "",
         "online_note": ": unstable" if row["unstable_online"] == "yes" else "",
     }
@@ -298,15 +299,25 @@ QUOTES += [  # the schedule row
     ),
     Quote("docs/results.md", "the arm: {online_q_max:.2f}) |", "cell", (ARM[0], "btd3")),
 ]
-C4 = "thesis-lift-mh"
-QUOTES += [  # C4 on version-4 data (issue 48): each finished cell's row, as it is published
-    Quote("docs/results.md", CELL_ROW.replace("{label}", label), "cell_row", (C4, cell_id))
-    for label, cell_id in (
-        ("ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
-        ("btd3 s0", "btd3__pretrain_steps=20000__seed0"),
-        ("td3 s0", "td3__pretrain_steps=20000__seed0"),
+QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row, as published
+    Quote("docs/results.md", CELL_ROW.replace("{label}", label), "cell_row", (suite, cell_id))
+    for suite, label, cell_id in (
+        ("thesis-lift-mh", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
+        ("thesis-lift-mh", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
+        ("thesis-lift-mh", "td3 s0", "td3__pretrain_steps=20000__seed0"),
+        ("thesis-can-mg", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
     )
 ]
+QUOTES.append(
+    Quote(
+        "docs/results.md",
+        "UBTD3 seed 0 learns, not to the rule's 0.8 (last 10 {last10_success:.2f}, final "
+        "{final_success:.1f}, best {best_success:.1f}; 50% first at {first_at_50} env steps; "
+        "{train_successes:,} of {train_episodes:,} training episodes successful)",
+        "cell_row",
+        ("thesis-can-mg", "ubtd3__pretrain_steps=20000__seed0"),
+    )
+)
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
 
 
