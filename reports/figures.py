@@ -226,7 +226,8 @@ def series_colors(metrics: pd.DataFrame) -> dict[str, str]:
 
 
 def _symlog_if_wide(ax, values: np.ndarray, ylabel: str) -> None:
-    """Values beyond +-20 (a diverging critic) go on a symlog axis, and the axis label says so."""
+    """Q values beyond +-20 (a diverging critic) go on a symlog axis, and the axis label says
+    so."""
     finite = values[np.isfinite(values)]
     if finite.size and np.abs(finite).max() > 20:
         ax.set_yscale("symlog", linthresh=1.0)
@@ -275,7 +276,7 @@ def _marks(
     ax, sub: pd.DataFrame, spec: Figure, hold_steps: float | None, pretrain_steps: float | None
 ) -> None:
     """A facet's reference marks: the [0, 1] band, the end of pretraining, the zero line and
-    the return's maximum."""
+    the return of a success held at once."""
     if spec.unit_band:
         ax.axhspan(0.0, 1.0, color="0.85", alpha=0.5, zorder=0, label="[0, 1]")
     if (
@@ -290,7 +291,15 @@ def _marks(
     if spec.hline is not None:
         ax.axhline(spec.hline, color="0.3", lw=0.8, zorder=0)
     if spec.metrics == ("eval_return",) and hold_steps:
-        ax.axhline(hold_steps, color="0.3", lw=0.8, ls=":", zorder=0, label=f"max ({hold_steps:g})")
+        # a success held at once; an interrupted hold counts every success step and can exceed it
+        ax.axhline(
+            hold_steps,
+            color="0.3",
+            lw=0.8,
+            ls=":",
+            zorder=0,
+            label=f"held at once ({hold_steps:g})",
+        )
 
 
 def _axes(ax, ds: str, sub: pd.DataFrame, spec: Figure) -> None:
@@ -300,7 +309,7 @@ def _axes(ax, ds: str, sub: pd.DataFrame, spec: Figure) -> None:
     ax.set_ylabel(spec.ylabel)
     if spec.metrics == ("eval_success",):
         ax.set_ylim(-0.03, 1.03)
-    else:
+    elif spec.metrics != ("eval_return",):  # a return is bounded by the horizon: never symlog
         _symlog_if_wide(ax, sub["value"].to_numpy(), spec.ylabel)
     if spec.x == "episode":
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))

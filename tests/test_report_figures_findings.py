@@ -57,6 +57,22 @@ def test_test_curves_are_each_seeds_trailing_mean_in_its_own_env_step_order():
     }  # evaluations only: the critic's extremes are never averaged away
 
 
+def test_a_diverging_critic_goes_on_a_symlog_axis_a_return_above_20_does_not():
+    import matplotlib.pyplot as plt
+
+    from reports.figures import _axes
+
+    spec = {f.name: f for f in FIGURES}
+    values = pd.DataFrame({"value": [0.0, 5.0, 22.4]})  # 22.4: an interrupted hold (>20)
+    scales = {}
+    for name in ("fig_7_4_test_return", "fig_7_1_batch_q_minmax"):
+        fig, ax = plt.subplots()
+        _axes(ax, "can-mg", values, spec[name])
+        scales[name] = ax.get_yscale()
+        plt.close(fig)
+    assert scales == {"fig_7_4_test_return": "linear", "fig_7_1_batch_q_minmax": "symlog"}
+
+
 def test_variants_of_one_algorithm_never_share_a_colour():
     m = pd.DataFrame(
         {
