@@ -62,11 +62,15 @@ def cell_row(suite: str, cell_id: str) -> dict:
     derive from it: env steps to 50 / 80 / 100% test success and the critic rules' notes."""
     row = cell(suite, cell_id)
     to = " / ".join(_steps(row[f"env_steps_to_{p}"]) for p in (50, 80, 100))
+    lo, hi = row["pretrain_tail_q_min"], row["pretrain_tail_q_max"]
+    note = ": could not be pretrained" if row["not_pretrained"] == "yes" else ""
+    rand = row["random_q1_max_pretrain_end"]
     return row | {
         "env_k": _steps(row["env_steps"]),
         "first_at": to,
         "first_at_50": _steps(row["env_steps_to_50"]),
-        "pre_note": ": could not be pretrained" if row["not_pretrained"] == "yes" else "",
+        "pre_q": "– (no pretraining)" if lo != lo else f"{lo:.2f} to {hi:.2f}{note}",
+        "rand_pre": "–" if rand != rand else f"{rand:.2f}",
         "online_note": ": unstable" if row["unstable_online"] == "yes" else "",
     }
 
@@ -75,8 +79,7 @@ def cell_row(suite: str, cell_id: str) -> dict:
 CELL_ROW = (
     "| {label} | {status} | {env_k} | {evaluations}: {final_success:.1f} / {last10_success:.2f} / "
     "{best_success:.1f} | {first_at} | {train_successes:,} of {train_episodes:,} | {learned} | "
-    "{pretrain_tail_q_min:.2f} to {pretrain_tail_q_max:.2f}{pre_note} | {online_q_min:.2f} to "
-    "{online_q_max:.2f}{online_note} | {random_q1_max_pretrain_end:.2f} / "
+    "{pre_q} | {online_q_min:.2f} to {online_q_max:.2f}{online_note} | {rand_pre} / "
     "{random_q1_max_online:.2f} / {random_q1_max_last:.2f} | {bias_first:.2f} / {bias_last:.2f} |"
 )
 
@@ -305,6 +308,7 @@ QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row,
         ("thesis-lift-mh", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
         ("thesis-lift-mh", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
         ("thesis-lift-mh", "td3 s0", "td3__pretrain_steps=20000__seed0"),
+        ("thesis-lift-mh", "td3 unpretrained s0", "td3__pretrain_steps=0__seed0"),
         ("thesis-can-mg", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
     )
 ]
