@@ -252,10 +252,10 @@ def _series(ax, part: pd.DataFrame, spec: Figure, color: str, k: int, label, per
     if spec.smooth:
         part = trailing_mean(part, spec.smooth)
     if per_seed:
-        for j, (_seed, s) in enumerate(part.groupby("seed", sort=True)):
+        for j, (seed, s) in enumerate(part.groupby("seed", sort=True)):
             s = s.sort_values(spec.x)
             if spec.smooth:  # the evaluations themselves, faint, under their trailing mean
-                r = raw[raw["seed"] == _seed].sort_values(spec.x)
+                r = raw[raw["seed"] == seed].sort_values(spec.x)
                 ax.plot(r[spec.x], r["value"], style, color=color, lw=0.4, alpha=0.25)
             ax.plot(
                 s[spec.x],
