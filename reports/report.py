@@ -250,8 +250,8 @@ def _describe(run, cells: pd.DataFrame) -> list[str]:
         f"{METHOD_LINE}: mean and sd (ddof 1); "
         "IQM with a 95% stratified-bootstrap CI (2000 resamples, seed 0). "
         "Figures: mean over seeds, only where every seed has reached, "
-        "with a ±1 sd band (Q values) or a 95% CI of the mean (test success and return, each "
-        "seed's the mean of its last 10 evaluations first); "
+        "with a ±1 sd band (Q values) or a 95% CI of the mean (test success and return, where "
+        "each seed's curve is first the mean of its last 10 evaluations); "
         "the grey band is the [0, 1] range of true Q-values under the sparse reward.",
     ]
     return lines
