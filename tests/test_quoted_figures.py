@@ -310,9 +310,10 @@ QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row,
         ("thesis-lift-mh", "td3 s0", "td3__pretrain_steps=20000__seed0"),
         ("thesis-lift-mh", "td3 unpretrained s0", "td3__pretrain_steps=0__seed0"),
         ("thesis-can-mg", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
+        ("thesis-can-mg", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
     )
 ]
-QUOTES.append(
+QUOTES += [
     Quote(
         "docs/results.md",
         "UBTD3 seed 0 learns, not to the rule's 0.8 (last 10 {last10_success:.2f}, final "
@@ -320,8 +321,16 @@ QUOTES.append(
         "{train_successes:,} of {train_episodes:,} training episodes successful)",
         "cell_row",
         ("thesis-can-mg", "ubtd3__pretrain_steps=20000__seed0"),
-    )
-)
+    ),
+    Quote(
+        "docs/results.md",
+        "BTD3 seed 0 learns later to the same level (last 10 {last10_success:.2f}, final "
+        "{final_success:.1f}; 50% first at {first_at_50}; {train_successes:,} of "
+        "{train_episodes:,})",
+        "cell_row",
+        ("thesis-can-mg", "btd3__pretrain_steps=20000__seed0"),
+    ),
+]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
 
 
