@@ -9,7 +9,12 @@
 # skips finished cells and resumes the rest from their checkpoints; on a new machine, where the
 # store is gone, `--from results/SUITE` first takes the published finished cells whose config
 # equals the suite's, so only what the evidence lacks reruns. COMMIT must have `run --from`
-# (5fecdf7 or later). Publish as cells finish: `harness publish ~/o2o-runs/SUITE`.
+# (5fecdf7 or later).
+#
+# Every 10 minutes, and when a suite ends, a store with a finished cell that results/SUITE lacks
+# is published into this repository's results/SUITE (`harness publish`): machines here are lost
+# without warning, and a finished cell left uncommitted in the work tree survives a cut-off
+# session where one only in ~/o2o-runs does not. Commit results/ after each publish.
 #
 # Suites side by side, each on its own core (C4 and C5 since 2026-12-25, so that both have a
 # seed-0 comparison before either has its last seeds): one invocation per suite, WORKERS 1,
@@ -30,6 +35,29 @@ if [ ! -x "$clone/.venv/bin/harness" ]; then
   make -C "$clone" venv
 fi
 mkdir -p ~/o2o-runs
+publisher=$clone/.venv/bin/harness
+[ -x "$repo/.venv/bin/harness" ] && publisher=$repo/.venv/bin/harness
+publish_new() {  # SUITE: publish its store if it has a finished cell results/SUITE lacks
+  local store=~/o2o-runs/$1 out=$repo/results/$1
+  [ -f "$store/manifest.json" ] || return 0
+  "$clone/.venv/bin/python" - "$store" "$out" <<'PY' || return 0
+import json, sys
+from pathlib import Path
+from harness.store import FINISHED
+store, out = map(Path, sys.argv[1:])
+def finished(cell):
+    try:
+        return json.loads((cell / "status.json").read_text()).get("status") in FINISHED
+    except (OSError, ValueError):
+        return False
+new = [c for c in store.iterdir() if finished(c) and not (out / c.name / "status.json").is_file()]
+sys.exit(0 if new else 1)
+PY
+  (cd "$repo" && "$publisher" publish "$store" --out "$out") >> ~/o2o-runs/"$1".log 2>&1 || true
+}
+(while sleep 600; do for suite in "$@"; do publish_new "$suite"; done; done) &
+watcher=$!
+trap 'kill "$watcher" 2>/dev/null || true' EXIT
 for suite in "$@"; do
   from=()
   [ -d "$repo/results/$suite" ] && from=(--from "$repo/results/$suite")
@@ -37,3 +65,4 @@ for suite in "$@"; do
   (cd "$clone" && .venv/bin/harness run "suites/$suite.yaml" --runs-dir ~/o2o-runs \
     --workers "$workers" "${from[@]}") >> ~/o2o-runs/"$suite".log 2>&1 || true
 done
+for suite in "$@"; do publish_new "$suite"; done
