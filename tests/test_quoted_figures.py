@@ -309,6 +309,7 @@ QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row,
         ("thesis-lift-mh", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
         ("thesis-lift-mh", "td3 s0", "td3__pretrain_steps=20000__seed0"),
         ("thesis-lift-mh", "td3 unpretrained s0", "td3__pretrain_steps=0__seed0"),
+        ("thesis-lift-mh", "ubtd3 K = 1.5 s0", "ubtd3__k_state=1.5__k_action=1.5__seed0"),
         ("thesis-can-mg", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
     )
