@@ -312,6 +312,7 @@ QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row,
         ("thesis-lift-mh", "ubtd3 K = 1.5 s0", "ubtd3__k_state=1.5__k_action=1.5__seed0"),
         ("thesis-can-mg", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
+        ("thesis-can-mg", "td3 s0", "td3__pretrain_steps=20000__seed0"),
     )
 ]
 QUOTES += [
@@ -330,6 +331,14 @@ QUOTES += [
         "{train_episodes:,})",
         "cell_row",
         ("thesis-can-mg", "btd3__pretrain_steps=20000__seed0"),
+    ),
+    Quote(
+        "docs/results.md",
+        "TD3 (pretrained) seed 0 fails ({train_successes:,} of {train_episodes:,} training "
+        "episodes successful, {best_success:.1f} at best; its critic {online_q_min:.2f} to "
+        "{online_q_max:.2f} online, not diverged)",
+        "cell_row",
+        ("thesis-can-mg", "td3__pretrain_steps=20000__seed0"),
     ),
 ]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
