@@ -41,17 +41,16 @@ publish_new() {  # SUITE: publish its store if it has a finished cell results/SU
   local store=~/o2o-runs/$1 out=$repo/results/$1
   [ -f "$store/manifest.json" ] || return 0
   "$clone/.venv/bin/python" - "$store" "$out" <<'PY' || return 0
-import json, sys
+import sys
 from pathlib import Path
-from harness.store import FINISHED
-store, out = map(Path, sys.argv[1:])
-def finished(cell):
-    try:
-        return json.loads((cell / "status.json").read_text()).get("status") in FINISHED
-    except (OSError, ValueError):
-        return False
-new = [c for c in store.iterdir() if finished(c) and not (out / c.name / "status.json").is_file()]
-sys.exit(0 if new else 1)
+from harness import store
+run, out = map(Path, sys.argv[1:])
+def cells(folder):
+    manifest = store.read_manifest(folder)
+    return manifest.get("cell_order") or list(manifest.get("cells", {}))
+done = {c for c in cells(run) if store.read_status(run / c)["status"] in store.FINISHED}
+shown = set(cells(out)) if (out / store.MANIFEST).is_file() else set()
+sys.exit(0 if done - shown else 1)
 PY
   (cd "$repo" && "$publisher" publish "$store" --out "$out") >> ~/o2o-runs/"$1".log 2>&1 || true
 }
