@@ -310,6 +310,7 @@ QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row,
         ("thesis-lift-mh", "td3 s0", "td3__pretrain_steps=20000__seed0"),
         ("thesis-lift-mh", "td3 unpretrained s0", "td3__pretrain_steps=0__seed0"),
         ("thesis-lift-mh", "ubtd3 K = 1.5 s0", "ubtd3__k_state=1.5__k_action=1.5__seed0"),
+        ("thesis-lift-mh", "ubtd3 s15", "ubtd3__pretrain_steps=20000__seed15"),
         ("thesis-can-mg", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "td3 s0", "td3__pretrain_steps=20000__seed0"),
@@ -339,6 +340,30 @@ QUOTES += [
         "{online_q_max:.2f} online, not diverged)",
         "cell_row",
         ("thesis-can-mg", "td3__pretrain_steps=20000__seed0"),
+    ),
+]
+QUOTES += [
+    Quote(
+        "docs/results.md",
+        "UBTD3 seed 15 starts late and does not learn: {train_successes} of {train_episodes:,} "
+        "training episodes successful, the first at 85.5k env steps, {best_success:.1f} at best, "
+        "final {final_success:.0f}",
+        "cell_row",
+        ("thesis-lift-mh", "ubtd3__pretrain_steps=20000__seed15"),
+    ),
+    Quote(
+        "docs/results.md",
+        "{train_successes} of its {train_episodes:,} training episodes are successful, the first "
+        "at 85.5k env steps and the last at 477.3k; per 100k env steps 1, 5, 35, 37 and 5",
+        "cell_row",
+        ("thesis-lift-mh", "ubtd3__pretrain_steps=20000__seed15"),
+    ),
+    Quote(
+        "docs/results.md",
+        "Test success is above 0 in 50 of its {evaluations} evaluations (first at 100.9k, last "
+        "at 464.9k), {best_success:.1f} at best",
+        "cell_row",
+        ("thesis-lift-mh", "ubtd3__pretrain_steps=20000__seed15"),
     ),
 ]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
