@@ -314,6 +314,7 @@ QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row,
         ("thesis-can-mg", "ubtd3 s0", "ubtd3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "td3 s0", "td3__pretrain_steps=20000__seed0"),
+        ("thesis-can-mg", "td3 unpretrained s0", "td3__pretrain_steps=0__seed0"),
     )
 ]
 QUOTES += [
@@ -364,6 +365,31 @@ QUOTES += [
         "at 464.9k), {best_success:.1f} at best",
         "cell_row",
         ("thesis-lift-mh", "ubtd3__pretrain_steps=20000__seed15"),
+    ),
+]
+QUOTES += [
+    Quote(
+        "docs/results.md",
+        "TD3 unpretrained seed 0 does not learn either, but starts at the end ({train_successes} "
+        "of {train_episodes:,} training episodes successful, 40 of them after 450k env steps; "
+        "last 10 {last10_success:.2f}, {best_success:.1f} at best)",
+        "cell_row",
+        ("thesis-can-mg", "td3__pretrain_steps=0__seed0"),
+    ),
+    Quote(
+        "docs/results.md",
+        "{train_successes} of its {train_episodes:,} training episodes are successful; per 100k "
+        "env steps 2, 4, 1, 4 and 42",
+        "cell_row",
+        ("thesis-can-mg", "td3__pretrain_steps=0__seed0"),
+    ),
+    Quote(
+        "docs/results.md",
+        "Test success is above 0 in 29 of its {evaluations} evaluations, 19 of them after 450k; "
+        '{best_success:.1f} at best, once at {first_at_50} (its "50% first at"), last 10 '
+        "{last10_success:.2f}, final {final_success:.0f}",
+        "cell_row",
+        ("thesis-can-mg", "td3__pretrain_steps=0__seed0"),
     ),
 ]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
