@@ -318,6 +318,7 @@ QUOTES += [  # C4 and C5 on version-4 data (issue 48): each finished cell's row,
         ("thesis-can-mg", "btd3 s0", "btd3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "td3 s0", "td3__pretrain_steps=20000__seed0"),
         ("thesis-can-mg", "td3 unpretrained s0", "td3__pretrain_steps=0__seed0"),
+        ("thesis-can-mg", "ubtd3 s15", "ubtd3__pretrain_steps=20000__seed15"),
     )
 ]
 QUOTES += [
@@ -393,6 +394,44 @@ QUOTES += [
         "{last10_success:.2f}, final {final_success:.0f}",
         "cell_row",
         ("thesis-can-mg", "td3__pretrain_steps=0__seed0"),
+    ),
+]
+QUOTES += [  # the cells of 2026-12-25's afternoon: the claim rows' figures
+    Quote(
+        "docs/results.md",
+        "BTD3 seed 15 does not start: {train_successes} of {train_episodes:,} training episodes "
+        "successful, no test success in {evaluations} evaluations",
+        "cell_row",
+        ("thesis-lift-mh", "btd3__pretrain_steps=20000__seed15"),
+    ),
+    Quote(
+        "docs/results.md",
+        "TD3 seed 15 (pretrained) diverged at {env_k} env steps",
+        "cell_row",
+        ("thesis-lift-mh", "td3__pretrain_steps=20000__seed15"),
+    ),
+    Quote(
+        "docs/results.md",
+        "TD3 unpretrained seed 15 in {train_successes} of {train_episodes:,}, "
+        "{best_success:.1f} at best",
+        "cell_row",
+        ("thesis-lift-mh", "td3__pretrain_steps=0__seed15"),
+    ),
+    Quote(
+        "docs/results.md",
+        "UBTD3 seed 15 starts early and stalls (50% first at {first_at_50} env steps, best "
+        "{best_success:.1f}, then ~0.45: last 10 {last10_success:.2f}, final "
+        "{final_success:.1f}; {train_successes:,} of {train_episodes:,} training episodes "
+        "successful)",
+        "cell_row",
+        ("thesis-can-mg", "ubtd3__pretrain_steps=20000__seed15"),
+    ),
+    Quote(
+        "docs/results.md",
+        "training episodes are 16%, 50%, 51%, 43% and 47% successful ({train_successes:,} of all "
+        "{train_episodes:,})",
+        "cell_row",
+        ("thesis-can-mg", "ubtd3__pretrain_steps=20000__seed15"),
     ),
 ]
 SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
