@@ -38,19 +38,45 @@ def fidelity(dataset: str, protocol: str, suite: str = "dataset-fidelity") -> di
     }
 
 
+@cache
+def _suite(suite: str):
+    """The published store, read once for every quote that reads it."""
+    return read_suite_run(RESULTS / suite)
+
+
 def pretraining(suite: str, algorithm: str) -> dict:
     """`harness report results/<suite>`'s pretrain.csv row of one algorithm."""
-    table = pretraining_table(read_suite_run(RESULTS / suite))
+    table = pretraining_table(_suite(suite))
     return table[table["label"] == algorithm].iloc[0].to_dict()
 
 
 def cell(suite: str, cell_id: str) -> dict:
     """`harness report results/<suite>`'s cells.csv row of one cell (reports/tables.py per_cell),
     its Q figures to 2 decimals as the docs quote them."""
-    table = per_cell(read_suite_run(RESULTS / suite))
+    table = per_cell(_suite(suite))
     row = table[table["cell"] == cell_id].iloc[0].to_dict()
     rounded = ("online_q", "random_q", "pretrain_tail_q")
     return row | {k: round(v, 2) for k, v in row.items() if k.startswith(rounded)}
+
+
+def _listed(parts: list[str]) -> str:
+    return ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
+def per_100k(suite: str, cell_id: str) -> dict:
+    """A cell's figures per 100k env steps, (k·100k, (k+1)·100k], as docs/results.md's bullets
+    quote them: mean test success, successful training episodes and their share."""
+    m = _suite(suite).metrics
+    m = m[m["cell"] == cell_id]
+    part = (m["env_step"] - 1).clip(lower=0) // 100_000
+    test = m[m["metric"] == "eval_success"].groupby(part)["value"].mean()
+    online = m[(m["metric"] == "train_success") & (m["phase"] == "online")]
+    train = online.groupby(part)["value"]
+    return {
+        "test": _listed([f"{v:.2f}" for v in test]),
+        "train_n": _listed([f"{v:.0f}" for v in train.sum()]),
+        "train_pct": _listed([f"{100 * v:.0f}%" for v in train.mean()]),
+    }
 
 
 def _steps(v: float) -> str:
@@ -359,7 +385,7 @@ QUOTES += [
     Quote(
         "docs/results.md",
         "{train_successes} of its {train_episodes:,} training episodes are successful, the first "
-        "at 85.5k env steps and the last at 477.3k; per 100k env steps 1, 5, 35, 37 and 5",
+        "at 85.5k env steps and the last at 477.3k",
         "cell_row",
         ("thesis-lift-mh", "ubtd3__pretrain_steps=20000__seed15"),
     ),
@@ -382,8 +408,7 @@ QUOTES += [
     ),
     Quote(
         "docs/results.md",
-        "{train_successes} of its {train_episodes:,} training episodes are successful; per 100k "
-        "env steps 2, 4, 1, 4 and 42",
+        "{train_successes} of its {train_episodes:,} training episodes are successful",
         "cell_row",
         ("thesis-can-mg", "td3__pretrain_steps=0__seed0"),
     ),
@@ -428,13 +453,55 @@ QUOTES += [  # the cells of 2026-12-25's afternoon: the claim rows' figures
     ),
     Quote(
         "docs/results.md",
-        "training episodes are 16%, 50%, 51%, 43% and 47% successful ({train_successes:,} of all "
-        "{train_episodes:,})",
+        "successful ({train_successes:,} of all {train_episodes:,})",
         "cell_row",
         ("thesis-can-mg", "ubtd3__pretrain_steps=20000__seed15"),
     ),
 ]
-SOURCES = {"fidelity": fidelity, "pretraining": pretraining, "cell": cell, "cell_row": cell_row}
+QUOTES += [  # the per-100k figures of the bullets, derived rather than typed
+    Quote("docs/results.md", text, "per_100k", (suite, cell_id))
+    for suite, cell_id, text in (
+        (
+            "thesis-lift-mh",
+            "ubtd3__k_state=1.5__k_action=1.5__seed0",
+            "at 312.8k; per 100k env steps {train_n}.",
+        ),
+        (
+            "thesis-lift-mh",
+            "ubtd3__pretrain_steps=20000__seed15",
+            "at 477.3k; per 100k env steps {train_n}:",
+        ),
+        (
+            "thesis-can-mg",
+            "ubtd3__pretrain_steps=20000__seed0",
+            "per 100k env steps, its test success averages {test}, and its training episodes "
+            "{train_pct} successful",
+        ),
+        (
+            "thesis-can-mg",
+            "btd3__pretrain_steps=20000__seed0",
+            "Per 100k env steps its test success averages {test} (UBTD3:",
+        ),
+        (
+            "thesis-can-mg",
+            "td3__pretrain_steps=0__seed0",
+            "training episodes are successful; per 100k env steps {train_n}.",
+        ),
+        (
+            "thesis-can-mg",
+            "ubtd3__pretrain_steps=20000__seed15",
+            "Per 100k env steps its test success averages {test}, and its training episodes are "
+            "{train_pct} successful",
+        ),
+    )
+]
+SOURCES = {
+    "fidelity": fidelity,
+    "pretraining": pretraining,
+    "cell": cell,
+    "cell_row": cell_row,
+    "per_100k": per_100k,
+}
 
 
 @pytest.mark.parametrize("quote", QUOTES, ids=lambda q: f"{q.doc}:{q.args}")
